@@ -1,0 +1,27 @@
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+
+# Catch2's main in its own object library, compiled once.
+add_library(mira_catch_main OBJECT catch_main.cpp)
+target_link_libraries(mira_catch_main PUBLIC Catch2::Catch2)
+
+file(GLOB_RECURSE MIRA_TEST_SOURCES CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/core/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/env/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/nn/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/rl/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/memory/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/shaping/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/llm/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/methods/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/conformance/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/e2e/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp)
+add_executable(mira_tests ${MIRA_TEST_SOURCES} $<TARGET_OBJECTS:mira_catch_main>)
+target_include_directories(mira_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(mira_tests PRIVATE mira_lib Catch2::Catch2)
+target_compile_definitions(mira_tests PRIVATE
+  MIRA_BINARY="$<TARGET_FILE:mira>"
+  MIRA_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  MIRA_SHARED_DIR="${MIRA_SHARED_DIR}")
+# The end-to-end tests run the real binary.
+add_dependencies(mira_tests mira)
+
+catch_discover_tests(mira_tests
+  WORKING_DIRECTORY ${CMAKE_BINARY_DIR}
+  PROPERTIES ENVIRONMENT "NO_COLOR=1")
