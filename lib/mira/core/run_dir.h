@@ -1,0 +1,58 @@
+// Run folders: one per run, created, resumed, overwritten or refused; locked while in use.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+namespace mira::core {
+
+// What is in a run folder now.
+enum class RunState {
+  kAbsent,      // no folder, or an empty one
+  kUnfinished,  // started (meta.json or other files) but no summary.json
+  kFinished,    // summary.json exists: the run is done
+};
+
+// What the user asked for when the folder exists.
+enum class RunOpenMode { kNew, kResume, kOverwrite };
+
+// "absent", "unfinished", "finished".
+const char* RunStateName(RunState state);
+
+// Reads the state of the folder at `path`.
+RunState InspectRunDir(const std::filesystem::path& path);
+
+// An open run folder, locked against other mira processes for as long as it lives.
+class RunDir {
+ public:
+  // Opens `path` according to `mode`:
+  //   absent -> created (any mode);
+  //   unfinished -> kResume continues it, kOverwrite empties it, kNew is a UsageError;
+  //   finished -> kOverwrite empties it, kResume opens it with Finished() true (nothing to do),
+  //               kNew is a UsageError.
+  // Throws RuntimeError when the folder cannot be created or another process holds it.
+  static RunDir Open(const std::filesystem::path& path, RunOpenMode mode);
+
+  RunDir(RunDir&& other) noexcept;
+  RunDir& operator=(RunDir&&) = delete;
+  RunDir(const RunDir&) = delete;
+  ~RunDir();
+
+  const std::filesystem::path& Path() const { return path_; }
+  // The state found before opening (kAbsent for a run that starts now).
+  RunState StateFound() const { return found_; }
+  // True when an unfinished run is being continued.
+  bool Resuming() const { return found_ == RunState::kUnfinished; }
+  // True when the run was already finished (kResume on a finished run).
+  bool Finished() const { return found_ == RunState::kFinished; }
+
+  std::filesystem::path File(const std::string& name) const { return path_ / name; }
+
+ private:
+  RunDir(std::filesystem::path path, RunState found, int lock_fd);
+  std::filesystem::path path_;
+  RunState found_;
+  int lock_fd_ = -1;
+};
+
+}  // namespace mira::core

@@ -1,0 +1,50 @@
+// Test support: run a program and capture what it prints; temporary folders.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace mira::test {
+
+// What a finished child process left behind.
+struct ProcessResult {
+  int exit_code = -1;  // exit status, or 128 + signal number when killed
+  std::string out;     // stdout
+  std::string err;     // stderr
+};
+
+// Runs `argv` (argv[0] is a path) in `cwd` with extra environment `env` ("K=V"), stdin closed,
+// and waits for it.
+ProcessResult RunProcess(const std::vector<std::string>& argv, const std::filesystem::path& cwd = {},
+                         const std::vector<std::string>& env = {});
+
+// Runs the mira binary under test with `args`.
+ProcessResult RunMira(const std::vector<std::string>& args, const std::filesystem::path& cwd = {},
+                      const std::vector<std::string>& env = {});
+
+// Path of the mira binary under test, the source tree, and the shared reference folder.
+std::filesystem::path MiraBinary();
+std::filesystem::path SourceDir();
+std::filesystem::path SharedDir();
+
+// A fresh empty folder under the system temp folder, removed when this object dies.
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const std::filesystem::path& path() const { return path_; }
+  std::filesystem::path operator/(const std::string& name) const { return path_ / name; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+// Writes `text` to `path` (creating parent folders).
+void WriteText(const std::filesystem::path& path, const std::string& text);
+// Reads a whole file.
+std::string ReadText(const std::filesystem::path& path);
+
+}  // namespace mira::test
