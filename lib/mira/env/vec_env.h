@@ -1,0 +1,76 @@
+// N environments stepped as one batch, with automatic reset onto training levels.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "mira/core/rng.h"
+#include "mira/env/env.h"
+
+namespace mira::env {
+
+// What finished in the last Step for one env (valid when finished is true).
+struct EpisodeEnd {
+  bool finished = false;
+  bool terminated = false;
+  bool truncated = false;
+  double episode_return = 0.0;  // the environment's own return
+  int length = 0;
+  uint64_t level_seed = 0;
+};
+
+// Steps N envs; an env whose episode ends is reset onto a level drawn uniformly from `levels`
+// (its own stream), so its observation is then the new episode's first one.
+class VecEnv {
+ public:
+  // `seed` derives one level-choice stream per env index.
+  VecEnv(const EnvParams& params, ObsMode mode, int num_envs, std::vector<uint64_t> levels,
+         uint64_t seed);
+
+  int NumEnvs() const { return static_cast<int>(envs_.size()); }
+  int NumActions() const;
+  ObsMode Mode() const { return mode_; }
+  int ObsBytes() const { return obs_bytes_; }
+
+  // Starts a fresh episode in every env.
+  void ResetAll();
+  // One step of every env with actions[i]; fills rewards, ends and observations.
+  void Step(std::span<const int> actions);
+
+  // Observations of all envs, NumEnvs() * ObsBytes() bytes, env-major.
+  std::span<const uint8_t> Obs() const { return obs_; }
+  std::span<const int> Directions() const { return directions_; }
+  std::span<const double> Rewards() const { return rewards_; }
+  std::span<const EpisodeEnd> Ends() const { return ends_; }
+  // The last observation of the episode env `i` finished in the last Step (valid when
+  // Ends()[i].finished): what a truncated episode's value bootstraps from.
+  std::span<const uint8_t> FinalObs(int i) const {
+    return std::span<const uint8_t>(final_obs_).subspan(static_cast<size_t>(i) * obs_bytes_, obs_bytes_);
+  }
+  int FinalDirection(int i) const { return final_directions_[i]; }
+  // The level seed each env is playing now.
+  std::span<const uint64_t> CurrentLevels() const { return current_levels_; }
+  Env& At(int i) { return *envs_[i]; }
+
+ private:
+  void ResetOne(int i);
+
+  ObsMode mode_;
+  int obs_bytes_;
+  std::vector<uint64_t> levels_;
+  std::vector<std::unique_ptr<Env>> envs_;
+  std::vector<core::Rng> level_rngs_;
+  std::vector<uint8_t> obs_;
+  std::vector<uint8_t> final_obs_;
+  std::vector<int> final_directions_;
+  std::vector<int> directions_;
+  std::vector<double> rewards_;
+  std::vector<EpisodeEnd> ends_;
+  std::vector<uint64_t> current_levels_;
+  std::vector<double> returns_;
+  std::vector<int> lengths_;
+};
+
+}  // namespace mira::env
