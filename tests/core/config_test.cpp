@@ -1,7 +1,8 @@
 // Config layering, --set overrides and every error kind, with the messages a user sees.
+#include "mira/core/config.h"
+
 #include <catch2/catch.hpp>
 
-#include "mira/core/config.h"
 #include "support/process.h"
 
 using mira::core::ApplySet;
@@ -67,16 +68,17 @@ TEST_CASE("defaults fill every key the files do not set", "[config]") {
 
 TEST_CASE("extends layers configs: base first, then the including file, then --set", "[config]") {
   TempDir dir;
-  WriteText(dir / "base/ppo.yaml", "method: ppo\nseed: 1\nppo:\n  epochs: 10\n  learning_rate: 1e-3\n");
+  WriteText(dir / "base/ppo.yaml",
+            "method: ppo\nseed: 1\nppo:\n  epochs: 10\n  learning_rate: 1e-3\n");
   WriteText(dir / "base/env.yaml", "env:\n  size: 5\n");
   WriteText(dir / "exp.yaml",
             "extends: [base/ppo.yaml, base/env.yaml]\nseed: 2\nppo:\n  epochs: 3\n");
   const Config c = Load(dir / "exp.yaml", {"ppo.epochs=7", "shaping.xi=[0.5]"});
-  CHECK(c.Str("method") == "ppo");               // from the base
-  CHECK(c.Int("seed") == 2);                     // the including file wins
-  CHECK(c.Float("ppo.learning_rate") == 1e-3);   // base value kept
-  CHECK(c.Int("env.size") == 5);                 // second base
-  CHECK(c.Int("ppo.epochs") == 7);               // --set wins over every file
+  CHECK(c.Str("method") == "ppo");              // from the base
+  CHECK(c.Int("seed") == 2);                    // the including file wins
+  CHECK(c.Float("ppo.learning_rate") == 1e-3);  // base value kept
+  CHECK(c.Int("env.size") == 5);                // second base
+  CHECK(c.Int("ppo.epochs") == 7);              // --set wins over every file
   CHECK(c.FloatList("shaping.xi") == std::vector<double>{0.5});
   CHECK(c.Where("seed").file == (dir / "exp.yaml").string());
   CHECK(c.Where("seed").line == 2);
@@ -109,7 +111,8 @@ TEST_CASE("integers accept exact scientific notation and refuse fractions", "[co
   CHECK(Load(dir / "a.yaml").Int("seed") == 100);
   WriteText(dir / "b.yaml", "method: ppo\nseed: 1.5\n");
   CHECK(ErrorOf(dir / "b.yaml") ==
-        (dir / "b.yaml").string() + ":2:1: key 'seed': expected an integer in [0, 1000], got '1.5'");
+        (dir / "b.yaml").string() +
+            ":2:1: key 'seed': expected an integer in [0, 1000], got '1.5'");
 }
 
 TEST_CASE("the resolved YAML reads back to the same config and hash", "[config]") {
@@ -154,12 +157,13 @@ TEST_CASE("a wrong type names file, line, key and what was expected", "[config]"
                                        ":3:3: key 'ppo.normalize': expected true or false, got "
                                        "'maybe'");
   WriteText(dir / "c.yaml", "method: ppo\nseed: \"3\"\n");
-  CHECK(ErrorOf(dir / "c.yaml") == (dir / "c.yaml").string() +
-                                       ":2:1: key 'seed': expected an integer in [0, 1000], got the "
-                                       "string \"3\"");
+  CHECK(ErrorOf(dir / "c.yaml") ==
+        (dir / "c.yaml").string() +
+            ":2:1: key 'seed': expected an integer in [0, 1000], got the "
+            "string \"3\"");
   WriteText(dir / "d.yaml", "method: ppo\nppo: 3\n");
-  CHECK(ErrorOf(dir / "d.yaml") == (dir / "d.yaml").string() +
-                                       ":2:1: key 'ppo': expected a section of keys (a map)");
+  CHECK(ErrorOf(dir / "d.yaml") ==
+        (dir / "d.yaml").string() + ":2:1: key 'ppo': expected a section of keys (a map)");
   WriteText(dir / "e.yaml", "method: ppo\nshaping:\n  xi: [0.1, high]\n");
   CHECK(ErrorOf(dir / "e.yaml") == (dir / "e.yaml").string() +
                                        ":3:3: key 'shaping.xi': expected a list of numbers (each "
@@ -173,8 +177,8 @@ TEST_CASE("an out-of-range value names the range", "[config]") {
                                        ":3:3: key 'ppo.learning_rate': expected a number > 0, got "
                                        "'0'");
   WriteText(dir / "b.yaml", "method: ppo\nshaping:\n  xi: [0.5, 1.5]\n");
-  CHECK_THAT(ErrorOf(dir / "b.yaml"), Catch::Contains("key 'shaping.xi'") &&
-                                          Catch::Contains("got '1.5'"));
+  CHECK_THAT(ErrorOf(dir / "b.yaml"),
+             Catch::Contains("key 'shaping.xi'") && Catch::Contains("got '1.5'"));
 }
 
 TEST_CASE("an enum value outside its choices lists them and suggests one", "[config]") {
@@ -212,21 +216,20 @@ TEST_CASE("a circular extends chain is refused with the chain", "[config]") {
   WriteText(dir / "b.yaml", "extends: a.yaml\n");
   const std::string a = (dir / "a.yaml").string();
   const std::string b = (dir / "b.yaml").string();
-  CHECK(ErrorOf(dir / "a.yaml") == b + ":1:10: circular extends: " + a + " -> " + b + " -> " +
-                                       (dir / "a.yaml").string());
+  CHECK(ErrorOf(dir / "a.yaml") ==
+        b + ":1:10: circular extends: " + a + " -> " + b + " -> " + (dir / "a.yaml").string());
 }
 
 TEST_CASE("YAML syntax errors and duplicate keys name the position", "[config]") {
   TempDir dir;
   WriteText(dir / "a.yaml", "method: ppo\nppo:\n  epochs: [1, 2\n");
-  CHECK_THAT(ErrorOf(dir / "a.yaml"),
-             Catch::StartsWith((dir / "a.yaml").string() + ":") &&
-                 Catch::Contains("YAML syntax error"));
+  CHECK_THAT(ErrorOf(dir / "a.yaml"), Catch::StartsWith((dir / "a.yaml").string() + ":") &&
+                                          Catch::Contains("YAML syntax error"));
   WriteText(dir / "b.yaml", "method: ppo\nseed: 1\nseed: 2\n");
   CHECK(ErrorOf(dir / "b.yaml") == (dir / "b.yaml").string() + ":3:1: duplicate key 'seed'");
   WriteText(dir / "c.yaml", "- a\n- b\n");
-  CHECK(ErrorOf(dir / "c.yaml") == (dir / "c.yaml").string() +
-                                       ":1:1: expected a map of keys at the top");
+  CHECK(ErrorOf(dir / "c.yaml") ==
+        (dir / "c.yaml").string() + ":1:1: expected a map of keys at the top");
 }
 
 TEST_CASE("a missing config file is a config error naming it", "[config]") {
@@ -243,7 +246,8 @@ TEST_CASE("--set errors name the assignment", "[config]") {
   CHECK(ErrorOf(dir / "a.yaml", {"ppo.epochs=0"}) ==
         "--set ppo.epochs=0: key 'ppo.epochs': expected an integer in [1, 100], got '0'");
   CHECK(ErrorOf(dir / "a.yaml", {"ppo"}) == "--set ppo: expected key.path=value");
-  CHECK(ErrorOf(dir / "a.yaml", {"ppo=1"}) == "--set ppo=1: 'ppo' is a section; set one of its keys");
+  CHECK(ErrorOf(dir / "a.yaml", {"ppo=1"}) ==
+        "--set ppo=1: 'ppo' is a section; set one of its keys");
 }
 
 TEST_CASE("malformed level sets explain the accepted forms", "[config]") {

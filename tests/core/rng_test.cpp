@@ -1,8 +1,8 @@
 // Seeded streams: reproducible, independent by name and index, and uniform.
+#include "mira/core/rng.h"
+
 #include <catch2/catch.hpp>
 #include <vector>
-
-#include "mira/core/rng.h"
 
 using mira::core::DeriveSeed;
 using mira::core::Rng;

@@ -98,8 +98,8 @@ TempDir::TempDir() {
   std::random_device rd;
   const fs::path base = fs::temp_directory_path();
   for (int attempt = 0; attempt < 100; ++attempt) {
-    fs::path candidate = base / ("mira-test-" + std::to_string(getpid()) + "-" +
-                                 std::to_string(rd() % 1000000000u));
+    fs::path candidate =
+        base / ("mira-test-" + std::to_string(getpid()) + "-" + std::to_string(rd() % 1000000000u));
     std::error_code ec;
     if (fs::create_directory(candidate, ec)) {
       path_ = candidate;

@@ -16,7 +16,8 @@ struct ProcessResult {
 
 // Runs `argv` (argv[0] is a path) in `cwd` with extra environment `env` ("K=V"), stdin closed,
 // and waits for it.
-ProcessResult RunProcess(const std::vector<std::string>& argv, const std::filesystem::path& cwd = {},
+ProcessResult RunProcess(const std::vector<std::string>& argv,
+                         const std::filesystem::path& cwd = {},
                          const std::vector<std::string>& env = {});
 
 // Runs the mira binary under test with `args`.

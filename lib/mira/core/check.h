@@ -18,8 +18,8 @@ class InternalError : public std::logic_error {
 }  // namespace mira::core
 
 // Names the condition, the source location and an optional message.
-#define MIRA_CHECK(cond, ...)                                                    \
-  do {                                                                           \
-    if (!(cond)) [[unlikely]]                                                    \
+#define MIRA_CHECK(cond, ...)                                                         \
+  do {                                                                                \
+    if (!(cond)) [[unlikely]]                                                         \
       ::mira::core::CheckFailed(#cond, __FILE__, __LINE__, std::string{__VA_ARGS__}); \
   } while (false)

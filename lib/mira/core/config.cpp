@@ -1,9 +1,10 @@
 #include "mira/core/config.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
-#include <fmt/format.h>
 #include <set>
 
 #include "mira/core/check.h"
@@ -75,14 +76,14 @@ namespace {
 
 bool IsPlainSafe(const std::string& s) {
   if (s.empty()) return false;
-  static const std::set<std::string> kReserved = {"true", "false", "yes", "no", "on", "off",
-                                                  "null", "~", "y", "n"};
+  static const std::set<std::string> kReserved = {"true", "false", "yes", "no", "on",
+                                                  "off",  "null",  "~",   "y",  "n"};
   std::string lower = s;
   std::transform(lower.begin(), lower.end(), lower.begin(), ::tolower);
   if (kReserved.count(lower)) return false;
   for (char c : s) {
-    const bool ok = std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' ||
-                    c == '.' || c == '/';
+    const bool ok =
+        std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.' || c == '/';
     if (!ok) return false;
   }
   // Text that would read back as a number must be quoted.
@@ -132,7 +133,8 @@ std::string ValueText(const ConfigValue& value) {
         return fmt::format("{{count: {}, start: {}}}", v.seeds.size(), v.seeds.front());
       }
       std::string out = "[";
-      for (size_t i = 0; i < v.seeds.size(); ++i) out += (i ? ", " : "") + std::to_string(v.seeds[i]);
+      for (size_t i = 0; i < v.seeds.size(); ++i)
+        out += (i ? ", " : "") + std::to_string(v.seeds[i]);
       return out + "]";
     }
   };
@@ -171,8 +173,7 @@ Schema& Schema::Bool(std::string key, std::optional<bool> value, std::string des
   return Add(std::move(s));
 }
 
-Schema& Schema::String(std::string key, std::optional<std::string> value,
-                       std::string description) {
+Schema& Schema::String(std::string key, std::optional<std::string> value, std::string description) {
   KeySpec s{std::move(key), KeyType::kString, std::nullopt, {}, {}, std::move(description)};
   if (value) s.value = *value;
   return Add(std::move(s));
@@ -180,15 +181,19 @@ Schema& Schema::String(std::string key, std::optional<std::string> value,
 
 Schema& Schema::Enum(std::string key, std::optional<std::string> value,
                      std::vector<std::string> choices, std::string description) {
-  KeySpec s{std::move(key), KeyType::kEnum, std::nullopt, {}, std::move(choices),
-            std::move(description)};
+  KeySpec s{std::move(key),     KeyType::kEnum,        std::nullopt, {},
+            std::move(choices), std::move(description)};
   if (value) s.value = *value;
   return Add(std::move(s));
 }
 
 Schema& Schema::FloatList(std::string key, std::vector<double> value, Range element_range,
                           std::string description) {
-  return Add({std::move(key), KeyType::kFloatList, std::move(value), element_range, {},
+  return Add({std::move(key),
+              KeyType::kFloatList,
+              std::move(value),
+              element_range,
+              {},
               std::move(description)});
 }
 
@@ -421,9 +426,7 @@ std::string Describe(const YAML::Node& node) {
   return "'" + node.Scalar() + "'";
 }
 
-bool IsPlainScalar(const YAML::Node& node) {
-  return node && node.IsScalar() && node.Tag() != "!";
-}
+bool IsPlainScalar(const YAML::Node& node) { return node && node.IsScalar() && node.Tag() != "!"; }
 
 std::optional<double> ParseDouble(const std::string& s) {
   if (s.empty()) return std::nullopt;
@@ -455,8 +458,8 @@ class Typer {
   Typer(const KeySpec& spec, const SourceLocation& where) : spec_(spec), where_(where) {}
 
   [[noreturn]] void Fail(const std::string& expected, const YAML::Node& got) const {
-    throw ErrorAtLocation(where_, "key '" + spec_.key + "': expected " + expected + ", got " +
-                                      Describe(got));
+    throw ErrorAtLocation(
+        where_, "key '" + spec_.key + "': expected " + expected + ", got " + Describe(got));
   }
 
   std::string RangeText(const char* noun) const {
@@ -511,7 +514,8 @@ class Typer {
         const size_t d = EditDistance(s, c);
         if (d < best_d) best_d = d, best = c;
       }
-      std::string message = "key '" + spec_.key + "': expected one of " + choices + "; got '" + s + "'";
+      std::string message =
+          "key '" + spec_.key + "': expected one of " + choices + "; got '" + s + "'";
       if (best_d <= std::max<size_t>(2, s.size() / 3)) message += " (did you mean '" + best + "'?)";
       throw ErrorAtLocation(where_, message);
     }
@@ -556,7 +560,8 @@ class Typer {
         }
       }
       if (!count) Fail(std::string(kForms) + " (count is missing)", node);
-      for (int64_t i = 0; i < *count; ++i) set.seeds.push_back(static_cast<uint64_t>(start.value_or(0) + i));
+      for (int64_t i = 0; i < *count; ++i)
+        set.seeds.push_back(static_cast<uint64_t>(start.value_or(0) + i));
       set.as_range = true;
       return set;
     }
@@ -566,8 +571,8 @@ class Typer {
         const auto v = IsPlainScalar(item) ? ParseInt(item.Scalar()) : std::nullopt;
         if (!v || *v < 0) Fail(std::string(kForms) + " (seeds are integers >= 0)", item);
         if (!seen.insert(static_cast<uint64_t>(*v)).second) {
-          throw ErrorAtLocation(where_, "key '" + spec_.key + "': seed " + std::to_string(*v) +
-                                            " is listed twice");
+          throw ErrorAtLocation(
+              where_, "key '" + spec_.key + "': seed " + std::to_string(*v) + " is listed twice");
         }
         set.seeds.push_back(static_cast<uint64_t>(*v));
       }
@@ -629,9 +634,8 @@ Config Config::Resolve(const RawConfig& raw, const Schema& schema) {
         what = "one of ";
         for (size_t i = 0; i < spec.choices.size(); ++i) what += (i ? ", " : "") + spec.choices[i];
       }
-      throw ErrorAtLocation({raw.file.string(), 0, 0},
-                            "missing required key '" + spec.key + "' (" + what + ": " +
-                                spec.description + ")");
+      throw ErrorAtLocation({raw.file.string(), 0, 0}, "missing required key '" + spec.key + "' (" +
+                                                           what + ": " + spec.description + ")");
     }
   }
   return config;
@@ -640,7 +644,8 @@ Config Config::Resolve(const RawConfig& raw, const Schema& schema) {
 const ConfigValue& Config::Get(const std::string& key, KeyType type) const {
   const KeySpec* spec = schema_ ? schema_->Find(key) : nullptr;
   MIRA_CHECK(spec != nullptr, "config key not in schema: " + key);
-  const bool same = spec->type == type || (type == KeyType::kString && spec->type == KeyType::kEnum);
+  const bool same =
+      spec->type == type || (type == KeyType::kString && spec->type == KeyType::kEnum);
   MIRA_CHECK(same, "config key " + key + " read as the wrong type");
   return values_.at(key);
 }
@@ -678,7 +683,8 @@ ConfigError Config::ErrorAt(const std::string& key, const std::string& message) 
 
 void Config::Replace(const std::string& key, ConfigValue value) {
   MIRA_CHECK(values_.count(key), "config key not in schema: " + key);
-  MIRA_CHECK(values_[key].index() == value.index(), "config key " + key + " replaced by another type");
+  MIRA_CHECK(values_[key].index() == value.index(),
+             "config key " + key + " replaced by another type");
   values_[key] = std::move(value);
 }
 

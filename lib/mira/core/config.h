@@ -2,6 +2,8 @@
 // and errors that name the file, line, column and key.
 #pragma once
 
+#include <yaml-cpp/yaml.h>
+
 #include <cstdint>
 #include <filesystem>
 #include <map>
@@ -9,8 +11,6 @@
 #include <string>
 #include <variant>
 #include <vector>
-
-#include <yaml-cpp/yaml.h>
 
 #include "mira/core/error.h"
 
@@ -41,7 +41,7 @@ struct Range {
 
 // One key of the schema.
 struct KeySpec {
-  std::string key;                   // dotted path, e.g. "env.train_levels"
+  std::string key;  // dotted path, e.g. "env.train_levels"
   KeyType type = KeyType::kString;
   std::optional<ConfigValue> value;  // the default; nullopt = required
   Range range;                       // numbers (and list elements)

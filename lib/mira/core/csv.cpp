@@ -1,11 +1,11 @@
 #include "mira/core/csv.h"
 
 #include <fcntl.h>
+#include <fmt/format.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <cmath>
-#include <fmt/format.h>
 
 #include "mira/core/check.h"
 #include "mira/core/error.h"
@@ -126,7 +126,8 @@ CsvWriter CsvWriter::Resume(const fs::path& path, std::vector<std::string> heade
   const std::string expected_header = JoinRow(header);
   if (text.compare(0, expected_header.size(), expected_header) != 0) {
     const size_t eol = text.find('\n');
-    throw RuntimeError(path.string() + ": header differs from the columns this run writes (found '" +
+    throw RuntimeError(path.string() +
+                       ": header differs from the columns this run writes (found '" +
                        text.substr(0, eol == std::string::npos ? 80 : std::min<size_t>(eol, 80)) +
                        "'); refusing to append to it");
   }

@@ -12,7 +12,8 @@ class ConfigError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// Wrong use of the command line that CLI11 cannot see (conflicting flags, missing run). Exit code 2.
+// Wrong use of the command line that CLI11 cannot see (conflicting flags, missing run). Exit
+// code 2.
 class UsageError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;

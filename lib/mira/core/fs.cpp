@@ -21,8 +21,8 @@ namespace {
 // A temporary name beside `path`, unique within this process and across processes.
 fs::path TemporaryName(const fs::path& path) {
   static std::atomic<unsigned> counter{0};
-  return path.parent_path() / (path.filename().string() + ".tmp." + std::to_string(getpid()) +
-                               "." + std::to_string(counter.fetch_add(1)));
+  return path.parent_path() / (path.filename().string() + ".tmp." + std::to_string(getpid()) + "." +
+                               std::to_string(counter.fetch_add(1)));
 }
 
 [[noreturn]] void Fail(const fs::path& path, const std::string& what, int err) {
