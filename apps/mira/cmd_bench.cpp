@@ -1,0 +1,97 @@
+// mira bench: throughput measurements (never a timed test).
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <thread>
+
+#include "cli.h"
+#include "mira/core/error.h"
+#include "mira/core/rng.h"
+#include "mira/core/sys.h"
+#include "mira/env/env.h"
+#include "mira/methods/experiment.h"
+
+namespace mira::app {
+
+namespace {
+
+struct BenchEnvArgs {
+  std::string name;
+  std::vector<std::string> sets;
+  std::string obs = "auto";
+  int64_t steps = 20'000'000;
+  int threads = 1;
+};
+
+// Steps one env with uniform random actions, writing the observation every step and resetting
+// onto the next level seed when an episode ends. Returns the checksum of what it saw, so the
+// compiler cannot drop the observation writes.
+uint64_t RandomSteps(const env::EnvParams& params, env::ObsMode mode, int64_t steps,
+                     uint64_t seed) {
+  auto e = env::MakeEnv(params);
+  core::Rng rng(seed);
+  std::vector<uint8_t> obs(env::ObsSize(mode));
+  uint64_t level = seed;
+  uint64_t checksum = 0;
+  e->Reset(level);
+  const int num_actions = e->NumActions();
+  for (int64_t t = 0; t < steps; ++t) {
+    const env::StepResult r = e->Step(static_cast<int>(rng.UniformInt(0, num_actions)));
+    if (r.terminated || r.truncated) e->Reset(++level);
+    e->WriteObs(mode, obs.data());
+    checksum += obs[static_cast<size_t>(t) % obs.size()];
+  }
+  return checksum;
+}
+
+int RunBenchEnv(const BenchEnvArgs& args) {
+  const methods::Experiment x = methods::EnvOnlyExperiment(args.name, args.sets, args.obs);
+
+  const int64_t per_thread = std::max<int64_t>(1, args.steps / args.threads);
+  std::vector<uint64_t> checksums(args.threads);
+  const double t0 = core::MonotonicSeconds();
+  std::vector<std::thread> workers;
+  for (int i = 0; i < args.threads; ++i) {
+    workers.emplace_back([&, i] {
+      checksums[i] = RandomSteps(x.env, x.obs, per_thread, core::DeriveSeed(1, "bench", i));
+    });
+  }
+  for (auto& w : workers) w.join();
+  const double seconds = core::MonotonicSeconds() - t0;
+  uint64_t checksum = 0;
+  for (uint64_t c : checksums) checksum ^= c;
+  const double total = static_cast<double>(per_thread) * args.threads;
+  std::printf(
+      "bench env %s (size %d, max_steps %d) obs %s: %.3fM steps/s with %d thread%s "
+      "(%.0f steps in %.2f s; checksum %llu)\n",
+      x.env.name.c_str(), x.env.size, x.env.max_steps, env::ObsModeName(x.obs),
+      total / seconds / 1e6, args.threads, args.threads == 1 ? "" : "s", total, seconds,
+      static_cast<unsigned long long>(checksum));
+  return kExitOk;
+}
+
+}  // namespace
+
+void RegisterBench(CLI::App& app, const GlobalOptions&, VerbRun& run) {
+  CLI::App* cmd = app.add_subcommand("bench", "Measure throughput");
+  cmd->require_subcommand(1);
+  auto args = std::make_shared<BenchEnvArgs>();
+  CLI::App* env_cmd =
+      cmd->add_subcommand("env",
+                          "Environment steps per second with random actions, resets included, the "
+                          "observation written every step");
+  env_cmd->add_option("env", args->name, "Environment name (see `mira envs list`)")->required();
+  env_cmd->add_option("--set", args->sets, "An env parameter: size=5 or env.size=5 (repeatable)");
+  env_cmd->add_option("--obs", args->obs, "Observation written every step")
+      ->check(CLI::IsMember({"auto", "symbolic", "rgb", "index"}))
+      ->capture_default_str();
+  env_cmd->add_option("--steps", args->steps, "Steps in total (split over the threads)")
+      ->check(CLI::Range(int64_t{1}, int64_t{1} << 40))
+      ->capture_default_str();
+  env_cmd->add_option("--threads", args->threads, "Threads, one env each")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  env_cmd->callback([args, &run] { run = [args] { return RunBenchEnv(*args); }; });
+}
+
+}  // namespace mira::app

@@ -1,0 +1,234 @@
+#include "mira/methods/experiment.h"
+
+#include <algorithm>
+#include <set>
+
+#include "mira/core/check.h"
+
+namespace mira::methods {
+namespace fs = std::filesystem;
+using core::Range;
+
+namespace {
+
+// Methods this build can run. A method joins this list when it is implemented.
+const std::vector<std::string> kMethods = {"random"};
+
+core::Schema BuildSchema() {
+  std::vector<std::string> env_names;
+  for (const auto& e : env::ListEnvs()) env_names.push_back(e.name);
+  core::Schema s;
+  // Identity of the run.
+  s.String("experiment", "",
+           "Experiment name, the first level of the run folder; \"\" = the config file's name");
+  s.String("variant", "", "Variant name, the second level of the run folder; \"\" = the method");
+  s.Int("seed", 0, Range{0.0, 9007199254740991.0},
+        "Run seed: every random stream (policy, level choice) derives from it");
+  s.Enum("method", std::nullopt, kMethods,
+         "Learning method (random: uniform random actions, the floor every method must beat)");
+  // Environment.
+  s.Enum("env.name", std::nullopt, env_names, "Environment (see `mira envs list`)");
+  s.Int("env.size", 0, Range{0.0, 64.0}, "Grid or map size; 0 = the env's default");
+  s.Int("env.rivers", 0, Range{0.0, 16.0}, "lavacrossing: lava rivers; 0 = the env's default");
+  s.Int("env.num_dists", -1, Range{-1.0, 64.0},
+        "redball: distractor objects (0 = NoDists); -1 = the env's default");
+  s.Bool("env.grey", false, "redball: grey distractors (BabyAI GoToRedBallGrey)");
+  s.Int("env.num_distractors", -1, Range{-1.0, 64.0},
+        "distracted_doorkey: balls and boxes added; -1 = the env's default");
+  s.Bool("env.slippery", true, "frozenlake: slippery ice (the 1/3-1/3-1/3 rule)");
+  s.Int("env.max_steps", 0, Range{0.0, 1e7},
+        "Step limit (MiniGrid: also its reward scale); 0 = the env's default");
+  s.Enum("env.obs", "auto", {"auto", "symbolic", "rgb", "index"},
+         "Observation: 7x7x3 symbolic, 56x56x3 RGB agent view, state index; auto = the env's "
+         "default");
+  s.Int("env.num_envs", 16, Range{1.0, 4096.0}, "Environments stepped together");
+  s.Levels("env.train_levels",
+           core::LevelSet{[] {
+                            std::vector<uint64_t> v(64);
+                            for (size_t i = 0; i < v.size(); ++i) v[i] = i;
+                            return v;
+                          }(),
+                          true},
+           "Level seeds training episodes are drawn from");
+  // Evaluation.
+  s.Levels("eval.unseen_levels",
+           core::LevelSet{[] {
+                            std::vector<uint64_t> v(100);
+                            for (size_t i = 0; i < v.size(); ++i) v[i] = 100000 + i;
+                            return v;
+                          }(),
+                          true},
+           "Level seeds never trained on, for `eval --seeds unseen`; disjoint from train_levels");
+  // Training loop.
+  s.Int("train.total_frames", 100000, Range{1.0, 1e12}, "Environment steps to train for");
+  s.Int("train.batch_size", 1024, Range{1.0, 1e8}, "Environment steps collected per iteration");
+  s.Int("train.stats_window", 100, Range{1.0, 1e6},
+        "Finished episodes averaged in the rollout/* columns (as Stable-Baselines3)");
+  return s;
+}
+
+bool ValidName(const std::string& s) {
+  if (s.empty() || s == "." || s == "..") return false;
+  return std::all_of(s.begin(), s.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.';
+  });
+}
+
+// The env keys of the config and the EnvParams fields they set.
+struct EnvKey {
+  const char* param;
+  const char* key;
+};
+constexpr EnvKey kEnvKeys[] = {{"size", "env.size"},
+                               {"rivers", "env.rivers"},
+                               {"num_dists", "env.num_dists"},
+                               {"grey", "env.grey"},
+                               {"num_distractors", "env.num_distractors"},
+                               {"slippery", "env.slippery"},
+                               {"max_steps", "env.max_steps"}};
+
+}  // namespace
+
+const core::Schema& ExperimentSchema() {
+  static const core::Schema schema = BuildSchema();
+  return schema;
+}
+
+Experiment LoadExperiment(const fs::path& path, const std::vector<std::string>& sets) {
+  const core::Schema& schema = ExperimentSchema();
+  core::RawConfig raw = core::LoadConfigFile(path, schema);
+  for (const auto& set : sets) core::ApplySet(raw, set, schema);
+  return ResolveExperiment(core::Config::Resolve(raw, schema));
+}
+
+Experiment EnvOnlyExperiment(const std::string& env_name, const std::vector<std::string>& env_sets,
+                             const std::string& obs) {
+  const core::Schema& schema = ExperimentSchema();
+  core::RawConfig raw;
+  raw.file = "(command line)";
+  core::ApplySet(raw, "experiment=envs", schema);
+  core::ApplySet(raw, "method=random", schema);
+  core::ApplySet(raw, "env.name=" + env_name, schema);
+  core::ApplySet(raw, "env.obs=" + obs, schema);
+  for (const auto& s : env_sets)
+    core::ApplySet(raw, s.rfind("env.", 0) == 0 ? s : "env." + s, schema);
+  return ResolveExperiment(core::Config::Resolve(raw, schema));
+}
+
+Experiment ResolveExperiment(core::Config config) {
+  Experiment x;
+  x.config = std::move(config);
+  core::Config& c = x.config;
+
+  // Names.
+  x.method = c.Str("method");
+  x.name = c.Str("experiment");
+  if (x.name.empty()) {
+    x.name = c.File().stem().string();
+    c.Replace("experiment", x.name);
+  }
+  if (!ValidName(x.name)) {
+    throw c.ErrorAt("experiment",
+                    "expected a name of letters, digits, '_', '-' and '.', got '" + x.name + "'");
+  }
+  x.variant = c.Str("variant");
+  if (x.variant.empty()) {
+    x.variant = x.method;
+    c.Replace("variant", x.variant);
+  }
+  if (!ValidName(x.variant)) {
+    throw c.ErrorAt(
+        "variant", "expected a name of letters, digits, '_', '-' and '.', got '" + x.variant + "'");
+  }
+  x.seed = static_cast<uint64_t>(c.Int("seed"));
+
+  // Environment: keys that do not apply to the chosen env are refused when set, omitted when not.
+  const env::EnvDescription* desc = env::FindEnv(c.Str("env.name"));
+  MIRA_CHECK(desc != nullptr, "env.name passed the schema but is not registered");
+  const auto applies = [&](const std::string& param) {
+    return std::any_of(desc->params.begin(), desc->params.end(),
+                       [&](const env::ParamDoc& p) { return p.name == param; });
+  };
+  env::EnvParams p;
+  p.name = desc->name;
+  p.size = static_cast<int>(c.Int("env.size"));
+  p.rivers = static_cast<int>(c.Int("env.rivers"));
+  p.num_dists = static_cast<int>(c.Int("env.num_dists"));
+  p.grey = c.Bool("env.grey");
+  p.num_distractors = static_cast<int>(c.Int("env.num_distractors"));
+  p.slippery = c.Bool("env.slippery");
+  p.max_steps = static_cast<int>(c.Int("env.max_steps"));
+  std::string names;
+  for (const auto& doc : desc->params) names += (names.empty() ? "" : ", ") + doc.name;
+  for (const auto& k : kEnvKeys) {
+    if (applies(k.param)) continue;
+    if (c.IsSet(k.key)) {
+      throw c.ErrorAt(k.key, std::string("does not apply to env '") + desc->name +
+                                 "' (its parameters: " + names + ")");
+    }
+    c.Omit(k.key);
+  }
+  try {
+    x.env = env::ResolveParams(p);
+  } catch (const env::ParamError& e) {
+    throw c.ErrorAt("env." + e.param(), e.what());
+  }
+  for (const auto& k : kEnvKeys) {
+    if (c.Omitted(k.key)) continue;
+    const std::string param = k.param;
+    if (param == "size") c.Replace(k.key, int64_t{x.env.size});
+    if (param == "rivers") c.Replace(k.key, int64_t{x.env.rivers});
+    if (param == "num_dists") c.Replace(k.key, int64_t{x.env.num_dists});
+    if (param == "grey") c.Replace(k.key, x.env.grey);
+    if (param == "num_distractors") c.Replace(k.key, int64_t{x.env.num_distractors});
+    if (param == "slippery") c.Replace(k.key, x.env.slippery);
+    if (param == "max_steps") c.Replace(k.key, int64_t{x.env.max_steps});
+  }
+
+  // Observation mode.
+  const std::string obs = c.Str("env.obs");
+  if (obs == "auto") {
+    x.obs = desc->obs_modes.front();
+    c.Replace("env.obs", std::string(env::ObsModeName(x.obs)));
+  } else {
+    bool found = false;
+    std::string supported;
+    for (env::ObsMode m : desc->obs_modes) {
+      supported += (supported.empty() ? "" : ", ") + std::string(env::ObsModeName(m));
+      if (obs == env::ObsModeName(m)) {
+        x.obs = m;
+        found = true;
+      }
+    }
+    if (!found) {
+      throw c.ErrorAt("env.obs", "env '" + desc->name + "' has no '" + obs +
+                                     "' observation (it offers: " + supported + ")");
+    }
+  }
+
+  // Level seeds: training and unseen evaluation levels never overlap.
+  x.train_levels = c.Levels("env.train_levels").seeds;
+  x.unseen_levels = c.Levels("eval.unseen_levels").seeds;
+  const std::set<uint64_t> train(x.train_levels.begin(), x.train_levels.end());
+  std::vector<uint64_t> shared;
+  for (uint64_t s : x.unseen_levels) {
+    if (train.count(s)) shared.push_back(s);
+  }
+  if (!shared.empty()) {
+    std::string list;
+    for (size_t i = 0; i < shared.size() && i < 5; ++i)
+      list += (i ? ", " : "") + std::to_string(shared[i]);
+    if (shared.size() > 5) list += ", ...";
+    throw c.ErrorAt("eval.unseen_levels",
+                    std::to_string(shared.size()) + " level seed(s) also in env.train_levels (" +
+                        list + "); unseen levels must be disjoint from training levels");
+  }
+  return x;
+}
+
+fs::path DefaultRunDir(const Experiment& experiment, const fs::path& runs_root) {
+  return runs_root / experiment.name / experiment.variant /
+         ("seed" + std::to_string(experiment.seed));
+}
+
+}  // namespace mira::methods

@@ -1,0 +1,68 @@
+// `mira train`: runs a method on an experiment inside a run folder, writing progress.csv,
+// episodes.csv, meta.json and, last, summary.json.
+#pragma once
+
+#include <atomic>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "mira/core/run_dir.h"
+#include "mira/methods/experiment.h"
+
+namespace mira::methods {
+
+inline constexpr double kNotApplicable = std::numeric_limits<double>::quiet_NaN();
+
+// One row of progress.csv (column names follow Stable-Baselines3's logger).
+struct IterationStats {
+  int64_t total_timesteps = 0;          // time/total_timesteps
+  int64_t iterations = 0;               // time/iterations
+  int64_t episodes = 0;                 // time/episodes
+  double time_elapsed = 0.0;            // time/time_elapsed (s since training started)
+  double fps = 0.0;                     // time/fps (frames per second of this iteration)
+  double ep_rew_mean = kNotApplicable;  // rollout/*: over the last train.stats_window episodes
+  double ep_len_mean = kNotApplicable;
+  double success_rate = kNotApplicable;
+  double approx_kl = kNotApplicable;  // train/*: only for methods that learn
+  double clip_fraction = kNotApplicable;
+  double entropy_loss = kNotApplicable;
+  double explained_variance = kNotApplicable;
+  double policy_gradient_loss = kNotApplicable;
+  double value_loss = kNotApplicable;
+  double loss = kNotApplicable;
+  double learning_rate = kNotApplicable;
+  double grad_norm = kNotApplicable;
+};
+
+// The progress.csv columns, in order.
+const std::vector<std::string>& ProgressColumns();
+// The episodes.csv columns, in order.
+const std::vector<std::string>& EpisodeColumns();
+
+// Receives each iteration as it finishes (the CLI draws the progress line from it).
+class ProgressSink {
+ public:
+  virtual ~ProgressSink() = default;
+  virtual void OnIteration(const IterationStats& stats, int64_t total_frames) = 0;
+};
+
+struct TrainOptions {
+  std::vector<std::string> argv;            // recorded in meta.json
+  const std::atomic<bool>* stop = nullptr;  // set (e.g. by SIGINT) to stop after an iteration
+  ProgressSink* progress = nullptr;
+};
+
+struct TrainOutcome {
+  enum class Status { kDone, kAlreadyDone, kInterrupted };
+  Status status = Status::kDone;
+  IterationStats last;
+};
+
+// Runs `experiment` in `dir`. A resumed run must have been started with the same config.
+// Throws core::ConfigError (config differs from the run's), core::RuntimeError (I/O).
+TrainOutcome Train(const Experiment& experiment, core::RunDir& dir, const TrainOptions& options);
+
+}  // namespace mira::methods
