@@ -238,7 +238,7 @@ TEST_CASE("a missing config file is a config error naming it", "[config]") {
              Catch::StartsWith("config file: cannot read " + (dir / "none.yaml").string()));
 }
 
-TEST_CASE("--set errors name the assignment", "[config]") {
+TEST_CASE("errors from --set name the assignment", "[config]") {
   TempDir dir;
   WriteText(dir / "a.yaml", "method: ppo\n");
   CHECK(ErrorOf(dir / "a.yaml", {"ppo.epoch=3"}) ==

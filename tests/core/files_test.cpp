@@ -151,7 +151,7 @@ TEST_CASE("run folder: an unfinished run needs --resume or --overwrite", "[files
   }
 }
 
-TEST_CASE("run folder: a finished run needs --overwrite; --resume leaves it as it is",
+TEST_CASE("run folder: a finished run needs --overwrite, and --resume leaves it as it is",
           "[files][rundir]") {
   TempDir dir;
   const fs::path run = dir / "r";

@@ -7,7 +7,7 @@
 using mira::core::DeriveSeed;
 using mira::core::Rng;
 
-TEST_CASE("the same seed gives the same stream; state round-trips", "[rng]") {
+TEST_CASE("the same seed gives the same stream and its state round-trips", "[rng]") {
   Rng a(42), b(42);
   for (int i = 0; i < 100; ++i) CHECK(a.NextU64() == b.NextU64());
   Rng c(0);
@@ -36,7 +36,7 @@ TEST_CASE("UniformInt covers its range evenly", "[rng]") {
   for (int c : counts) CHECK(std::abs(c - n / 7) < 450);
 }
 
-TEST_CASE("UniformDouble lies in [0, 1) with mean one half", "[rng]") {
+TEST_CASE("UniformDouble lies in the unit interval with mean one half", "[rng]") {
   Rng rng(9);
   double sum = 0;
   for (int i = 0; i < 100000; ++i) {

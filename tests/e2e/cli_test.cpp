@@ -69,7 +69,7 @@ TEST_CASE("mira --version prints the version and git sha on stdout", "[e2e]") {
              Catch::StartsWith(r.out.substr(0, r.out.size() - 1)) && Catch::Contains("eigen 3.4"));
 }
 
-TEST_CASE("mira --help lists the verbs; each verb has its own help", "[e2e]") {
+TEST_CASE("mira --help lists the verbs and each verb has its own help", "[e2e]") {
   const auto r = RunMira({"--help"});
   CHECK(r.exit_code == 0);
   for (const char* verb : {"train", "config", "envs", "version"}) {

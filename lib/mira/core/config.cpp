@@ -26,6 +26,7 @@ const char* KeyTypeName(KeyType type) {
     case KeyType::kEnum: return "enum";
     case KeyType::kFloatList: return "float list";
     case KeyType::kLevels: return "levels";
+    case KeyType::kIntList: return "int list";
   }
   return "?";
 }
@@ -128,6 +129,11 @@ std::string ValueText(const ConfigValue& value) {
       for (size_t i = 0; i < v.size(); ++i) out += (i ? ", " : "") + FloatText(v[i]);
       return out + "]";
     }
+    std::string operator()(const std::vector<int64_t>& v) const {
+      std::string out = "[";
+      for (size_t i = 0; i < v.size(); ++i) out += (i ? ", " : "") + std::to_string(v[i]);
+      return out + "]";
+    }
     std::string operator()(const LevelSet& v) const {
       if (v.as_range && !v.seeds.empty()) {
         return fmt::format("{{count: {}, start: {}}}", v.seeds.size(), v.seeds.front());
@@ -201,6 +207,12 @@ Schema& Schema::Levels(std::string key, LevelSet value, std::string description)
   return Add({std::move(key), KeyType::kLevels, std::move(value), {}, {}, std::move(description)});
 }
 
+Schema& Schema::IntList(std::string key, std::vector<int64_t> value, Range element_range,
+                        std::string description) {
+  return Add({std::move(key), KeyType::kIntList, std::move(value), element_range, {},
+              std::move(description)});
+}
+
 const KeySpec* Schema::Find(const std::string& key) const {
   for (const auto& k : keys_) {
     if (k.key == key) return &k;
@@ -249,7 +261,9 @@ std::string Schema::Describe() const {
       r.range.clear();
       for (size_t i = 0; i < k.choices.size(); ++i) r.range += (i ? "|" : "") + k.choices[i];
     }
-    if (k.type == KeyType::kFloatList && !r.range.empty()) r.range = "each " + r.range;
+    if ((k.type == KeyType::kFloatList || k.type == KeyType::kIntList) && !r.range.empty()) {
+      r.range = "each " + r.range;
+    }
     rows.push_back(std::move(r));
   }
   size_t w[4] = {0, 0, 0, 0};
@@ -539,6 +553,23 @@ class Typer {
     return out;
   }
 
+  std::vector<int64_t> IntList(const YAML::Node& node) const {
+    std::vector<int64_t> out;
+    const std::string element = RangeText("an integer");
+    const std::string expected = "a list of integers (each " + element.substr(3) + ")";
+    if (IsPlainScalar(node)) {
+      out.push_back(Int(node));
+      return out;
+    }
+    if (!node || !node.IsSequence() || node.size() == 0) Fail(expected, node);
+    for (const auto& item : node) {
+      const auto v = IsPlainScalar(item) ? ParseInt(item.Scalar()) : std::nullopt;
+      if (!v || !spec_.range.Contains(static_cast<double>(*v))) Fail(expected, item);
+      out.push_back(*v);
+    }
+    return out;
+  }
+
   LevelSet Levels(const YAML::Node& node) const {
     static const char* kForms =
         "level seeds as {count: N, start: S}, a list of seeds, or a range \"A-B\"";
@@ -603,6 +634,7 @@ class Typer {
       case KeyType::kEnum: return Enum(node);
       case KeyType::kFloatList: return FloatList(node);
       case KeyType::kLevels: return Levels(node);
+      case KeyType::kIntList: return IntList(node);
     }
     MIRA_CHECK(false, "unknown key type");
   }
@@ -662,6 +694,9 @@ const std::string& Config::Str(const std::string& key) const {
 }
 const std::vector<double>& Config::FloatList(const std::string& key) const {
   return std::get<std::vector<double>>(Get(key, KeyType::kFloatList));
+}
+const std::vector<int64_t>& Config::IntList(const std::string& key) const {
+  return std::get<std::vector<int64_t>>(Get(key, KeyType::kIntList));
 }
 const LevelSet& Config::Levels(const std::string& key) const {
   return std::get<LevelSet>(Get(key, KeyType::kLevels));

@@ -24,9 +24,10 @@ struct LevelSet {
 };
 
 // The value of one key after typing.
-using ConfigValue = std::variant<int64_t, double, bool, std::string, std::vector<double>, LevelSet>;
+using ConfigValue = std::variant<int64_t, double, bool, std::string, std::vector<double>, LevelSet,
+                                 std::vector<int64_t>>;
 
-enum class KeyType { kInt, kFloat, kBool, kString, kEnum, kFloatList, kLevels };
+enum class KeyType { kInt, kFloat, kBool, kString, kEnum, kFloatList, kLevels, kIntList };
 
 // Name of a type as error messages and `mira config --schema` print it.
 const char* KeyTypeName(KeyType type);
@@ -61,6 +62,8 @@ class Schema {
   Schema& FloatList(std::string key, std::vector<double> value, Range element_range,
                     std::string description);
   Schema& Levels(std::string key, LevelSet value, std::string description);
+  Schema& IntList(std::string key, std::vector<int64_t> value, Range element_range,
+                  std::string description);
 
   const std::vector<KeySpec>& Keys() const { return keys_; }
   const KeySpec* Find(const std::string& key) const;
@@ -108,6 +111,7 @@ class Config {
   const std::string& Str(const std::string& key) const;  // kString and kEnum
   const std::vector<double>& FloatList(const std::string& key) const;
   const LevelSet& Levels(const std::string& key) const;
+  const std::vector<int64_t>& IntList(const std::string& key) const;
 
   // True when a config file or --set gave the key (not its default).
   bool IsSet(const std::string& key) const;
