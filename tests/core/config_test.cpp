@@ -29,6 +29,7 @@ const Schema& TestSchema() {
     s.FloatList("shaping.xi", {0.25, 0.15}, Range{0.0, 1.0}, "xi values");
     s.Levels("env.train_levels", LevelSet{{0, 1, 2}, true}, "training levels");
     s.Int("env.size", 8, Range{5.0, 16.0}, "grid size");
+    s.IntList("model.channels", {16, 32}, Range{1.0, 64.0}, "channels");
     return s;
   }();
   return schema;
@@ -282,4 +283,18 @@ TEST_CASE("edit distance counts insertions, deletions and substitutions", "[conf
   CHECK(mira::core::EditDistance("kitten", "sitting") == 3);
   CHECK(mira::core::EditDistance("env.size", "env.sise") == 1);
   CHECK(mira::core::EditDistance("", "abc") == 3);
+}
+
+TEST_CASE("integer lists take a list or one value and check every element", "[config]") {
+  TempDir dir;
+  WriteText(dir / "a.yaml", "method: ppo\nmodel:\n  channels: [8, 4, 2]\n");
+  CHECK(Load(dir / "a.yaml").IntList("model.channels") == std::vector<int64_t>{8, 4, 2});
+  CHECK(Load(dir / "a.yaml", {"model.channels=5"}).IntList("model.channels") ==
+        std::vector<int64_t>{5});
+  WriteText(dir / "b.yaml", "method: ppo\n");
+  CHECK(Load(dir / "b.yaml").IntList("model.channels") == std::vector<int64_t>{16, 32});
+  WriteText(dir / "c.yaml", "method: ppo\nmodel:\n  channels: [8, 100]\n");
+  CHECK(ErrorOf(dir / "c.yaml") == (dir / "c.yaml").string() +
+                                       ":3:3: key 'model.channels': expected a list of integers "
+                                       "(each integer in [1, 64]), got '100'");
 }
