@@ -126,6 +126,11 @@ class Env {
   // that play the same level seeds, e.g. DeriveSeed(run_seed, "env.dynamics", env_index) in a
   // VecEnv. Deterministic envs ignore it; the default stream is 0.
   virtual void SetDynamicsStream(uint64_t /*stream*/) {}
+  // The episode counter that, with the level seed and the dynamics stream, seeds stochastic
+  // dynamics: the value the next Reset uses. Checkpoints save and restore it; deterministic
+  // envs have none (always 0).
+  virtual uint64_t EpisodeIndex() const { return 0; }
+  virtual void SetEpisodeIndex(uint64_t /*index*/) {}
   // The symbolic state now; envs without one report only their direction.
   virtual SymbolicState Symbolic() const {
     SymbolicState s;

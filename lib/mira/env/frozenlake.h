@@ -73,9 +73,9 @@ class FrozenLakeEnv final : public Env {
   // the episode is over when that state is a hole or the goal or the step limit is reached.
   void SetState(int state, int step_count);
   // The episode index the next Reset uses (it seeds the slips with the level seed).
-  uint64_t EpisodeIndex() const { return episode_index_; }
+  uint64_t EpisodeIndex() const override { return episode_index_; }
   // Sets the episode index the next Reset uses.
-  void SetEpisodeIndex(uint64_t index) { episode_index_ = index; }
+  void SetEpisodeIndex(uint64_t index) override { episode_index_ = index; }
 
  private:
   static constexpr int kMaxStates = kMaxLakeSide * kMaxLakeSide;

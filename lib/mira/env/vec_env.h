@@ -4,6 +4,8 @@
 #include <cstdint>
 #include <memory>
 #include <span>
+#include <string>
+#include <string_view>
 #include <vector>
 
 #include "mira/core/rng.h"
@@ -21,8 +23,30 @@ struct EpisodeEnd {
   uint64_t level_seed = 0;
 };
 
+// Everything needed to put a VecEnv back where it was: per env, the level it plays and the
+// actions taken since that level was reset (replayed on restore: Reset is deterministic), the
+// running episode's return and length, and each env's level-choice stream.
+struct VecEnvState {
+  struct PerEnv {
+    uint64_t level = 0;
+    uint64_t episode_index = 0;  // the env's EpisodeIndex() when that level was reset
+    std::vector<uint8_t> actions;
+    double episode_return = 0.0;
+    int length = 0;
+    core::Rng::State level_rng{};
+  };
+  std::vector<PerEnv> envs;
+
+  // As a binary blob, and back (throws core::RuntimeError on a corrupt blob).
+  std::string Serialize() const;
+  static VecEnvState Parse(std::string_view blob);
+};
+
 // Steps N envs; an env whose episode ends is reset onto a level drawn uniformly from `levels`
-// (its own stream), so its observation is then the new episode's first one.
+// (its own stream), so its observation is then the new episode's first one. Env i's stochastic
+// dynamics use stream DeriveSeed(seed, "vec_env.dynamics", i). Stepping is single-threaded:
+// at ~100 ns a step, a thread hand-off would cost more than it saves; the network is what
+// runs on several threads.
 class VecEnv {
  public:
   // `seed` derives one level-choice stream per env index.
@@ -36,8 +60,13 @@ class VecEnv {
 
   // Starts a fresh episode in every env.
   void ResetAll();
-  // One step of every env with actions[i]; fills rewards, ends and observations.
+  // One step of every env with actions[i]; fills rewards, ends and observations. An env whose
+  // action is negative is left as it is this step (reward 0, no end).
   void Step(std::span<const int> actions);
+
+  // The state to checkpoint, and its restoration (same params and env count, else MIRA_CHECK).
+  VecEnvState GetState() const;
+  void SetState(const VecEnvState& state);
 
   // Observations of all envs, NumEnvs() * ObsBytes() bytes, env-major.
   std::span<const uint8_t> Obs() const { return obs_; }
@@ -71,6 +100,8 @@ class VecEnv {
   std::vector<uint64_t> current_levels_;
   std::vector<double> returns_;
   std::vector<int> lengths_;
+  std::vector<std::vector<uint8_t>> histories_;  // actions since each env's last reset
+  std::vector<uint64_t> reset_indices_;           // each env's EpisodeIndex() at that reset
 };
 
 }  // namespace mira::env
