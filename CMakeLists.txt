@@ -12,7 +12,7 @@ endif()
 option(MIRA_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(MIRA_WERROR "Treat warnings in mira's own code as errors" OFF)
 option(MIRA_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
-option(MIRA_NATIVE "Optimise for the build machine's CPU (-march=native)" OFF)
+option(MIRA_NATIVE "Optimise for the build machine's CPU (-march=native); off for portable binaries" ON)
 set(MIRA_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH
     "Folder with the shared reference material (golden traces) the tests read")
 
@@ -29,6 +29,9 @@ find_package(Threads REQUIRED)
 # Flags for mira's own targets only (dependencies keep theirs).
 add_library(mira_flags INTERFACE)
 target_compile_options(mira_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor)
+# No silent fused multiply-adds: MiniGrid's reward 1 - 0.9 * (t / max_steps) must round exactly as
+# in Python, and scalar results must not depend on -march. (Eigen's kernels use FMA explicitly.)
+target_compile_options(mira_flags INTERFACE -ffp-contract=off)
 if(MIRA_WERROR)
   target_compile_options(mira_flags INTERFACE -Werror)
 endif()

@@ -1,0 +1,95 @@
+// Optimisation: Adam, global gradient-norm clipping and learning-rate schedules.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "mira/nn/aligned_buffer.h"
+
+namespace mira::nn {
+
+// Adam's hyper-parameters (defaults as torch.optim.Adam).
+struct AdamOptions {
+  double beta1 = 0.9;
+  double beta2 = 0.999;
+  double eps = 1e-8;  // added to the bias-corrected sqrt(v), as PyTorch does
+};
+
+// Adam with bias correction, torch.optim.Adam's update (no weight decay, no amsgrad):
+//   m = b1 m + (1 - b1) g;  v = b2 v + (1 - b2) g^2;  t += 1
+//   p -= (lr / (1 - b1^t)) * m / (sqrt(v) / sqrt(1 - b2^t) + eps)
+// The moments are kept in the parameters' scalar type, like PyTorch's float32 state, in
+// 64-byte-aligned buffers and updated with explicit fused multiply-adds where the CPU has them,
+// so the rounding is the same for every element and every run wherever params and grads lie.
+template <typename T>
+class AdamT {
+ public:
+  // State for `num_params` parameters, moments zero, step count 0.
+  explicit AdamT(int num_params, AdamOptions options = {});
+
+  // One update of params in place from grads (both num_params() long) at learning rate lr.
+  void Step(std::span<T> params, std::span<const T> grads, double lr);
+  // Forgets the moments and the step count.
+  void Reset();
+
+  int num_params() const { return static_cast<int>(m_.size()); }
+  // Updates taken so far (t in the bias correction).
+  int64_t step_count() const { return step_; }
+  const AdamOptions& options() const { return options_; }
+  // First and second moment estimates (for tests and diagnostics).
+  std::span<const T> first_moment() const { return m_.span(); }
+  std::span<const T> second_moment() const { return v_.span(); }
+
+  // The state (moments and step count; not the options, which come from the config) as a
+  // versioned binary blob.
+  std::string Save() const;
+  // Restores a Save() blob; throws core::RuntimeError on a corrupt blob or another parameter
+  // count. A blob saved in the other scalar type is converted.
+  void Load(std::string_view blob);
+
+ private:
+  AdamOptions options_;
+  AlignedBuffer<T> m_;
+  AlignedBuffer<T> v_;
+  AlignedBuffer<T> denom_;  // scratch: sqrt(v)
+  int64_t step_ = 0;
+};
+
+// The optimiser for training networks.
+using Adam = AdamT<float>;
+
+// The global L2 norm of grads, accumulated in double in a fixed order (so the result does not
+// depend on the buffer's address or on the thread that computes it).
+template <typename T>
+double GradNorm(std::span<const T> grads);
+
+// Scales grads so their global L2 norm is at most max_norm (as torch.nn.utils.clip_grad_norm_:
+// factor max_norm / (norm + 1e-6) when norm > max_norm) and returns the norm before clipping.
+// max_norm <= 0 disables clipping (RLlib's "no grad clip") but still returns the norm.
+template <typename T>
+double ClipGradNorm(std::span<T> grads, double max_norm);
+
+// A learning rate as a function of the update count.
+struct LrSchedule {
+  enum class Kind {
+    kConstant,  // initial for ever
+    kLinear,    // initial to final_lr linearly over decay_updates updates, then final_lr
+  };
+  Kind kind = Kind::kConstant;
+  double initial = 1e-3;
+  double final_lr = 0.0;      // kLinear only
+  int64_t decay_updates = 0;  // kLinear only; must be > 0
+
+  // A constant schedule.
+  static LrSchedule Constant(double lr);
+  // Linear decay from `initial` (update 0) to `final_lr` (update `decay_updates` and after).
+  static LrSchedule Linear(double initial, double final_lr, int64_t decay_updates);
+
+  // The learning rate for update number `update` (0-based).
+  double At(int64_t update) const;
+};
+
+}  // namespace mira::nn
