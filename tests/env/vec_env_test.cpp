@@ -1,11 +1,12 @@
 // VecEnv: automatic reset onto training levels, skipped envs, final observations, and a saved
 // state that a fresh VecEnv continues from exactly (slippery FrozenLake included).
+#include "mira/env/vec_env.h"
+
 #include <catch2/catch.hpp>
 #include <set>
 
 #include "mira/core/error.h"
 #include "mira/core/rng.h"
-#include "mira/env/vec_env.h"
 
 using mira::env::EnvParams;
 using mira::env::ObsMode;
@@ -58,7 +59,8 @@ TEST_CASE("VecEnv resets finished episodes onto training levels and keeps their 
   }
   CHECK(finished > 10);
   CHECK(seen == std::set<uint64_t>(levels.begin(), levels.end()));
-  for (uint64_t level : envs.CurrentLevels()) CHECK(std::count(levels.begin(), levels.end(), level) == 1);
+  for (uint64_t level : envs.CurrentLevels())
+    CHECK(std::count(levels.begin(), levels.end(), level) == 1);
 }
 
 TEST_CASE("a negative action leaves that env untouched", "[env][vecenv]") {

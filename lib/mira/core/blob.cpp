@@ -1,7 +1,8 @@
 #include "mira/core/blob.h"
 
-#include <cstring>
 #include <fmt/format.h>
+
+#include <cstring>
 
 #include "mira/core/check.h"
 #include "mira/core/error.h"

@@ -3,12 +3,12 @@
 // the end). Readers throw core::RuntimeError naming what was being read.
 #pragma once
 
+#include <fmt/format.h>
+
 #include <cstdint>
 #include <span>
 #include <string>
 #include <string_view>
-
-#include <fmt/format.h>
 
 namespace mira::core {
 

@@ -76,7 +76,8 @@ class VecEnv {
   // The last observation of the episode env `i` finished in the last Step (valid when
   // Ends()[i].finished): what a truncated episode's value bootstraps from.
   std::span<const uint8_t> FinalObs(int i) const {
-    return std::span<const uint8_t>(final_obs_).subspan(static_cast<size_t>(i) * obs_bytes_, obs_bytes_);
+    return std::span<const uint8_t>(final_obs_)
+        .subspan(static_cast<size_t>(i) * obs_bytes_, obs_bytes_);
   }
   int FinalDirection(int i) const { return final_directions_[i]; }
   // The level seed each env is playing now.
@@ -101,7 +102,7 @@ class VecEnv {
   std::vector<double> returns_;
   std::vector<int> lengths_;
   std::vector<std::vector<uint8_t>> histories_;  // actions since each env's last reset
-  std::vector<uint64_t> reset_indices_;           // each env's EpisodeIndex() at that reset
+  std::vector<uint64_t> reset_indices_;          // each env's EpisodeIndex() at that reset
 };
 
 }  // namespace mira::env

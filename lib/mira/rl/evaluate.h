@@ -1,0 +1,34 @@
+// Evaluation: a policy plays given levels, with sampled or greedy actions, and nothing learns.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "mira/env/env.h"
+#include "mira/nn/actor_critic.h"
+
+namespace mira::rl {
+
+// One evaluation episode.
+struct EvalEpisode {
+  uint64_t level = 0;
+  double episode_return = 0.0;
+  int length = 0;
+  bool success = false;  // terminated with a positive reward
+  bool terminated = false;
+  bool truncated = false;
+};
+
+struct EvalOptions {
+  int episodes = 100;   // episode k plays levels[k % levels.size()]
+  bool greedy = false;  // most likely action instead of a sample
+  int parallel = 16;    // envs stepped as one forward batch
+  uint64_t seed = 0;    // the action-sampling stream
+};
+
+// Plays `options.episodes` episodes of `params` on `levels` with `net`, in level order.
+std::vector<EvalEpisode> Evaluate(const nn::ActorCritic& net, const env::EnvParams& params,
+                                  env::ObsMode mode, const std::vector<uint64_t>& levels,
+                                  const EvalOptions& options);
+
+}  // namespace mira::rl

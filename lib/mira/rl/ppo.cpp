@@ -1,0 +1,459 @@
+#include "mira/rl/ppo.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "mira/core/blob.h"
+#include "mira/core/check.h"
+#include "mira/core/error.h"
+#include "mira/core/sys.h"
+#include "mira/nn/distributions.h"
+#include "mira/rl/gae.h"
+
+namespace mira::rl {
+
+namespace {
+
+constexpr std::string_view kStateMagic = "miraPPO1";
+// Below this many rows per part a thread hand-off costs more than the rows (the 16-env rollout
+// forward runs on one thread; 256-sample minibatches split).
+constexpr int kMinRowsPerPart = 64;
+
+// How many parts a batch is split into: a function of the batch size and the thread count only,
+// so a forward and its backward always agree and results never depend on timing.
+int PartsFor(int batch, int threads) {
+  return std::max(1, std::min(threads, batch / kMinRowsPerPart));
+}
+constexpr uint32_t kStateVersion = 1;
+
+}  // namespace
+
+PpoAgent::PpoAgent(const PpoOptions& options, const nn::ActorCriticSpec& spec, env::VecEnv& envs,
+                   uint64_t seed)
+    : options_(options),
+      envs_(envs),
+      net_(spec, core::DeriveSeed(seed, "network")),
+      adam_(0, options.adam),
+      pool_(options.threads),
+      policy_rng_(core::DeriveSeed(seed, "policy")),
+      shuffle_rng_(core::DeriveSeed(seed, "minibatches")),
+      kl_coef_(options.loss.kl_coef) {
+  MIRA_CHECK(net_.ObsBytes() == envs.ObsBytes(), "network input and env observation differ");
+  MIRA_CHECK(net_.NumActions() == envs.NumActions(), "network and env disagree on actions");
+  MIRA_CHECK(options.minibatch_size > 0 && options.epochs > 0, "bad PPO options");
+  adam_ = nn::Adam(net_.NumParams(), options.adam);
+  const int n = envs.NumEnvs();
+  const int max_batch = std::max(options.minibatch_size, n);
+  for (int p = 0; p < pool_.Threads(); ++p) {
+    workspaces_.push_back(net_.MakeWorkspace(max_batch));
+    grads_.emplace_back(net_.NumParams(), 0.0f);
+  }
+  steps_.resize(n);
+  episode_steps_.assign(n, 0);
+  const int ob = envs.ObsBytes();
+  const int a = envs.NumActions();
+  fwd_obs_.resize(static_cast<size_t>(n) * ob);
+  fwd_dirs_.resize(n);
+  fwd_env_.resize(n);
+  actions_.resize(n);
+  fwd_logits_.resize(static_cast<size_t>(n) * a);
+  fwd_values_.resize(n);
+  row_log_probs_.resize(a);
+  const size_t mb = options.minibatch_size;
+  mb_obs_.resize(mb * ob);
+  mb_dirs_.resize(mb);
+  mb_actions_.resize(mb);
+  mb_log_probs_.resize(mb * a);
+  mb_old_values_.resize(mb);
+  mb_advantages_.resize(mb);
+  mb_returns_.resize(mb);
+  mb_logits_.resize(mb * a);
+  mb_values_.resize(mb);
+  mb_dlogits_.resize(mb * a);
+  mb_dvalues_.resize(mb);
+  envs_.ResetAll();
+}
+
+PpoAgent::~PpoAgent() = default;
+
+void PpoAgent::ParallelForward(std::span<const uint8_t> obs, std::span<const int> dirs, int batch,
+                               std::span<float> logits, std::span<float> values) {
+  const int ob = net_.ObsBytes();
+  const int a = net_.NumActions();
+  const int parts = PartsFor(batch, pool_.Threads());
+  const auto part = [&](int p) {
+    const auto [lo, hi] = core::ThreadPool::Split(batch, parts, p);
+    if (hi <= lo) return;
+    const int rows = hi - lo;
+    net_.Forward(obs.subspan(static_cast<size_t>(lo) * ob, static_cast<size_t>(rows) * ob),
+                 dirs.subspan(lo, rows), rows, *workspaces_[p],
+                 logits.subspan(static_cast<size_t>(lo) * a, static_cast<size_t>(rows) * a),
+                 values.subspan(lo, rows));
+  };
+  if (parts == 1) {
+    part(0);
+  } else {
+    pool_.Run([&](int p) {
+      if (p < parts) part(p);
+    });
+  }
+}
+
+void PpoAgent::Collect(std::vector<FinishedEpisode>& finished) {
+  const int n = envs_.NumEnvs();
+  const int ob = envs_.ObsBytes();
+  const int a = envs_.NumActions();
+  const bool fragments = options_.batch_mode == BatchMode::kFragments;
+  const int64_t per_env = options_.batch_size / n;
+  MIRA_CHECK(!fragments || per_env * n == options_.batch_size,
+             "fragment batches need batch_size divisible by num_envs");
+  for (auto& s : steps_) {
+    s.obs.clear(), s.directions.clear(), s.actions.clear(), s.episode_step.clear();
+    s.log_probs.clear(), s.values.clear(), s.rewards.clear(), s.next_values.clear();
+    s.ends.clear(), s.bootstrap.clear(), s.bootstrap_obs.clear(), s.bootstrap_dirs.clear();
+  }
+  std::vector<char> active(n, 1);
+  int64_t collected = 0;
+  while (true) {
+    // The envs still collecting, packed into one forward batch.
+    int k = 0;
+    const auto obs = envs_.Obs();
+    const auto dirs = envs_.Directions();
+    for (int i = 0; i < n; ++i) {
+      if (!active[i]) continue;
+      std::memcpy(fwd_obs_.data() + static_cast<size_t>(k) * ob,
+                  obs.data() + static_cast<size_t>(i) * ob, ob);
+      fwd_dirs_[k] = dirs[i];
+      fwd_env_[k] = i;
+      ++k;
+    }
+    if (k == 0) break;
+    ParallelForward(std::span<const uint8_t>(fwd_obs_).first(static_cast<size_t>(k) * ob),
+                    std::span<const int>(fwd_dirs_).first(k), k,
+                    std::span<float>(fwd_logits_).first(static_cast<size_t>(k) * a),
+                    std::span<float>(fwd_values_).first(k));
+    std::fill(actions_.begin(), actions_.end(), -1);
+    for (int j = 0; j < k; ++j) {
+      const int i = fwd_env_[j];
+      nn::LogSoftmax<float>(
+          std::span<const float>(fwd_logits_).subspan(static_cast<size_t>(j) * a, a), a,
+          row_log_probs_);
+      const int action = nn::SampleCategorical<float>(row_log_probs_, policy_rng_);
+      actions_[i] = action;
+      EnvSteps& s = steps_[i];
+      s.obs.insert(s.obs.end(), fwd_obs_.begin() + static_cast<size_t>(j) * ob,
+                   fwd_obs_.begin() + static_cast<size_t>(j + 1) * ob);
+      s.directions.push_back(fwd_dirs_[j]);
+      s.actions.push_back(action);
+      s.episode_step.push_back(episode_steps_[i]);
+      s.log_probs.insert(s.log_probs.end(), row_log_probs_.begin(), row_log_probs_.end());
+      s.values.push_back(fwd_values_[j]);
+    }
+    envs_.Step(actions_);
+    const auto rewards = envs_.Rewards();
+    const auto ends = envs_.Ends();
+    for (int j = 0; j < k; ++j) {
+      const int i = fwd_env_[j];
+      EnvSteps& s = steps_[i];
+      const env::EpisodeEnd& e = ends[i];
+      s.rewards.push_back(static_cast<float>(rewards[i]));
+      s.next_values.push_back(0.0f);
+      ++collected;
+      ++episode_steps_[i];
+      const int index = static_cast<int>(s.rewards.size()) - 1;
+      if (e.finished) {
+        s.ends.push_back(
+            static_cast<uint8_t>(e.terminated ? StepEnd::kTerminated : StepEnd::kTruncated));
+        finished.push_back(
+            {i, e.level_seed, e.episode_return, e.length, e.terminated, e.truncated});
+        episode_steps_[i] = 0;
+        if (!e.terminated) {
+          const auto final_obs = envs_.FinalObs(i);
+          s.bootstrap.push_back(index);
+          s.bootstrap_obs.insert(s.bootstrap_obs.end(), final_obs.begin(), final_obs.end());
+          s.bootstrap_dirs.push_back(envs_.FinalDirection(i));
+        }
+        if (!fragments && collected >= options_.batch_size) active[i] = 0;
+      } else {
+        s.ends.push_back(static_cast<uint8_t>(StepEnd::kNone));
+      }
+      if (fragments && static_cast<int64_t>(s.rewards.size()) == per_env) {
+        active[i] = 0;
+        if (!e.finished) {
+          // The fragment stops mid-episode: bootstrap from where it stopped.
+          const auto now = envs_.Obs().subspan(static_cast<size_t>(i) * ob, ob);
+          s.bootstrap.push_back(index);
+          s.bootstrap_obs.insert(s.bootstrap_obs.end(), now.begin(), now.end());
+          s.bootstrap_dirs.push_back(envs_.Directions()[i]);
+        }
+      }
+    }
+  }
+
+  // Values of the observations that bootstrap, in forward batches of up to num_envs.
+  std::vector<std::pair<int, int>> pending;  // (env, step)
+  std::vector<uint8_t> boot_obs;
+  std::vector<int> boot_dirs;
+  for (int i = 0; i < n; ++i) {
+    for (size_t b = 0; b < steps_[i].bootstrap.size(); ++b)
+      pending.emplace_back(i, steps_[i].bootstrap[b]);
+    boot_obs.insert(boot_obs.end(), steps_[i].bootstrap_obs.begin(), steps_[i].bootstrap_obs.end());
+    boot_dirs.insert(boot_dirs.end(), steps_[i].bootstrap_dirs.begin(),
+                     steps_[i].bootstrap_dirs.end());
+  }
+  for (size_t start = 0; start < pending.size(); start += n) {
+    const int rows = static_cast<int>(std::min<size_t>(n, pending.size() - start));
+    ParallelForward(
+        std::span<const uint8_t>(boot_obs).subspan(start * ob, static_cast<size_t>(rows) * ob),
+        std::span<const int>(boot_dirs).subspan(start, rows), rows,
+        std::span<float>(fwd_logits_).first(static_cast<size_t>(rows) * a),
+        std::span<float>(fwd_values_).first(rows));
+    for (int r = 0; r < rows; ++r) {
+      const auto [i, step] = pending[start + r];
+      steps_[i].next_values[step] = fwd_values_[r];
+    }
+  }
+
+  // GAE per env, then one flat batch in env order.
+  Rollout& out = rollout_;
+  int total = 0;
+  for (const auto& s : steps_) total += static_cast<int>(s.rewards.size());
+  out.size = total;
+  out.obs_bytes = ob;
+  out.num_actions = a;
+  out.obs.resize(static_cast<size_t>(total) * ob);
+  out.directions.resize(total);
+  out.actions.resize(total);
+  out.log_probs.resize(static_cast<size_t>(total) * a);
+  out.values.resize(total);
+  out.rewards.resize(total);
+  out.advantages.resize(total);
+  out.returns.resize(total);
+  out.env_index.resize(total);
+  out.episode_step.resize(total);
+  const float gamma = static_cast<float>(options_.gamma);
+  const float lambda = static_cast<float>(options_.gae_lambda);
+  int at = 0;
+  for (int i = 0; i < n; ++i) {
+    const EnvSteps& s = steps_[i];
+    const int m = static_cast<int>(s.rewards.size());
+    if (m == 0) continue;
+    std::span<const StepEnd> ends(reinterpret_cast<const StepEnd*>(s.ends.data()), s.ends.size());
+    ComputeGae(s.rewards, s.values, s.next_values, ends, gamma, lambda,
+               std::span<float>(out.advantages).subspan(at, m),
+               std::span<float>(out.returns).subspan(at, m));
+    std::copy(s.obs.begin(), s.obs.end(), out.obs.begin() + static_cast<size_t>(at) * ob);
+    std::copy(s.directions.begin(), s.directions.end(), out.directions.begin() + at);
+    std::copy(s.actions.begin(), s.actions.end(), out.actions.begin() + at);
+    std::copy(s.log_probs.begin(), s.log_probs.end(),
+              out.log_probs.begin() + static_cast<size_t>(at) * a);
+    std::copy(s.values.begin(), s.values.end(), out.values.begin() + at);
+    std::copy(s.rewards.begin(), s.rewards.end(), out.rewards.begin() + at);
+    std::copy(s.episode_step.begin(), s.episode_step.end(), out.episode_step.begin() + at);
+    std::fill(out.env_index.begin() + at, out.env_index.begin() + at + m, i);
+    at += m;
+  }
+}
+
+void PpoAgent::Update(PpoIterationStats& stats) {
+  const Rollout& r = rollout_;
+  const int m = r.size;
+  const int ob = r.obs_bytes;
+  const int a = r.num_actions;
+  const int mb = std::min(options_.minibatch_size, m);
+  order_.resize(m);
+  for (int i = 0; i < m; ++i) order_[i] = i;
+
+  PpoLossConfig loss_config = options_.loss;
+  loss_config.kl_coef = kl_coef_;
+  double sum_kl = 0, sum_clip = 0, sum_entropy = 0, sum_policy = 0, sum_value = 0, sum_loss = 0,
+         sum_norm = 0;
+  int count = 0;
+  bool stop = false;
+  for (int epoch = 0; epoch < options_.epochs && !stop; ++epoch) {
+    for (int i = m - 1; i > 0; --i) {
+      std::swap(order_[i], order_[static_cast<int>(shuffle_rng_.UniformInt(0, i + 1))]);
+    }
+    for (int start = 0; start < m && !stop; start += mb) {
+      const int b = std::min(mb, m - start);
+      for (int j = 0; j < b; ++j) {
+        const int src = order_[start + j];
+        std::memcpy(mb_obs_.data() + static_cast<size_t>(j) * ob,
+                    r.obs.data() + static_cast<size_t>(src) * ob, ob);
+        mb_dirs_[j] = r.directions[src];
+        mb_actions_[j] = r.actions[src];
+        std::memcpy(mb_log_probs_.data() + static_cast<size_t>(j) * a,
+                    r.log_probs.data() + static_cast<size_t>(src) * a, sizeof(float) * a);
+        mb_old_values_[j] = r.values[src];
+        mb_advantages_[j] = r.advantages[src];
+        mb_returns_[j] = r.returns[src];
+      }
+      const size_t ba = static_cast<size_t>(b) * a;
+      ParallelForward(std::span<const uint8_t>(mb_obs_).first(static_cast<size_t>(b) * ob),
+                      std::span<const int>(mb_dirs_).first(b), b,
+                      std::span<float>(mb_logits_).first(ba),
+                      std::span<float>(mb_values_).first(b));
+      PpoBatchView<float> view{b,
+                               a,
+                               std::span<const float>(mb_logits_).first(ba),
+                               std::span<const float>(mb_values_).first(b),
+                               std::span<const int>(mb_actions_).first(b),
+                               std::span<const float>(mb_log_probs_).first(ba),
+                               std::span<const float>(mb_old_values_).first(b),
+                               std::span<const float>(mb_advantages_).first(b),
+                               std::span<const float>(mb_returns_).first(b)};
+      const PpoLossStats s =
+          PpoLoss<float>(view, loss_config, std::span<float>(mb_dlogits_).first(ba),
+                         std::span<float>(mb_dvalues_).first(b));
+      const int parts = PartsFor(b, pool_.Threads());
+      const auto backward = [&](int p) {
+        std::fill(grads_[p].begin(), grads_[p].end(), 0.0f);
+        const auto [lo, hi] = core::ThreadPool::Split(b, parts, p);
+        if (hi <= lo) return;
+        net_.Backward(*workspaces_[p],
+                      std::span<const float>(mb_dlogits_)
+                          .subspan(static_cast<size_t>(lo) * a, static_cast<size_t>(hi - lo) * a),
+                      std::span<const float>(mb_dvalues_).subspan(lo, hi - lo), grads_[p]);
+      };
+      if (parts == 1) {
+        backward(0);
+      } else {
+        pool_.Run([&](int p) {
+          if (p < parts) backward(p);
+        });
+      }
+      // Fixed summation order keeps results independent of timing.
+      std::vector<float>& g = grads_[0];
+      for (int p = 1; p < parts; ++p) {
+        const std::vector<float>& gp = grads_[p];
+        for (size_t q = 0; q < g.size(); ++q) g[q] += gp[q];
+      }
+      if (!std::isfinite(s.loss)) {
+        const bool bad_logits = std::any_of(mb_logits_.begin(), mb_logits_.begin() + ba,
+                                            [](float v) { return !std::isfinite(v); });
+        throw core::RuntimeError(
+            fmt::format("the PPO loss is not finite at update {} (the network's {} are{} finite)",
+                        updates_ + 1, bad_logits ? "logits" : "values", bad_logits ? " not" : ""));
+      }
+      for (size_t q = 0; q < g.size(); ++q) {
+        if (std::isfinite(g[q])) continue;
+        std::string tensor = "?";
+        for (const auto& t : net_.ParamTensors()) {
+          if (static_cast<int>(q) >= t.offset && static_cast<int>(q) < t.offset + t.Size())
+            tensor = t.name;
+        }
+        throw core::RuntimeError(
+            fmt::format("non-finite gradient for tensor '{}' at update {}", tensor, updates_ + 1));
+      }
+      const double norm = nn::ClipGradNorm<float>(g, options_.max_grad_norm);
+      const double lr = options_.lr.At(updates_);
+      adam_.Step(net_.Params(), g, lr);
+      ++updates_;
+      stats.learning_rate = lr;
+      sum_kl += s.kl, sum_clip += s.clip_fraction, sum_entropy += s.entropy;
+      sum_policy += s.policy_loss, sum_value += s.value_loss, sum_loss += s.loss, sum_norm += norm;
+      ++count;
+      if (options_.kl_stop > 0 && s.kl > options_.kl_stop) stop = true;
+    }
+  }
+  const double c = std::max(count, 1);
+  stats.approx_kl = sum_kl / c;
+  stats.clip_fraction = sum_clip / c;
+  stats.entropy_loss = -sum_entropy / c;
+  stats.policy_gradient_loss = sum_policy / c;
+  stats.value_loss = sum_value / c;
+  stats.loss = sum_loss / c;
+  stats.grad_norm = sum_norm / c;
+  stats.minibatch_updates = count;
+  // RLlib's adaptive KL coefficient.
+  if (options_.loss.kl_coef > 0) {
+    if (stats.approx_kl > 2.0 * options_.kl_target) {
+      kl_coef_ *= 1.5;
+    } else if (stats.approx_kl < 0.5 * options_.kl_target) {
+      kl_coef_ *= 0.5;
+    }
+  }
+  stats.kl_coef = kl_coef_;
+}
+
+PpoIterationStats PpoAgent::Iterate(std::vector<FinishedEpisode>& finished,
+                                    AdvantageShaper* shaper) {
+  PpoIterationStats stats;
+  const double t0 = core::MonotonicSeconds();
+  Collect(finished);
+  Rollout& r = rollout_;
+  stats.steps = r.size;
+  // Explained variance of the value predictions for the returns.
+  double mean_ret = 0, mean_err = 0;
+  for (int i = 0; i < r.size; ++i) mean_ret += r.returns[i], mean_err += r.returns[i] - r.values[i];
+  mean_ret /= std::max(r.size, 1);
+  mean_err /= std::max(r.size, 1);
+  double var_ret = 0, var_err = 0;
+  for (int i = 0; i < r.size; ++i) {
+    const double d = r.returns[i] - mean_ret;
+    const double e = r.returns[i] - r.values[i] - mean_err;
+    var_ret += d * d, var_err += e * e;
+  }
+  stats.explained_variance = var_ret > 0 ? 1.0 - var_err / var_ret : std::nan("");
+  if (options_.normalize_advantages && r.size > 1) {
+    double mean = 0, var = 0;
+    for (int i = 0; i < r.size; ++i) mean += r.advantages[i];
+    mean /= r.size;
+    for (int i = 0; i < r.size; ++i) var += (r.advantages[i] - mean) * (r.advantages[i] - mean);
+    const double inv_std = 1.0 / (std::sqrt(var / r.size) + 1e-8);
+    for (int i = 0; i < r.size; ++i)
+      r.advantages[i] = static_cast<float>((r.advantages[i] - mean) * inv_std);
+  }
+  if (shaper) shaper->Shape(r);
+  const double t1 = core::MonotonicSeconds();
+  Update(stats);
+  stats.rollout_seconds = t1 - t0;
+  stats.update_seconds = core::MonotonicSeconds() - t1;
+  return stats;
+}
+
+std::string PpoAgent::SaveState() const {
+  core::BlobWriter w(kStateMagic, kStateVersion);
+  w.String(net_.Save());
+  w.String(adam_.Save());
+  for (const core::Rng* rng : {&policy_rng_, &shuffle_rng_}) {
+    for (uint64_t word : rng->GetState()) w.U64(word);
+  }
+  w.F64(kl_coef_);
+  w.U64(static_cast<uint64_t>(updates_));
+  w.String(envs_.GetState().Serialize());
+  return w.Finish();
+}
+
+void PpoAgent::LoadState(std::string_view blob) {
+  core::BlobReader in(blob, kStateMagic, kStateVersion, "PPO agent state");
+  const std::string net_blob = in.String();
+  const std::string adam_blob = in.String();
+  core::Rng::State rng_states[2];
+  for (auto& st : rng_states) {
+    for (uint64_t& word : st) word = in.U64();
+  }
+  const double kl_coef = in.F64();
+  const int64_t updates = static_cast<int64_t>(in.U64());
+  const env::VecEnvState envs = env::VecEnvState::Parse(in.String());
+  const size_t count = envs.envs.size();
+  if (static_cast<int>(count) != envs_.NumEnvs()) {
+    in.Fail("saved with " + std::to_string(count) + " envs, this run has " +
+            std::to_string(envs_.NumEnvs()));
+  }
+  in.ExpectEnd();
+  // Everything parsed: apply (network and Adam check their own sizes first).
+  net_.Load(net_blob);
+  adam_.Load(adam_blob);
+  policy_rng_.SetState(rng_states[0]);
+  shuffle_rng_.SetState(rng_states[1]);
+  kl_coef_ = kl_coef;
+  updates_ = updates;
+  envs_.SetState(envs);
+  for (size_t i = 0; i < count; ++i) episode_steps_[i] = envs.envs[i].length;
+}
+
+}  // namespace mira::rl

@@ -1,0 +1,162 @@
+// PPO (Schulman et al. 2017) over a VecEnv: rollouts in complete episodes or fixed fragments,
+// GAE, advantage normalisation, epochs of shuffled minibatches, Adam, an optional adaptive KL
+// penalty (as RLlib) and an optional KL early stop.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "mira/core/rng.h"
+#include "mira/core/thread_pool.h"
+#include "mira/env/vec_env.h"
+#include "mira/nn/actor_critic.h"
+#include "mira/nn/optim.h"
+#include "mira/rl/ppo_loss.h"
+
+namespace mira::rl {
+
+// How a batch is collected.
+enum class BatchMode {
+  kCompleteEpisodes,  // every env runs whole episodes until the batch holds batch_size steps
+  kFragments,         // every env runs exactly batch_size / num_envs steps
+};
+
+struct PpoOptions {
+  BatchMode batch_mode = BatchMode::kCompleteEpisodes;
+  int64_t batch_size = 1024;  // steps per iteration (at least, in complete-episode mode)
+  double gamma = 0.99;
+  double gae_lambda = 0.95;
+  bool normalize_advantages = true;  // over the whole batch
+  int epochs = 4;
+  int minibatch_size = 64;
+  PpoLossConfig loss;
+  double kl_target = 0.01;     // adaptive KL: the coefficient moves towards this KL (kl_coef > 0)
+  double kl_stop = 0.0;        // stop the epochs when a minibatch's KL exceeds this; 0 = off
+  double max_grad_norm = 0.0;  // 0 = no clipping
+  nn::LrSchedule lr = nn::LrSchedule::Constant(2.5e-4);
+  nn::AdamOptions adam;
+  int threads = 1;
+};
+
+// One episode that ended during an iteration.
+struct FinishedEpisode {
+  int env_index = 0;
+  uint64_t level = 0;
+  double episode_return = 0.0;  // the environment's own return
+  int length = 0;
+  bool terminated = false;
+  bool truncated = false;
+};
+
+// What one iteration did (SB3's train/* values plus timings).
+struct PpoIterationStats {
+  int64_t steps = 0;
+  double approx_kl = 0;  // mean KL(behaviour || updated) over the minibatches
+  double clip_fraction = 0;
+  double entropy_loss = 0;  // -mean entropy (Stable-Baselines3's sign)
+  double explained_variance = 0;
+  double policy_gradient_loss = 0;
+  double value_loss = 0;
+  double loss = 0;
+  double learning_rate = 0;  // of the last update
+  double grad_norm = 0;      // mean global norm before clipping
+  double kl_coef = 0;        // the KL penalty coefficient after adaptation
+  int minibatch_updates = 0;
+  double rollout_seconds = 0;
+  double update_seconds = 0;
+};
+
+// The collected batch, flat and sample-major, as the update (and a shaper) sees it.
+struct Rollout {
+  int size = 0;
+  int obs_bytes = 0;
+  int num_actions = 0;
+  std::vector<uint8_t> obs;
+  std::vector<int> directions;
+  std::vector<int> actions;
+  std::vector<float> log_probs;  // size * num_actions: the behaviour policy
+  std::vector<float> values;
+  std::vector<float> rewards;
+  std::vector<float> advantages;  // after GAE (and normalisation, then shaping)
+  std::vector<float> returns;
+  std::vector<int> env_index;     // which env each step came from
+  std::vector<int> episode_step;  // the step's index within its episode (0-based)
+};
+
+// Changes the advantages of a collected batch after normalisation (MIRA's Ã = ηA + ξU).
+class AdvantageShaper {
+ public:
+  virtual ~AdvantageShaper() = default;
+  virtual void Shape(Rollout& rollout) = 0;
+};
+
+class PpoAgent {
+ public:
+  // The agent owns its network (built from `spec`, seeded from `seed`) and steps `envs`.
+  PpoAgent(const PpoOptions& options, const nn::ActorCriticSpec& spec, env::VecEnv& envs,
+           uint64_t seed);
+  ~PpoAgent();
+
+  // Collects one batch, appending the episodes that ended, and updates the network.
+  PpoIterationStats Iterate(std::vector<FinishedEpisode>& finished,
+                            AdvantageShaper* shaper = nullptr);
+
+  const nn::ActorCritic& Network() const { return net_; }
+  nn::ActorCritic& Network() { return net_; }
+  const Rollout& LastRollout() const { return rollout_; }
+
+  // Everything to continue exactly: parameters, Adam, RNG streams, VecEnv, KL coefficient and
+  // update count (a versioned binary blob).
+  std::string SaveState() const;
+  // Restores SaveState(); throws core::RuntimeError naming what does not match.
+  void LoadState(std::string_view blob);
+
+ private:
+  void Collect(std::vector<FinishedEpisode>& finished);
+  void Update(PpoIterationStats& stats);
+  // Forward of `batch` rows split over the pool (rows [begin, end) per part).
+  void ParallelForward(std::span<const uint8_t> obs, std::span<const int> dirs, int batch,
+                       std::span<float> logits, std::span<float> values);
+
+  PpoOptions options_;
+  env::VecEnv& envs_;
+  nn::ActorCritic net_;
+  nn::Adam adam_;
+  core::ThreadPool pool_;
+  core::Rng policy_rng_;
+  core::Rng shuffle_rng_;
+  double kl_coef_;
+  int64_t updates_ = 0;
+
+  std::vector<std::unique_ptr<nn::ActorCritic::Workspace>> workspaces_;
+  std::vector<std::vector<float>> grads_;
+  Rollout rollout_;
+
+  // Per-env step records during collection.
+  struct EnvSteps {
+    std::vector<uint8_t> obs;
+    std::vector<int> directions, actions, episode_step;
+    std::vector<float> log_probs, values, rewards, next_values;
+    std::vector<uint8_t> ends;   // StepEnd
+    std::vector<int> bootstrap;  // steps whose next value must be computed (truncations, cut end)
+    std::vector<uint8_t> bootstrap_obs;
+    std::vector<int> bootstrap_dirs;
+  };
+  std::vector<EnvSteps> steps_;
+  std::vector<int> episode_steps_;  // steps into the current episode, per env
+  // Scratch, sized once.
+  std::vector<uint8_t> fwd_obs_;
+  std::vector<int> fwd_dirs_, fwd_env_, actions_;
+  std::vector<float> fwd_logits_, fwd_values_, row_log_probs_;
+  std::vector<int> order_;
+  std::vector<uint8_t> mb_obs_;
+  std::vector<int> mb_dirs_, mb_actions_;
+  std::vector<float> mb_log_probs_, mb_old_values_, mb_advantages_, mb_returns_, mb_logits_,
+      mb_values_, mb_dlogits_, mb_dvalues_;
+};
+
+}  // namespace mira::rl
