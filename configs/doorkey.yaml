@@ -1,12 +1,12 @@
-# DoorKey-8x8 (MiniGrid-DoorKey-8x8-v0 with the paper's 300-step horizon).
-# Until PPO lands this runs the uniform random policy: the floor every method must beat.
-extends: base/common.yaml
+# DoorKey (MiniGrid-DoorKey-8x8-v0, horizon 300), the paper's Table "Hyperparameters of DoorKey".
+# Until the memory graph lands this runs the paper's PPO baseline.
+extends: base/paper_minigrid.yaml
 experiment: doorkey
-method: random
 env:
   name: doorkey
   size: 8
-  max_steps: 300
 train:
-  total_frames: 200000
   batch_size: 1024
+ppo:
+  learning_rate: 2.5e-4
+  gae_lambda: 0.95

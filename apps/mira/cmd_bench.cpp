@@ -10,6 +10,8 @@
 #include "mira/core/sys.h"
 #include "mira/env/env.h"
 #include "mira/methods/experiment.h"
+#include "mira/methods/method.h"
+#include "mira/methods/train.h"
 
 namespace mira::app {
 
@@ -70,6 +72,42 @@ int RunBenchEnv(const BenchEnvArgs& args) {
   return kExitOk;
 }
 
+struct BenchTrainArgs {
+  std::string config;
+  std::vector<std::string> sets;
+  int iterations = 10;
+  int warmup = 1;
+};
+
+// End-to-end training throughput: the method's own iterations, no run folder written.
+int RunBenchTrain(const BenchTrainArgs& args) {
+  const methods::Experiment x = methods::LoadExperiment(args.config, args.sets);
+  auto method = methods::MakeMethod(x);
+  std::vector<methods::EpisodeRecord> finished;
+  for (int i = 0; i < args.warmup; ++i) {
+    methods::IterationStats stats;
+    method->Iterate(finished, stats);
+  }
+  int64_t frames = 0;
+  double rollout = 0, update = 0;
+  const double t0 = core::MonotonicSeconds();
+  for (int i = 0; i < args.iterations; ++i) {
+    methods::IterationStats stats;
+    frames += method->Iterate(finished, stats);
+    rollout += stats.rollout_seconds;
+    update += stats.update_seconds;
+  }
+  const double seconds = core::MonotonicSeconds() - t0;
+  std::printf(
+      "bench train %s (%s on %s, obs %s, %lld threads): %.0f frames/s end to end "
+      "(%lld frames in %.2f s over %d iterations; rollout %.0f%%, update %.0f%%)\n",
+      args.config.c_str(), x.method.c_str(), x.env.name.c_str(), env::ObsModeName(x.obs),
+      static_cast<long long>(x.config.Int("threads")), frames / seconds,
+      static_cast<long long>(frames), seconds, args.iterations,
+      seconds > 0 ? 100 * rollout / seconds : 0.0, seconds > 0 ? 100 * update / seconds : 0.0);
+  return kExitOk;
+}
+
 }  // namespace
 
 void RegisterBench(CLI::App& app, const GlobalOptions&, VerbRun& run) {
@@ -92,6 +130,20 @@ void RegisterBench(CLI::App& app, const GlobalOptions&, VerbRun& run) {
       ->check(CLI::Range(1, 256))
       ->capture_default_str();
   env_cmd->callback([args, &run] { run = [args] { return RunBenchEnv(*args); }; });
+
+  auto train_args = std::make_shared<BenchTrainArgs>();
+  CLI::App* train_cmd = cmd->add_subcommand(
+      "train", "End-to-end training frames per second (rollout + update) and the split");
+  train_cmd->add_option("config", train_args->config, "Experiment config (YAML)")->required();
+  train_cmd->add_option("--set", train_args->sets, "Override a config key (repeatable)");
+  train_cmd->add_option("--iterations", train_args->iterations, "Iterations to time")
+      ->check(CLI::Range(1, 1'000'000))
+      ->capture_default_str();
+  train_cmd->add_option("--warmup", train_args->warmup, "Iterations run first, untimed")
+      ->check(CLI::Range(0, 1'000'000))
+      ->capture_default_str();
+  train_cmd->callback(
+      [train_args, &run] { run = [train_args] { return RunBenchTrain(*train_args); }; });
 }
 
 }  // namespace mira::app

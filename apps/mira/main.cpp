@@ -68,6 +68,7 @@ int main(int argc, char** argv) {
   app::RegisterTrain(cli, global, run);
   app::RegisterConfig(cli, global, run);
   app::RegisterEnvs(cli, global, run);
+  app::RegisterEval(cli, global, run);
   app::RegisterBench(cli, global, run);
   app::RegisterVersion(cli, global, run);
 

@@ -12,7 +12,7 @@ using core::Range;
 namespace {
 
 // Methods this build can run. A method joins this list when it is implemented.
-const std::vector<std::string> kMethods = {"random"};
+const std::vector<std::string> kMethods = {"random", "ppo"};
 
 core::Schema BuildSchema() {
   std::vector<std::string> env_names;
@@ -25,7 +25,10 @@ core::Schema BuildSchema() {
   s.Int("seed", 0, Range{0.0, 9007199254740991.0},
         "Run seed: every random stream (policy, level choice) derives from it");
   s.Enum("method", std::nullopt, kMethods,
-         "Learning method (random: uniform random actions, the floor every method must beat)");
+         "Learning method: ppo, or random (uniform random actions, the floor every method must "
+         "beat)");
+  s.Int("threads", 2, Range{1.0, 64.0},
+        "Threads for network work; results are bit-identical for a given seed and thread count");
   // Environment.
   s.Enum("env.name", std::nullopt, env_names, "Environment (see `mira envs list`)");
   s.Int("env.size", 0, Range{0.0, 64.0}, "Grid or map size; 0 = the env's default");
@@ -61,9 +64,53 @@ core::Schema BuildSchema() {
            "Level seeds never trained on, for `eval --seeds unseen`; disjoint from train_levels");
   // Training loop.
   s.Int("train.total_frames", 100000, Range{1.0, 1e12}, "Environment steps to train for");
-  s.Int("train.batch_size", 1024, Range{1.0, 1e8}, "Environment steps collected per iteration");
+  s.Int("train.batch_size", 1024, Range{1.0, 1e8},
+        "Environment steps collected per iteration (the paper's batch size)");
+  s.Enum("train.batch_mode", "complete_episodes", {"complete_episodes", "fragments"},
+         "complete_episodes: envs finish their episodes once batch_size steps are in (RLlib); "
+         "fragments: batch_size / num_envs steps per env");
+  s.Int("train.checkpoint_every", 10, Range{0.0, 1e9},
+        "Iterations between checkpoints (0 = only at the end)");
   s.Int("train.stats_window", 100, Range{1.0, 1e6},
         "Finished episodes averaged in the rollout/* columns (as Stable-Baselines3)");
+  // PPO (the paper's Reproducibility tables; RLlib's PPOConfig defaults elsewhere).
+  const Range positive{0.0, std::nullopt, true};
+  const Range non_negative{0.0, std::nullopt};
+  const Range unit{0.0, 1.0};
+  s.Float("ppo.learning_rate", 2.5e-4, positive, "Adam step size (the paper's learning rate)");
+  s.Enum("ppo.lr_schedule", "constant", {"constant", "linear"},
+         "constant, or linear decay to ppo.lr_final over the run");
+  s.Float("ppo.lr_final", 0.0, non_negative, "Final learning rate of the linear schedule");
+  s.Float("ppo.adam_eps", 1e-8, positive, "Adam epsilon");
+  s.Int("ppo.minibatch_size", 64, Range{1.0, 1e7}, "Samples per SGD minibatch");
+  s.Int("ppo.epochs", 4, Range{1.0, 1000.0}, "Passes over each batch");
+  s.Float("ppo.entropy_coef", 0.01, non_negative, "Entropy bonus coefficient");
+  s.Float("ppo.gamma", 0.99, unit, "Discount factor");
+  s.Float("ppo.gae_lambda", 0.95, unit, "GAE lambda");
+  s.Float("ppo.clip", 0.3, Range{0.0, 1.0, true}, "Surrogate ratio clip (RLlib default 0.3)");
+  s.Float("ppo.value_coef", 1.0, non_negative, "Value loss coefficient (RLlib default 1.0)");
+  s.Float("ppo.value_clip", 0.0, non_negative,
+          "Clip the value's change to +-value_clip (PPO2 style); 0 = off");
+  s.Float("ppo.kl_coef", 0.2, non_negative,
+          "Initial KL penalty coefficient, adapted towards kl_target (RLlib); 0 = no penalty");
+  s.Float("ppo.kl_target", 0.01, positive, "KL the adaptive penalty aims for");
+  s.Float("ppo.kl_stop", 0.0, non_negative,
+          "Stop an iteration's epochs once a minibatch's KL exceeds this; 0 = off");
+  s.Float("ppo.max_grad_norm", 0.0, non_negative, "Global gradient-norm clip; 0 = off");
+  s.Bool("ppo.normalize_advantages", true, "Standardise advantages over each batch");
+  // Network.
+  s.IntList("model.conv_channels", {16, 32, 64}, Range{1.0, 1024.0},
+            "Channels of the 2x2 convolutions (symbolic and RGB encoders)");
+  s.Int("model.rgb_tile_channels", 16, Range{1.0, 1024.0},
+        "Channels of the RGB encoder's first 8x8/stride-8 convolution (one output per tile)");
+  s.IntList("model.mlp_hidden", {64}, Range{1.0, 4096.0},
+            "Hidden widths of the state-index (FrozenLake) encoder");
+  s.Bool("model.use_direction", true, "Join the agent's direction (one-hot) to the features");
+  s.Int("model.head_hidden", 64, Range{1.0, 4096.0}, "Width of the tanh actor and critic layers");
+  s.Bool("model.shared_trunk", false, "One hidden layer shared by actor and critic");
+  // Evaluation.
+  s.Int("eval.episodes", 100, Range{1.0, 1e7}, "Episodes per evaluation");
+  s.Bool("eval.greedy", false, "Evaluate with the most likely action instead of sampling");
   return s;
 }
 
@@ -222,6 +269,24 @@ Experiment ResolveExperiment(core::Config config) {
     throw c.ErrorAt("eval.unseen_levels",
                     std::to_string(shared.size()) + " level seed(s) also in env.train_levels (" +
                         list + "); unseen levels must be disjoint from training levels");
+  }
+  // Method sections: keys of another method are refused when set and left out when not.
+  for (const auto& spec : ExperimentSchema().Keys()) {
+    const bool ppo_key = spec.key.rfind("ppo.", 0) == 0 || spec.key.rfind("model.", 0) == 0;
+    if (!ppo_key || x.method == "ppo") continue;
+    if (c.IsSet(spec.key)) throw c.ErrorAt(spec.key, "does not apply to method '" + x.method + "'");
+    c.Omit(spec.key);
+  }
+  const int64_t batch = c.Int("train.batch_size");
+  const int64_t num_envs = c.Int("env.num_envs");
+  if (c.Str("train.batch_mode") == "fragments" && batch % num_envs != 0) {
+    throw c.ErrorAt("train.batch_size", "fragments need a multiple of env.num_envs (" +
+                                            std::to_string(num_envs) + "), got " +
+                                            std::to_string(batch));
+  }
+  if (x.method == "ppo" && c.Int("ppo.minibatch_size") > batch) {
+    throw c.ErrorAt("ppo.minibatch_size",
+                    "larger than train.batch_size (" + std::to_string(batch) + ")");
   }
   return x;
 }

@@ -1,9 +1,13 @@
 #include "mira/methods/train.h"
 
+#include <spdlog/spdlog.h>
+
 #include <deque>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
+#include "mira/core/blob.h"
 #include "mira/core/check.h"
 #include "mira/core/csv.h"
 #include "mira/core/error.h"
@@ -11,7 +15,7 @@
 #include "mira/core/rng.h"
 #include "mira/core/sys.h"
 #include "mira/core/version.h"
-#include "mira/env/vec_env.h"
+#include "mira/methods/method.h"
 
 namespace mira::methods {
 namespace fs = std::filesystem;
@@ -57,17 +61,6 @@ std::vector<std::string> ProgressRow(const IterationStats& s) {
           CsvCell(s.learning_rate),        CsvCell(s.grad_norm)};
 }
 
-// One finished episode, as episodes.csv records it.
-struct EpisodeRecord {
-  int env_index = 0;
-  uint64_t level = 0;
-  double episode_return = 0.0;
-  int length = 0;
-  bool success = false;
-  bool terminated = false;
-  bool truncated = false;
-};
-
 // Rolling means over the last `window` finished episodes (Stable-Baselines3's ep_info_buffer).
 class EpisodeWindow {
  public:
@@ -76,6 +69,7 @@ class EpisodeWindow {
     records_.push_back(e);
     if (records_.size() > window_) records_.pop_front();
   }
+  const std::deque<EpisodeRecord>& Records() const { return records_; }
   void Fill(IterationStats& s) const {
     if (records_.empty()) return;
     double r = 0, l = 0, w = 0;
@@ -94,57 +88,6 @@ class EpisodeWindow {
   size_t window_;
   std::deque<EpisodeRecord> records_;
 };
-
-// A method: collects one iteration's frames (and learns from them, where it learns).
-class Method {
- public:
-  virtual ~Method() = default;
-  // Runs one iteration of at least `frames` environment steps; appends finished episodes and
-  // fills the train/* fields it has. Returns the steps taken.
-  virtual int64_t Iterate(int64_t frames, std::vector<EpisodeRecord>& finished,
-                          IterationStats& stats) = 0;
-};
-
-// Uniform random actions over the VecEnv.
-class RandomPolicy final : public Method {
- public:
-  explicit RandomPolicy(const Experiment& x)
-      : envs_(x.env, x.obs, static_cast<int>(x.config.Int("env.num_envs")), x.train_levels,
-              core::DeriveSeed(x.seed, "levels")),
-        rng_(core::DeriveSeed(x.seed, "policy")),
-        actions_(envs_.NumEnvs()) {
-    envs_.ResetAll();
-  }
-
-  int64_t Iterate(int64_t frames, std::vector<EpisodeRecord>& finished, IterationStats&) override {
-    const int n = envs_.NumEnvs();
-    const int num_actions = envs_.NumActions();
-    int64_t steps = 0;
-    while (steps < frames) {
-      for (int i = 0; i < n; ++i) actions_[i] = static_cast<int>(rng_.UniformInt(0, num_actions));
-      envs_.Step(actions_);
-      steps += n;
-      const auto ends = envs_.Ends();
-      for (int i = 0; i < n; ++i) {
-        const env::EpisodeEnd& e = ends[i];
-        if (!e.finished) continue;
-        finished.push_back({i, e.level_seed, e.episode_return, e.length,
-                            e.terminated && e.episode_return > 0.0, e.terminated, e.truncated});
-      }
-    }
-    return steps;
-  }
-
- private:
-  env::VecEnv envs_;
-  core::Rng rng_;
-  std::vector<int> actions_;
-};
-
-std::unique_ptr<Method> MakeMethod(const Experiment& x) {
-  if (x.method == "random") return std::make_unique<RandomPolicy>(x);
-  MIRA_CHECK(false, "method '" + x.method + "' passed the schema but has no implementation");
-}
 
 json LevelsJson(const std::vector<uint64_t>& seeds) { return json(seeds); }
 
@@ -216,7 +159,86 @@ std::string FirstDifference(const std::string& a, const std::string& b) {
   }
 }
 
+constexpr std::string_view kCheckpointMagic = "miraCKP1";
+constexpr uint32_t kCheckpointVersion = 1;
+
+// What a checkpoint holds besides the method's own state.
+struct Checkpoint {
+  std::string config_hash;
+  IterationStats stats;  // the counters (time/*) of the last iteration written
+  double best_return = -1e300;
+  std::vector<EpisodeRecord> window;
+  std::string policy;  // the policy network's blob ("" when the method has none)
+  std::string method_state;
+};
+
+std::string SerializeCheckpoint(const Checkpoint& c) {
+  core::BlobWriter w(kCheckpointMagic, kCheckpointVersion);
+  w.String(c.config_hash);
+  w.U64(static_cast<uint64_t>(c.stats.total_timesteps));
+  w.U64(static_cast<uint64_t>(c.stats.iterations));
+  w.U64(static_cast<uint64_t>(c.stats.episodes));
+  w.F64(c.stats.time_elapsed);
+  w.F64(c.best_return);
+  w.U32(static_cast<uint32_t>(c.window.size()));
+  for (const auto& e : c.window) {
+    w.I32(e.env_index);
+    w.U64(e.level);
+    w.F64(e.episode_return);
+    w.I32(e.length);
+    w.U8(
+        static_cast<uint8_t>((e.success ? 1 : 0) | (e.terminated ? 2 : 0) | (e.truncated ? 4 : 0)));
+  }
+  w.String(c.policy);
+  w.String(c.method_state);
+  return w.Finish();
+}
+
+Checkpoint ParseCheckpoint(const fs::path& path) {
+  const std::string blob = core::ReadFile(path);
+  core::BlobReader in(blob, kCheckpointMagic, kCheckpointVersion, "checkpoint " + path.string());
+  Checkpoint c;
+  c.config_hash = in.String();
+  c.stats.total_timesteps = static_cast<int64_t>(in.U64());
+  c.stats.iterations = static_cast<int64_t>(in.U64());
+  c.stats.episodes = static_cast<int64_t>(in.U64());
+  c.stats.time_elapsed = in.F64();
+  c.best_return = in.F64();
+  const uint32_t count = in.U32();
+  if (count > 10'000'000) in.Fail("implausible episode window");
+  c.window.resize(count);
+  for (auto& e : c.window) {
+    e.env_index = in.I32();
+    e.level = in.U64();
+    e.episode_return = in.F64();
+    e.length = in.I32();
+    const uint8_t flags = in.U8();
+    e.success = flags & 1, e.terminated = flags & 2, e.truncated = flags & 4;
+  }
+  c.policy = in.String();
+  c.method_state = in.String();
+  in.ExpectEnd();
+  return c;
+}
+
 }  // namespace
+
+std::string LoadPolicyBlob(const fs::path& checkpoint, const std::string& config_hash) {
+  const Checkpoint c = ParseCheckpoint(checkpoint);
+  if (!config_hash.empty() && c.config_hash != config_hash) {
+    throw core::RuntimeError(checkpoint.string() +
+                             ": written by a run with another config (config hash differs)");
+  }
+  if (c.policy.empty()) {
+    throw core::RuntimeError(checkpoint.string() + ": this method has no policy network");
+  }
+  return c.policy;
+}
+
+CheckpointInfo ReadCheckpointInfo(const fs::path& checkpoint) {
+  const Checkpoint c = ParseCheckpoint(checkpoint);
+  return {c.stats.iterations, c.stats.total_timesteps};
+}
 
 TrainOutcome Train(const Experiment& x, core::RunDir& dir, const TrainOptions& options) {
   TrainOutcome outcome;
@@ -245,18 +267,59 @@ TrainOutcome Train(const Experiment& x, core::RunDir& dir, const TrainOptions& o
   meta.SetStatus("running");
 
   try {
-    // No checkpoint can be restored yet (the random method has no state worth keeping), so a
-    // resumed run starts its logs again: same seed, same rows.
-    auto progress = core::CsvWriter::Create(dir.File("progress.csv"), ProgressColumns());
-    auto episodes = core::CsvWriter::Create(dir.File("episodes.csv"), EpisodeColumns());
     auto method = MakeMethod(x);
+    const std::string config_hash = x.config.Hash();
+    const fs::path last_path = dir.File("checkpoints/last.ckpt");
+    const fs::path best_path = dir.File("checkpoints/best.ckpt");
+    IterationStats stats;
+    EpisodeWindow window(static_cast<size_t>(x.config.Int("train.stats_window")));
+    double best_return = -1e300;
+    std::optional<core::CsvWriter> progress, episodes;
+    if (dir.Resuming() && fs::exists(last_path)) {
+      // Continue from the last checkpoint: the logs are cut back to what it had written.
+      const Checkpoint c = ParseCheckpoint(last_path);
+      if (c.config_hash != config_hash) {
+        throw core::ConfigError(last_path.string() +
+                                ": written with another config (its hash differs from "
+                                "config.yaml's); use --overwrite to start again");
+      }
+      method->LoadState(c.method_state);
+      stats.total_timesteps = c.stats.total_timesteps;
+      stats.iterations = c.stats.iterations;
+      stats.episodes = c.stats.episodes;
+      stats.time_elapsed = c.stats.time_elapsed;
+      best_return = c.best_return;
+      for (const auto& e : c.window) window.Add(e);
+      progress.emplace(core::CsvWriter::Resume(dir.File("progress.csv"), ProgressColumns(),
+                                               static_cast<size_t>(c.stats.iterations)));
+      episodes.emplace(core::CsvWriter::Resume(dir.File("episodes.csv"), EpisodeColumns(),
+                                               static_cast<size_t>(c.stats.episodes)));
+      spdlog::info("resumed from {} at iteration {} ({} frames)", last_path.string(),
+                   stats.iterations, stats.total_timesteps);
+    } else {
+      // A new run, or one killed before its first checkpoint: start from the beginning.
+      progress.emplace(core::CsvWriter::Create(dir.File("progress.csv"), ProgressColumns()));
+      episodes.emplace(core::CsvWriter::Create(dir.File("episodes.csv"), EpisodeColumns()));
+    }
+    const auto write_checkpoint = [&] {
+      Checkpoint c;
+      c.config_hash = config_hash;
+      c.stats = stats;
+      c.window.assign(window.Records().begin(), window.Records().end());
+      if (const nn::ActorCritic* policy = method->Policy()) c.policy = policy->Save();
+      c.method_state = method->SaveState();
+      const bool best = !std::isnan(stats.ep_rew_mean) && stats.ep_rew_mean > best_return;
+      if (best) best_return = stats.ep_rew_mean;
+      c.best_return = best_return;
+      const std::string blob = SerializeCheckpoint(c);
+      core::WriteFileAtomic(last_path, blob);
+      if (best) core::WriteFileAtomic(best_path, blob);
+    };
 
     const int64_t total_frames = x.config.Int("train.total_frames");
-    const int64_t batch = x.config.Int("train.batch_size");
-    EpisodeWindow window(static_cast<size_t>(x.config.Int("train.stats_window")));
-    IterationStats stats;
+    const int64_t checkpoint_every = x.config.Int("train.checkpoint_every");
     std::vector<EpisodeRecord> finished;
-    const double start = core::MonotonicSeconds();
+    const double start = core::MonotonicSeconds() - stats.time_elapsed;
     while (stats.total_timesteps < total_frames) {
       if (options.stop && options.stop->load()) {
         meta.SetStatus("interrupted");
@@ -267,8 +330,13 @@ TrainOutcome Train(const Experiment& x, core::RunDir& dir, const TrainOptions& o
       IterationStats next;
       finished.clear();
       const double t0 = core::MonotonicSeconds();
-      const int64_t steps =
-          method->Iterate(std::min(batch, total_frames - stats.total_timesteps), finished, next);
+      int64_t steps = 0;
+      try {
+        steps = method->Iterate(finished, next);
+      } catch (const core::RuntimeError& e) {
+        throw core::RuntimeError("iteration " + std::to_string(stats.iterations + 1) + ": " +
+                                 e.what() + " (the last checkpoint is intact)");
+      }
       const double t1 = core::MonotonicSeconds();
       next.total_timesteps = stats.total_timesteps + steps;
       next.iterations = stats.iterations + 1;
@@ -276,7 +344,7 @@ TrainOutcome Train(const Experiment& x, core::RunDir& dir, const TrainOptions& o
       for (const auto& e : finished) {
         window.Add(e);
         ++next.episodes;
-        episodes.WriteRow(std::vector<std::string>{
+        episodes->WriteRow(std::vector<std::string>{
             core::CsvCell(next.episodes), core::CsvCell(next.total_timesteps),
             core::CsvCell(next.iterations), core::CsvCell(int64_t{e.env_index}),
             core::CsvCell(static_cast<int64_t>(e.level)), core::CsvCell(e.episode_return),
@@ -286,8 +354,12 @@ TrainOutcome Train(const Experiment& x, core::RunDir& dir, const TrainOptions& o
       window.Fill(next);
       next.time_elapsed = t1 - start;
       next.fps = t1 > t0 ? static_cast<double>(steps) / (t1 - t0) : 0.0;
-      progress.WriteRow(ProgressRow(next));
+      progress->WriteRow(ProgressRow(next));
       stats = next;
+      const bool last = stats.total_timesteps >= total_frames;
+      if (last || (checkpoint_every > 0 && stats.iterations % checkpoint_every == 0)) {
+        write_checkpoint();
+      }
       if (options.progress) options.progress->OnIteration(stats, total_frames);
     }
 

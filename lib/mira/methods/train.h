@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
 #include <limits>
 #include <string>
 #include <vector>
@@ -35,6 +36,9 @@ struct IterationStats {
   double loss = kNotApplicable;
   double learning_rate = kNotApplicable;
   double grad_norm = kNotApplicable;
+  // Wall time of the iteration's two halves (for `mira bench train`; not in progress.csv).
+  double rollout_seconds = 0.0;
+  double update_seconds = 0.0;
 };
 
 // The progress.csv columns, in order.
@@ -60,6 +64,16 @@ struct TrainOutcome {
   Status status = Status::kDone;
   IterationStats last;
 };
+
+// The policy network blob of a checkpoint file, refusing one from another config (when
+// `config_hash` is not empty). Throws core::RuntimeError naming the file.
+std::string LoadPolicyBlob(const std::filesystem::path& checkpoint, const std::string& config_hash);
+// Where a checkpoint file stands in its run.
+struct CheckpointInfo {
+  int64_t iterations = 0;
+  int64_t total_timesteps = 0;
+};
+CheckpointInfo ReadCheckpointInfo(const std::filesystem::path& checkpoint);
 
 // Runs `experiment` in `dir`. A resumed run must have been started with the same config.
 // Throws core::ConfigError (config differs from the run's), core::RuntimeError (I/O).

@@ -1,0 +1,128 @@
+// mira eval: plays a trained policy on level seeds (unseen by default) and reports its return
+// and success rate with 95% intervals.
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "cli.h"
+#include "mira/core/csv.h"
+#include "mira/core/error.h"
+#include "mira/core/fs.h"
+#include "mira/methods/method.h"
+#include "mira/methods/train.h"
+#include "mira/rl/evaluate.h"
+
+namespace mira::app {
+namespace fs = std::filesystem;
+
+namespace {
+
+struct EvalArgs {
+  std::string run_dir;
+  std::string runs_root = "runs";
+  std::string checkpoint = "last";
+  std::string seeds = "unseen";
+  int episodes = 0;  // 0 = eval.episodes
+  bool greedy = false;
+};
+
+// The level seeds `which` names: unseen, train, or a range A-B.
+std::vector<uint64_t> Levels(const methods::Experiment& x, const std::string& which) {
+  if (which == "unseen") return x.unseen_levels;
+  if (which == "train") return x.train_levels;
+  const size_t dash = which.find('-');
+  if (dash != std::string::npos && dash > 0) {
+    try {
+      size_t used_a = 0, used_b = 0;
+      const uint64_t a = std::stoull(which.substr(0, dash), &used_a);
+      const uint64_t b = std::stoull(which.substr(dash + 1), &used_b);
+      if (used_a == dash && used_b == which.size() - dash - 1 && a <= b && b - a < 10'000'000) {
+        std::vector<uint64_t> out;
+        for (uint64_t s = a; s <= b; ++s) out.push_back(s);
+        return out;
+      }
+    } catch (const std::exception&) {
+    }
+  }
+  throw core::UsageError("--seeds: expected unseen, train or a range A-B, got '" + which + "'");
+}
+
+int RunEval(const EvalArgs& args) {
+  const fs::path run =
+      args.run_dir.empty() ? fs::path(args.runs_root) / "latest" : fs::path(args.run_dir);
+  if (!fs::exists(run / "config.yaml")) {
+    throw core::UsageError("no run at " + run.string() +
+                           " (expected its config.yaml); give a RUN_DIR or train first");
+  }
+  const methods::Experiment x = methods::LoadExperiment(run / "config.yaml", {});
+  fs::path checkpoint = args.checkpoint;
+  if (args.checkpoint == "last" || args.checkpoint == "best") {
+    checkpoint = run / "checkpoints" / (args.checkpoint + ".ckpt");
+  }
+  if (!fs::exists(checkpoint)) throw core::UsageError("no checkpoint " + checkpoint.string());
+  const std::string blob = methods::LoadPolicyBlob(checkpoint, x.config.Hash());
+  const methods::CheckpointInfo info = methods::ReadCheckpointInfo(checkpoint);
+  nn::ActorCritic net(methods::ModelSpec(x), 0);
+  net.Load(blob);
+
+  rl::EvalOptions options;
+  options.episodes =
+      args.episodes > 0 ? args.episodes : static_cast<int>(x.config.Int("eval.episodes"));
+  options.greedy = args.greedy || x.config.Bool("eval.greedy");
+  options.seed = x.seed;
+  const std::vector<uint64_t> levels = Levels(x, args.seeds);
+  const auto episodes = rl::Evaluate(net, x.env, x.obs, levels, options);
+
+  // One row per episode, written atomically.
+  std::string csv = "episode,level,return,length,success,terminated,truncated\n";
+  double sum = 0, sum_sq = 0;
+  int wins = 0;
+  for (size_t i = 0; i < episodes.size(); ++i) {
+    const auto& e = episodes[i];
+    csv += fmt::format("{},{},{},{},{},{},{}\n", i + 1, e.level, core::CsvCell(e.episode_return),
+                       e.length, e.success ? 1 : 0, e.terminated ? 1 : 0, e.truncated ? 1 : 0);
+    sum += e.episode_return;
+    sum_sq += e.episode_return * e.episode_return;
+    wins += e.success ? 1 : 0;
+  }
+  core::CreateDirectories(run / "eval");
+  const fs::path out = run / "eval" / fmt::format("{}_{}.csv", args.seeds, info.total_timesteps);
+  core::WriteFileAtomic(out, csv);
+
+  const double n = static_cast<double>(episodes.size());
+  const double mean = sum / n;
+  const double var = n > 1 ? std::max(0.0, (sum_sq - n * mean * mean) / (n - 1)) : 0.0;
+  const double half = 1.96 * std::sqrt(var / n);
+  // Wilson score interval for the success rate.
+  const double p = wins / n, z = 1.96, z2 = z * z;
+  const double centre = (p + z2 / (2 * n)) / (1 + z2 / n);
+  const double spread = z * std::sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / (1 + z2 / n);
+  std::printf(
+      "eval %s: %d episodes (%s) on %zu %s levels at %lld frames: return %.3f +- %.3f, "
+      "success %.1f%% [%.1f%%, %.1f%%] (95%% intervals)\n",
+      run.string().c_str(), static_cast<int>(n), options.greedy ? "greedy" : "sampled",
+      levels.size(), args.seeds.c_str(), static_cast<long long>(info.total_timesteps), mean, half,
+      100 * p, 100 * (centre - spread), 100 * (centre + spread));
+  spdlog::info("wrote {}", out.string());
+  return kExitOk;
+}
+
+}  // namespace
+
+void RegisterEval(CLI::App& app, const GlobalOptions&, VerbRun& run) {
+  auto args = std::make_shared<EvalArgs>();
+  CLI::App* cmd = app.add_subcommand("eval", "Evaluate a trained policy on level seeds");
+  cmd->add_option("run_dir", args->run_dir, "Run folder (default: RUNS_ROOT/latest)");
+  cmd->add_option("--runs-root", args->runs_root, "Folder holding the runs")->capture_default_str();
+  cmd->add_option("--checkpoint", args->checkpoint, "last, best or a checkpoint file")
+      ->capture_default_str();
+  cmd->add_option("--seeds", args->seeds, "unseen, train or a range A-B")->capture_default_str();
+  cmd->add_option("--episodes", args->episodes, "Episodes (default: the config's eval.episodes)")
+      ->check(CLI::Range(1, 10'000'000));
+  cmd->add_flag("--greedy", args->greedy, "Take the most likely action instead of sampling");
+  cmd->callback([args, &run] { run = [args] { return RunEval(*args); }; });
+}
+
+}  // namespace mira::app

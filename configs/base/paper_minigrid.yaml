@@ -1,0 +1,23 @@
+# The MIRA paper's MiniGrid setup: RGB agent view (56x56x3), horizon 300 (which also sets
+# MiniGrid's reward scale), RLlib PPOConfig defaults where the paper's tables are silent
+# (clip 0.3, value coefficient 1.0, adaptive KL penalty 0.2 towards 0.01, no gradient clipping),
+# complete-episode batches. Each env config adds its table row.
+extends: common.yaml
+method: ppo
+env:
+  obs: rgb
+  max_steps: 300
+train:
+  batch_mode: complete_episodes
+  total_frames: 1000000
+  checkpoint_every: 10
+ppo:
+  minibatch_size: 64
+  epochs: 4
+  entropy_coef: 0.01
+  gamma: 0.99
+  clip: 0.3
+  value_coef: 1.0
+  kl_coef: 0.2
+  kl_target: 0.01
+  max_grad_norm: 0.0

@@ -1,0 +1,196 @@
+// PPO through the real binary: learning signals in the logs, evaluation, determinism, and a run
+// killed with SIGKILL and resumed that writes the same rows as one that never stopped.
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "mira/core/csv.h"
+#include "support/process.h"
+
+namespace fs = std::filesystem;
+using mira::test::ReadText;
+using mira::test::RunMira;
+using mira::test::TempDir;
+using mira::test::WriteText;
+using nlohmann::json;
+
+namespace {
+
+const char* kPpoConfig =
+    "experiment: tinyppo\n"
+    "method: ppo\n"
+    "seed: 1\n"
+    "threads: 2\n"
+    "env:\n"
+    "  name: doorkey\n"
+    "  size: 5\n"
+    "  num_envs: 8\n"
+    "  train_levels: {count: 16, start: 0}\n"
+    "eval:\n"
+    "  unseen_levels: {count: 10, start: 5000}\n"
+    "  episodes: 20\n"
+    "train:\n"
+    "  total_frames: 4096\n"
+    "  batch_size: 512\n"
+    "  batch_mode: fragments\n"
+    "  checkpoint_every: 2\n"
+    "ppo:\n"
+    "  learning_rate: 0.001\n"
+    "  minibatch_size: 128\n"
+    "  epochs: 2\n";
+
+std::vector<std::string> Lines(const std::string& text) {
+  std::vector<std::string> lines;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+// progress.csv rows without the wall-clock columns (time/time_elapsed, time/fps).
+std::vector<std::vector<std::string>> Rows(const fs::path& file) {
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& line : Lines(ReadText(file))) {
+    auto cells = mira::core::ParseCsvLine(line);
+    cells.erase(cells.begin() + 3, cells.begin() + 5);
+    rows.push_back(cells);
+  }
+  return rows;
+}
+
+}  // namespace
+
+TEST_CASE("PPO training fills every train column and evaluates on unseen levels", "[e2e][ppo]") {
+  TempDir dir;
+  WriteText(dir / "ppo.yaml", kPpoConfig);
+  const auto r = RunMira({"train", "ppo.yaml"}, dir.path());
+  REQUIRE(r.exit_code == 0);
+  const fs::path run = dir / "runs/tinyppo/ppo/seed1";
+  const auto rows = Lines(ReadText(run / "progress.csv"));
+  REQUIRE(rows.size() == 9);
+  const auto header = mira::core::ParseCsvLine(rows[0]);
+  const auto last = mira::core::ParseCsvLine(rows.back());
+  for (size_t i = 0; i < header.size(); ++i) {
+    INFO(header[i]);
+    CHECK_FALSE(last[i].empty());
+  }
+  CHECK(std::stod(last[15]) == 0.001);  // train/learning_rate
+  CHECK(fs::exists(run / "checkpoints/last.ckpt"));
+  CHECK(fs::exists(run / "checkpoints/best.ckpt"));
+
+  // mira eval with no run folder finds runs/latest.
+  const auto e = RunMira({"eval", "--seeds", "unseen"}, dir.path());
+  REQUIRE(e.exit_code == 0);
+  CHECK_THAT(e.out, Catch::Contains("20 episodes (sampled) on 10 unseen levels at 4096 frames"));
+  const auto eval_rows = Lines(ReadText(run / "eval/unseen_4096.csv"));
+  REQUIRE(eval_rows.size() == 21);
+  CHECK(eval_rows[0] == "episode,level,return,length,success,terminated,truncated");
+  CHECK(mira::core::ParseCsvLine(eval_rows[1])[1] == "5000");
+  const auto greedy = RunMira({"eval", run.string(), "--greedy", "--seeds", "3-5", "--episodes",
+                               "6", "--checkpoint", "best"});
+  REQUIRE(greedy.exit_code == 0);
+  CHECK_THAT(greedy.out, Catch::Contains("6 episodes (greedy) on 3 3-5 levels"));
+  const auto bad = RunMira({"eval", run.string(), "--seeds", "sometimes"});
+  CHECK(bad.exit_code == 2);
+}
+
+TEST_CASE("PPO with the same seed and thread count writes identical rows", "[e2e][ppo]") {
+  TempDir dir;
+  WriteText(dir / "ppo.yaml", kPpoConfig);
+  REQUIRE(RunMira({"train", "ppo.yaml", "--run-dir", "a"}, dir.path()).exit_code == 0);
+  REQUIRE(RunMira({"train", "ppo.yaml", "--run-dir", "b"}, dir.path()).exit_code == 0);
+  CHECK(Rows(dir / "a/progress.csv") == Rows(dir / "b/progress.csv"));
+  CHECK(ReadText(dir / "a/episodes.csv") == ReadText(dir / "b/episodes.csv"));
+  // The final policies act alike (checkpoints themselves also hold wall-clock time).
+  REQUIRE(RunMira({"eval", "a", "--episodes", "10"}, dir.path()).exit_code == 0);
+  REQUIRE(RunMira({"eval", "b", "--episodes", "10"}, dir.path()).exit_code == 0);
+  CHECK(ReadText(dir / "a/eval/unseen_4096.csv") == ReadText(dir / "b/eval/unseen_4096.csv"));
+}
+
+TEST_CASE("a PPO run killed with SIGKILL and resumed matches an uninterrupted one", "[e2e][ppo]") {
+  TempDir dir;
+  std::string config = kPpoConfig;
+  config.replace(config.find("total_frames: 4096"), 18, "total_frames: 30720");
+  WriteText(dir / "ppo.yaml", config);
+  REQUIRE(RunMira({"train", "ppo.yaml", "--run-dir", "whole"}, dir.path()).exit_code == 0);
+
+  const pid_t child = fork();
+  REQUIRE(child >= 0);
+  if (child == 0) {
+    if (chdir(dir.path().c_str()) != 0) _exit(99);
+    const int devnull = open("/dev/null", O_WRONLY);
+    if (devnull >= 0) dup2(devnull, STDERR_FILENO);
+    execl(mira::test::MiraBinary().c_str(), "mira", "train", "ppo.yaml", "--run-dir", "killed",
+          static_cast<char*>(nullptr));
+    _exit(98);
+  }
+  // Kill between checkpoints, once a few iterations are logged.
+  for (int i = 0; i < 20000; ++i) {
+    std::error_code ec;
+    if (fs::exists(dir / "killed/progress.csv", ec) &&
+        Lines(ReadText(dir / "killed/progress.csv")).size() >= 8) {
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  kill(child, SIGKILL);
+  int status = 0;
+  waitpid(child, &status, 0);
+  REQUIRE(WIFSIGNALED(status));
+  REQUIRE_FALSE(fs::exists(dir / "killed/summary.json"));
+  const size_t rows_at_kill = Lines(ReadText(dir / "killed/progress.csv")).size();
+  REQUIRE(rows_at_kill < 61);
+
+  const auto resumed =
+      RunMira({"train", "ppo.yaml", "--run-dir", "killed", "--resume"}, dir.path());
+  REQUIRE(resumed.exit_code == 0);
+  CHECK_THAT(resumed.err, Catch::Contains("resumed from"));
+  CHECK(Rows(dir / "killed/progress.csv") == Rows(dir / "whole/progress.csv"));
+  CHECK(ReadText(dir / "killed/episodes.csv") == ReadText(dir / "whole/episodes.csv"));
+  REQUIRE(RunMira({"eval", "killed", "--episodes", "10"}, dir.path()).exit_code == 0);
+  REQUIRE(RunMira({"eval", "whole", "--episodes", "10"}, dir.path()).exit_code == 0);
+  CHECK(ReadText(dir / "killed/eval/unseen_30720.csv") ==
+        ReadText(dir / "whole/eval/unseen_30720.csv"));
+  // No temporary file is left under a final name, and meta.json is whole.
+  CHECK(json::parse(ReadText(dir / "killed/meta.json"))["status"] == "done");
+}
+
+TEST_CASE("a diverging PPO run stops with an error naming the iteration", "[e2e][ppo]") {
+  TempDir dir;
+  WriteText(dir / "ppo.yaml", kPpoConfig);
+  const auto r = RunMira(
+      {"train", "ppo.yaml", "--run-dir", "nan", "--set", "ppo.learning_rate=1e30"}, dir.path());
+  CHECK(r.exit_code == 1);
+  CHECK_THAT(r.err, Catch::Contains("mira: error: iteration 1: ") && Catch::Contains("not finite"));
+  CHECK(json::parse(ReadText(dir / "nan/meta.json"))["status"] == "failed");
+  CHECK_FALSE(fs::exists(dir / "nan/summary.json"));
+}
+
+TEST_CASE("a checkpoint from another config is refused on resume", "[e2e][ppo]") {
+  TempDir dir;
+  WriteText(dir / "ppo.yaml", kPpoConfig);
+  REQUIRE(RunMira({"train", "ppo.yaml", "--run-dir", "r"}, dir.path()).exit_code == 0);
+  TempDir other;
+  std::string config = kPpoConfig;
+  config.replace(config.find("seed: 1"), 7, "seed: 2");
+  WriteText(other / "ppo.yaml", config);
+  REQUIRE(RunMira({"train", "ppo.yaml", "--run-dir", "r"}, other.path()).exit_code == 0);
+  // Put the first run's checkpoint into the second (unfinished) run.
+  fs::remove(other / "r/summary.json");
+  fs::copy_file(dir / "r/checkpoints/last.ckpt", other / "r/checkpoints/last.ckpt",
+                fs::copy_options::overwrite_existing);
+  const auto r = RunMira({"train", "ppo.yaml", "--run-dir", "r", "--resume"}, other.path());
+  CHECK(r.exit_code == 2);
+  CHECK_THAT(r.err, Catch::Contains("last.ckpt: written with another config"));
+  // A corrupt checkpoint is refused with the file named.
+  WriteText(other / "r/checkpoints/last.ckpt", "garbage");
+  const auto c = RunMira({"train", "ppo.yaml", "--run-dir", "r", "--resume"}, other.path());
+  CHECK(c.exit_code == 1);
+  CHECK_THAT(c.err, Catch::Contains("checkpoint r/checkpoints/last.ckpt: missing the tag"));
+}
