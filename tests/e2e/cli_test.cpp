@@ -14,6 +14,8 @@
 #include "support/process.h"
 
 namespace fs = std::filesystem;
+using mira::test::Lines;
+using mira::test::ProgressWithoutTimes;
 using mira::test::ReadText;
 using mira::test::RunMira;
 using mira::test::TempDir;
@@ -37,25 +39,6 @@ const char* kSmallConfig =
     "train:\n"
     "  total_frames: 6000\n"
     "  batch_size: 1000\n";
-
-std::vector<std::string> Lines(const std::string& text) {
-  std::vector<std::string> lines;
-  std::istringstream in(text);
-  for (std::string line; std::getline(in, line);) lines.push_back(line);
-  return lines;
-}
-
-// progress.csv without the wall-clock columns (time/time_elapsed, time/fps).
-std::vector<std::vector<std::string>> ProgressWithoutTimes(const fs::path& file) {
-  std::vector<std::vector<std::string>> rows;
-  for (const auto& line : Lines(ReadText(file))) {
-    auto cells = mira::core::ParseCsvLine(line);
-    REQUIRE(cells.size() >= 5);
-    cells.erase(cells.begin() + 3, cells.begin() + 5);
-    rows.push_back(cells);
-  }
-  return rows;
-}
 
 }  // namespace
 

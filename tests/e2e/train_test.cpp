@@ -15,6 +15,8 @@
 #include "support/process.h"
 
 namespace fs = std::filesystem;
+using mira::test::Lines;
+using mira::test::ProgressWithoutTimes;
 using mira::test::ReadText;
 using mira::test::RunMira;
 using mira::test::TempDir;
@@ -45,24 +47,6 @@ const char* kPpoConfig =
     "  learning_rate: 0.001\n"
     "  minibatch_size: 128\n"
     "  epochs: 2\n";
-
-std::vector<std::string> Lines(const std::string& text) {
-  std::vector<std::string> lines;
-  std::istringstream in(text);
-  for (std::string line; std::getline(in, line);) lines.push_back(line);
-  return lines;
-}
-
-// progress.csv rows without the wall-clock columns (time/time_elapsed, time/fps).
-std::vector<std::vector<std::string>> Rows(const fs::path& file) {
-  std::vector<std::vector<std::string>> rows;
-  for (const auto& line : Lines(ReadText(file))) {
-    auto cells = mira::core::ParseCsvLine(line);
-    cells.erase(cells.begin() + 3, cells.begin() + 5);
-    rows.push_back(cells);
-  }
-  return rows;
-}
 
 }  // namespace
 
@@ -105,7 +89,8 @@ TEST_CASE("PPO with the same seed and thread count writes identical rows", "[e2e
   WriteText(dir / "ppo.yaml", kPpoConfig);
   REQUIRE(RunMira({"train", "ppo.yaml", "--run-dir", "a"}, dir.path()).exit_code == 0);
   REQUIRE(RunMira({"train", "ppo.yaml", "--run-dir", "b"}, dir.path()).exit_code == 0);
-  CHECK(Rows(dir / "a/progress.csv") == Rows(dir / "b/progress.csv"));
+  CHECK(ProgressWithoutTimes(dir / "a/progress.csv") ==
+        ProgressWithoutTimes(dir / "b/progress.csv"));
   CHECK(ReadText(dir / "a/episodes.csv") == ReadText(dir / "b/episodes.csv"));
   // The final policies act alike (checkpoints themselves also hold wall-clock time).
   REQUIRE(RunMira({"eval", "a", "--episodes", "10"}, dir.path()).exit_code == 0);
@@ -151,7 +136,8 @@ TEST_CASE("a PPO run killed with SIGKILL and resumed matches an uninterrupted on
       RunMira({"train", "ppo.yaml", "--run-dir", "killed", "--resume"}, dir.path());
   REQUIRE(resumed.exit_code == 0);
   CHECK_THAT(resumed.err, Catch::Contains("resumed from"));
-  CHECK(Rows(dir / "killed/progress.csv") == Rows(dir / "whole/progress.csv"));
+  CHECK(ProgressWithoutTimes(dir / "killed/progress.csv") ==
+        ProgressWithoutTimes(dir / "whole/progress.csv"));
   CHECK(ReadText(dir / "killed/episodes.csv") == ReadText(dir / "whole/episodes.csv"));
   REQUIRE(RunMira({"eval", "killed", "--episodes", "10"}, dir.path()).exit_code == 0);
   REQUIRE(RunMira({"eval", "whole", "--episodes", "10"}, dir.path()).exit_code == 0);

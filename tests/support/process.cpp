@@ -14,6 +14,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "mira/core/csv.h"
+
 extern char** environ;
 
 namespace mira::test {
@@ -127,6 +129,24 @@ std::string ReadText(const fs::path& path) {
   std::ostringstream s;
   s << in.rdbuf();
   return s.str();
+}
+
+std::vector<std::string> Lines(const std::string& text) {
+  std::vector<std::string> lines;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+std::vector<std::vector<std::string>> ProgressWithoutTimes(const fs::path& file) {
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& line : Lines(ReadText(file))) {
+    auto cells = core::ParseCsvLine(line);
+    if (cells.size() < 5) throw std::runtime_error(file.string() + ": short row '" + line + "'");
+    cells.erase(cells.begin() + 3, cells.begin() + 5);
+    rows.push_back(cells);
+  }
+  return rows;
 }
 
 }  // namespace mira::test

@@ -47,5 +47,10 @@ class TempDir {
 void WriteText(const std::filesystem::path& path, const std::string& text);
 // Reads a whole file.
 std::string ReadText(const std::filesystem::path& path);
+// The lines of `text`, without their newlines.
+std::vector<std::string> Lines(const std::string& text);
+// The rows of a progress.csv without its wall-clock columns (time/time_elapsed, time/fps),
+// which are all that may differ between two runs of one config and seed.
+std::vector<std::vector<std::string>> ProgressWithoutTimes(const std::filesystem::path& file);
 
 }  // namespace mira::test

@@ -6,6 +6,7 @@
 
 #include "mira/core/check.h"
 #include "mira/core/error.h"
+#include "mira/core/rng.h"
 
 namespace mira::core {
 
@@ -13,15 +14,9 @@ namespace {
 
 constexpr size_t kMagicBytes = 8;
 
-// FNV-1a, 64 bits: catches truncation and bit rot, which is all a local checkpoint needs.
-uint64_t Checksum(std::string_view data) {
-  uint64_t h = 0xcbf29ce484222325ULL;
-  for (unsigned char c : data) {
-    h ^= c;
-    h *= 0x100000001b3ULL;
-  }
-  return h;
-}
+// FNV-1a, 64 bits (the stream-name hash): catches truncation and bit rot, which is all a local
+// checkpoint needs.
+uint64_t Checksum(std::string_view data) { return HashName(data); }
 
 }  // namespace
 
