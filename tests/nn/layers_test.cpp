@@ -195,8 +195,9 @@ TEST_CASE("Conv2d forward equals a direct convolution and backward matches finit
       CHECK(y == relu);
       std::vector<double> dw2 = dw0, db2 = db0;
       mira::nn::Conv2dBackward<double>(s, batch, x, cols, w, dy, dw2, db2, {}, {});
-      CHECK(dw2 == dw);
-      CHECK(db2 == db);
+      // Equal up to rounding: the two paths may order a product's sums differently.
+      for (size_t i = 0; i < dw.size(); ++i) CHECK(dw2[i] == Approx(dw[i]).epsilon(1e-12));
+      for (size_t i = 0; i < db.size(); ++i) CHECK(db2[i] == Approx(db[i]).epsilon(1e-12));
     }
   }
 }
