@@ -322,6 +322,8 @@ TrainOutcome Train(const Experiment& x, core::RunDir& dir, const TrainOptions& o
     const double start = core::MonotonicSeconds() - stats.time_elapsed;
     while (stats.total_timesteps < total_frames) {
       if (options.stop && options.stop->load()) {
+        // Keep the work done so far: --resume continues from this iteration.
+        if (stats.iterations > 0) write_checkpoint();
         meta.SetStatus("interrupted");
         outcome.status = TrainOutcome::Status::kInterrupted;
         outcome.last = stats;
