@@ -8,6 +8,7 @@
 #include "mira/nn/actor_critic.h"
 #include "mira/nn/distributions.h"
 #include "mira/rl/ppo_loss.h"
+#include "nn/grad_check.h"
 
 using mira::nn::ActorCriticSpec;
 using mira::nn::ActorCriticT;
@@ -63,23 +64,13 @@ TEST_CASE("PPO loss gradient through the network matches finite differences", "[
   std::vector<double> grads(net.NumParams(), 0.0);
   net.Backward(*ws, dlogits, dvalues, grads);
 
-  const double h = 1e-6;
-  double worst = 0;
-  auto params = net.Params();
+  // The slow reference: central differences of the whole loss in every parameter.
   auto probe_ws = net.MakeWorkspace(n);
   std::vector<double> pl(logits.size()), pv(n);
-  for (int k = 0; k < net.NumParams(); ++k) {
-    const double saved = params[k];
-    params[k] = saved + h;
+  const auto numeric = mira::nn::testing::NumericGradient(net.Params(), [&] {
     net.Forward(obs, dirs, n, *probe_ws, pl, pv);
-    const double up = loss_of(pl, pv, false);
-    params[k] = saved - h;
-    net.Forward(obs, dirs, n, *probe_ws, pl, pv);
-    const double down = loss_of(pl, pv, false);
-    params[k] = saved;
-    const double fd = (up - down) / (2 * h);
-    const double err = std::abs(fd - grads[k]) / std::max(1e-4, std::abs(fd) + std::abs(grads[k]));
-    worst = std::max(worst, err);
-  }
+    return loss_of(pl, pv, false);
+  });
+  const double worst = mira::nn::testing::MaxRelativeError(grads, numeric);
   CHECK(worst < 1e-5);
 }
