@@ -80,6 +80,8 @@ class VecEnv {
         .subspan(static_cast<size_t>(i) * obs_bytes_, obs_bytes_);
   }
   int FinalDirection(int i) const { return final_directions_[i]; }
+  // Steps each env has taken in the episode it is playing now.
+  std::span<const int> EpisodeLengths() const { return lengths_; }
   // The level seed each env is playing now.
   std::span<const uint64_t> CurrentLevels() const { return current_levels_; }
   Env& At(int i) { return *envs_[i]; }

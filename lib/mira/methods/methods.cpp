@@ -13,14 +13,16 @@ namespace mira::methods {
 
 namespace {
 
+// Success is MiniGrid's: the episode terminated with a positive reward.
+EpisodeRecord Record(const rl::FinishedEpisode& e) {
+  return {
+      e.env_index,  e.level,    e.episode_return, e.length, e.terminated && e.episode_return > 0.0,
+      e.terminated, e.truncated};
+}
+
 EpisodeRecord Record(int env_index, const env::EpisodeEnd& e) {
-  return {env_index,
-          e.level_seed,
-          e.episode_return,
-          e.length,
-          e.terminated && e.episode_return > 0.0,
-          e.terminated,
-          e.truncated};
+  return Record(rl::FinishedEpisode{env_index, e.level_seed, e.episode_return, e.length,
+                                    e.terminated, e.truncated});
 }
 
 env::VecEnv MakeVecEnv(const Experiment& x) {
@@ -124,10 +126,7 @@ class PpoMethod final : public Method {
   int64_t Iterate(std::vector<EpisodeRecord>& finished, IterationStats& stats) override {
     episodes_.clear();
     const rl::PpoIterationStats s = agent_.Iterate(episodes_);
-    for (const auto& e : episodes_) {
-      finished.push_back({e.env_index, e.level, e.episode_return, e.length,
-                          e.terminated && e.episode_return > 0.0, e.terminated, e.truncated});
-    }
+    for (const auto& e : episodes_) finished.push_back(Record(e));
     stats.approx_kl = s.approx_kl;
     stats.clip_fraction = s.clip_fraction;
     stats.entropy_loss = s.entropy_loss;

@@ -52,7 +52,6 @@ PpoAgent::PpoAgent(const PpoOptions& options, const nn::ActorCriticSpec& spec, e
     grads_.emplace_back(net_.NumParams(), 0.0f);
   }
   steps_.resize(n);
-  episode_steps_.assign(n, 0);
   const int ob = envs.ObsBytes();
   const int a = envs.NumActions();
   fwd_obs_.resize(static_cast<size_t>(n) * ob);
@@ -148,7 +147,7 @@ void PpoAgent::Collect(std::vector<FinishedEpisode>& finished) {
                    fwd_obs_.begin() + static_cast<size_t>(j + 1) * ob);
       s.directions.push_back(fwd_dirs_[j]);
       s.actions.push_back(action);
-      s.episode_step.push_back(episode_steps_[i]);
+      s.episode_step.push_back(envs_.EpisodeLengths()[i]);
       s.log_probs.insert(s.log_probs.end(), row_log_probs_.begin(), row_log_probs_.end());
       s.values.push_back(fwd_values_[j]);
     }
@@ -162,14 +161,12 @@ void PpoAgent::Collect(std::vector<FinishedEpisode>& finished) {
       s.rewards.push_back(static_cast<float>(rewards[i]));
       s.next_values.push_back(0.0f);
       ++collected;
-      ++episode_steps_[i];
       const int index = static_cast<int>(s.rewards.size()) - 1;
       if (e.finished) {
         s.ends.push_back(
             static_cast<uint8_t>(e.terminated ? StepEnd::kTerminated : StepEnd::kTruncated));
         finished.push_back(
             {i, e.level_seed, e.episode_return, e.length, e.terminated, e.truncated});
-        episode_steps_[i] = 0;
         if (!e.terminated) {
           const auto final_obs = envs_.FinalObs(i);
           s.bootstrap.push_back(index);
@@ -453,7 +450,6 @@ void PpoAgent::LoadState(std::string_view blob) {
   kl_coef_ = kl_coef;
   updates_ = updates;
   envs_.SetState(envs);
-  for (size_t i = 0; i < count; ++i) episode_steps_[i] = envs.envs[i].length;
 }
 
 }  // namespace mira::rl

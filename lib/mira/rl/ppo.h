@@ -147,7 +147,6 @@ class PpoAgent {
     std::vector<int> bootstrap_dirs;
   };
   std::vector<EnvSteps> steps_;
-  std::vector<int> episode_steps_;  // steps into the current episode, per env
   // Scratch, sized once.
   std::vector<uint8_t> fwd_obs_;
   std::vector<int> fwd_dirs_, fwd_env_, actions_;
