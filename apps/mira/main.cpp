@@ -70,6 +70,7 @@ int main(int argc, char** argv) {
   app::RegisterEnvs(cli, global, run);
   app::RegisterEval(cli, global, run);
   app::RegisterBench(cli, global, run);
+  app::RegisterGraph(cli, global, run);
   app::RegisterVersion(cli, global, run);
 
   try {

@@ -120,7 +120,7 @@ TEST_CASE("GoToRedBall distance is to facing any red ball", "[env][subgoal]") {
   state.goto_targets = {{4, 3}, {1, 4}};
   MiniGridEnv env = Loaded(state);
   const Subgoal s = CurrentSubgoal(env);
-  CHECK(SubgoalText(s) == "go to the red ball");
+  CHECK(SubgoalText(s) == "reach the red ball");
   CHECK(SubgoalTokens(s) == std::vector<std::string>{"ball", "red", "reach"});
   CHECK(SubgoalDistance(env) == 3);  // right, forward, forward: facing the ball at (1, 4)
 }

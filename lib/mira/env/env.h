@@ -143,6 +143,9 @@ class Env {
 const std::vector<EnvDescription>& ListEnvs();
 // The description of `name`, or nullptr.
 const EnvDescription* FindEnv(const std::string& name);
+// The names of an env's actions, by action index: MiniGrid's "left", "right", "forward",
+// "pickup", "drop", "toggle", "done"; FrozenLake's "left", "down", "right", "up".
+const std::vector<std::string>& ActionNames(const std::string& env_name);
 // Checks `params` against its env and fills the env's defaults; throws ParamError.
 EnvParams ResolveParams(const EnvParams& params);
 // Makes an env from resolved params (ResolveParams is applied again, so raw params work too).

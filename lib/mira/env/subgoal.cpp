@@ -139,6 +139,22 @@ Subgoal CurrentSubgoal(const Env& env) {
   MIRA_CHECK(false, "CurrentSubgoal: unknown env type");
 }
 
+Subgoal FinalSubgoal(const Env& env) {
+  if (const auto* grid = dynamic_cast<const MiniGridEnv*>(&env)) {
+    const GridCore& g = grid->Core();
+    switch (g.task) {
+      case Task::kDoorKey:
+      case Task::kDistractedDoorKey:
+        return Make(4, Entity::kGoal, -1, Phase::kReach, Find(g, kGoal), false);
+      case Task::kRedBlueDoors:
+        return Make(3, Entity::kDoor, kBlue, Phase::kToggle, g.blue_door, true);
+      case Task::kLavaCrossing:
+      case Task::kGoToRedBall: return MiniGridSubgoal(g);
+    }
+  }
+  return CurrentSubgoal(env);  // FrozenLake: reach the goal, its only subgoal
+}
+
 std::string SubgoalText(const Subgoal& s) {
   std::string object = "the ";
   if (s.colour >= 0) object += std::string(ColourName(s.colour)) + " ";
@@ -148,7 +164,7 @@ std::string SubgoalText(const Subgoal& s) {
     case Phase::kPickup: return "pick up " + object;
     case Phase::kDrop: return "drop " + object;
     case Phase::kToggle: return (s.entity == Entity::kDoor ? "open " : "toggle ") + object;
-    case Phase::kReach: return (s.entity == Entity::kGoal ? "reach " : "go to ") + object;
+    case Phase::kReach: return "reach " + object;
     case Phase::kAvoid: return "avoid " + object;
   }
   return object;
@@ -265,6 +281,14 @@ int SubgoalDistance(const Env& env) {
   const Subgoal s = CurrentSubgoal(env);
   if (s.phase == Phase::kDrop) return 0;  // one drop away; nothing to walk to
   return DistanceField::ForSubgoal(env, s).At(env.Symbolic());
+}
+
+int PhaseCompletionDistance(const Env& env, const Subgoal& subgoal) {
+  if (subgoal.phase == Phase::kDrop) return 1;
+  const int walk = DistanceField::ForSubgoal(env, subgoal).At(env.Symbolic());
+  if (walk == DistanceField::kUnreachable) return walk;
+  const bool acts = subgoal.phase == Phase::kPickup || subgoal.phase == Phase::kToggle;
+  return walk + (acts ? 1 : 0);
 }
 
 }  // namespace mira::env

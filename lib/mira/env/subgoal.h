@@ -42,6 +42,9 @@ const char* PhaseName(Phase p);
 
 // The current subgoal of `env` (a MiniGridEnv or a FrozenLakeEnv). Allocates nothing.
 Subgoal CurrentSubgoal(const Env& env);
+// The last subgoal of the task's plan, the one whose completion ends the episode with success
+// (reach the goal; reach the red ball; open the blue door). Its stage is the plan's last.
+Subgoal FinalSubgoal(const Env& env);
 // The plan's subgoal for a MiniGrid state.
 Subgoal MiniGridSubgoal(const GridCore& g);
 
@@ -77,5 +80,8 @@ class DistanceField {
 // Actions from the current state of `env` to its current subgoal (0 when it is done now),
 // or DistanceField::kUnreachable.
 int SubgoalDistance(const Env& env);
+// Actions from the current state of `env` until `subgoal` (the env's current one) is complete:
+// the walk to its target plus the pickup, drop or toggle itself; kUnreachable when it cannot be.
+int PhaseCompletionDistance(const Env& env, const Subgoal& subgoal);
 
 }  // namespace mira::env

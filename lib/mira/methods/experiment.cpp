@@ -4,6 +4,7 @@
 #include <set>
 
 #include "mira/core/check.h"
+#include "mira/shaping/schedule.h"
 
 namespace mira::methods {
 namespace fs = std::filesystem;
@@ -12,7 +13,52 @@ using core::Range;
 namespace {
 
 // Methods this build can run. A method joins this list when it is implemented.
-const std::vector<std::string> kMethods = {"random", "ppo"};
+const std::vector<std::string> kMethods = {"random", "ppo", "mira"};
+
+// The config sections that belong to some methods only: set for another method they are
+// refused, unset they are left out of the resolved config.
+struct MethodSection {
+  const char* prefix;
+  std::vector<std::string> methods;
+};
+const std::vector<MethodSection> kMethodSections = {
+    {"ppo.", {"ppo", "mira"}},
+    {"model.", {"ppo", "mira"}},
+    {"memory.", {"mira"}},
+    {"shaping.", {"mira"}},
+};
+
+// Which fields each schedule kind reads.
+const std::vector<std::pair<std::string, std::vector<std::string>>> kScheduleFields = {
+    {"constant", {"start"}},
+    {"linear", {"start", "end", "begin_at", "end_at"}},
+    {"cosine", {"start", "end", "begin_at", "end_at"}},
+    {"exponential", {"start", "end", "begin_at", "half_life"}},
+    {"step", {"values", "boundaries"}},
+    {"adaptive", {"start", "end", "success_target"}},
+};
+const std::vector<std::string> kAllScheduleFields = {
+    "start", "end", "begin_at", "end_at", "half_life", "values", "boundaries", "success_target"};
+
+void ScheduleKeys(core::Schema& s, const std::string& prefix, const std::string& what,
+                  double start, double end) {
+  const Range unit{0.0, 1.0};
+  s.Enum(prefix + ".kind", "linear", shaping::ScheduleKindNames(),
+         what + " schedule over training progress: constant, linear, exponential, cosine, step, "
+                "adaptive (moves from start to end as the success rate rises to success_target)");
+  s.Float(prefix + ".start", start, Range{0.0, 1.0}, what + " at the start (constant: its value)");
+  s.Float(prefix + ".end", end, Range{0.0, 1.0}, what + " the schedule moves to");
+  s.Float(prefix + ".begin_at", 0.0, unit, "Progress (frames / total) where the change begins");
+  s.Float(prefix + ".end_at", 0.4, unit, "linear, cosine: progress where `end` is reached");
+  s.Float(prefix + ".half_life", 0.1, Range{0.0, 1.0, true},
+          "exponential: progress over which the distance to `end` halves");
+  s.FloatList(prefix + ".values", {}, Range{0.0, 1.0},
+              "step: the values, one per interval between boundaries");
+  s.FloatList(prefix + ".boundaries", {}, unit,
+              "step: ascending progress points where the next value starts");
+  s.Float(prefix + ".success_target", 0.9, Range{0.0, 1.0, true},
+          "adaptive: success rate at which `end` is reached");
+}
 
 core::Schema BuildSchema() {
   std::vector<std::string> env_names;
@@ -108,6 +154,37 @@ core::Schema BuildSchema() {
   s.Bool("model.use_direction", true, "Join the agent's direction (one-hot) to the features");
   s.Int("model.head_hidden", 64, Range{1.0, 4096.0}, "Width of the tanh actor and critic layers");
   s.Bool("model.shared_trunk", false, "One hidden layer shared by actor and critic");
+  // MIRA: the memory graph.
+  s.String("memory.init", "",
+           "Graph file the memory starts from (offline prior; relative to the config file); \"\" "
+           "= an empty graph");
+  s.Int("memory.prune_window", 100, Range{0.0, 1e9},
+        "W: episodes (on a segment's own level) without a contribution before it is pruned; 0 = "
+        "never");
+  s.Int("memory.max_nodes", 0, Range{0.0, 1e9},
+        "Cap on segments (lowest c*r_hat evicted first); 0 = no cap");
+  s.Float("memory.delta_c", 0.1, Range{0.0, 1.0}, "Confidence an agent re-validation adds");
+  s.Enum("memory.agent_segments", "successful", {"successful", "completed", "off"},
+         "Agent segments offered to the graph: completed subgoal phases of successful episodes, "
+         "of any finished episode, or none");
+  s.Float("memory.agent_min_r_hat", 0.5, Range{0.0, 1.0},
+          "Smallest r_hat of an agent segment offered to the graph");
+  s.Float("memory.validate_fraction", 0.5, Range{0.0, 1.0},
+          "An agent phase re-validates a node when this fraction of its aligned steps match the "
+          "node's cell and action");
+  s.Int("memory.snapshot_every", 10, Range{0.0, 1e9},
+        "Iterations between graph snapshots in memory/ (0 = only at the end)");
+  // MIRA: the shaped advantage.
+  ScheduleKeys(s, "shaping.xi", "Utility weight xi", 0.25, 0.0);
+  ScheduleKeys(s, "shaping.eta", "Advantage weight eta", 0.5, 1.0);
+  s.Float("shaping.delta", 0.9, Range{0.0, 1.0, false, true},
+          "delta < 1: xi <= delta * eta is checked at load and enforced while training");
+  s.Float("shaping.adv_floor", 0.05, non_negative,
+          "U is scaled by max(mean |A|, adv_floor) (Assumption 1b with a floor)");
+  s.Float("shaping.sim_high", 1.0, Range{0.0, 1.0}, "Similarity: same cell, direction and action");
+  s.Float("shaping.sim_mid", 0.7, Range{0.0, 1.0}, "Similarity: same cell and action");
+  s.Float("shaping.sim_low", 0.4, Range{0.0, 1.0},
+          "Similarity: directions within one turn (equal or +-1 mod 4)");
   // Evaluation.
   s.Int("eval.episodes", 100, Range{1.0, 1e7}, "Episodes per evaluation");
   s.Bool("eval.greedy", false, "Evaluate with the most likely action instead of sampling");
@@ -134,7 +211,71 @@ constexpr EnvKey kEnvKeys[] = {{"size", "env.size"},
                                {"slippery", "env.slippery"},
                                {"max_steps", "env.max_steps"}};
 
+// Schedule fields the kind does not read are refused when set and left out when not; the
+// constraint xi <= delta * eta (0 < eta <= 1) is checked over the whole run.
+void ResolveShaping(core::Config& c) {
+  for (const char* which : {"shaping.xi", "shaping.eta"}) {
+    const std::string prefix = which;
+    const std::string kind = c.Str(prefix + ".kind");
+    const auto fields = std::find_if(kScheduleFields.begin(), kScheduleFields.end(),
+                                     [&](const auto& f) { return f.first == kind; });
+    MIRA_CHECK(fields != kScheduleFields.end(), "schedule kind without fields");
+    for (const std::string& f : kAllScheduleFields) {
+      const std::string key = prefix + "." + f;
+      const auto& used = fields->second;
+      if (std::find(used.begin(), used.end(), f) != used.end()) continue;
+      if (c.IsSet(key)) throw c.ErrorAt(key, "is not used by a '" + kind + "' schedule");
+      c.Omit(key);
+    }
+    if (kind == "step") {
+      const auto& values = c.FloatList(prefix + ".values");
+      const auto& bounds = c.FloatList(prefix + ".boundaries");
+      if (values.size() != bounds.size() + 1) {
+        throw c.ErrorAt(prefix + ".values",
+                        "a step schedule needs one value more than boundaries (" +
+                            std::to_string(bounds.size()) + " boundaries, " +
+                            std::to_string(values.size()) + " values)");
+      }
+      for (size_t i = 1; i < bounds.size(); ++i) {
+        if (!(bounds[i] > bounds[i - 1])) {
+          throw c.ErrorAt(prefix + ".boundaries", "must be strictly ascending");
+        }
+      }
+    }
+  }
+  const std::string problem = shaping::CheckSchedules(ScheduleFrom(c, "shaping.xi"),
+                                                      ScheduleFrom(c, "shaping.eta"),
+                                                      c.Float("shaping.delta"));
+  if (!problem.empty()) {
+    const std::string key = c.IsSet("shaping.xi.kind") || !c.IsSet("shaping.eta.kind")
+                                ? "shaping.xi.kind"
+                                : "shaping.eta.kind";
+    throw c.ErrorAt(key, problem);
+  }
+}
+
 }  // namespace
+
+shaping::Schedule ScheduleFrom(const core::Config& c, const std::string& prefix) {
+  shaping::Schedule s;
+  const std::string kind = c.Str(prefix + ".kind");
+  for (size_t i = 0; i < shaping::ScheduleKindNames().size(); ++i) {
+    if (shaping::ScheduleKindNames()[i] == kind) s.kind = static_cast<shaping::ScheduleKind>(i);
+  }
+  const auto get = [&](const char* f, double& out) {
+    const std::string key = prefix + "." + f;
+    if (!c.Omitted(key)) out = c.Float(key);
+  };
+  get("start", s.start);
+  get("end", s.end);
+  get("begin_at", s.begin_at);
+  get("end_at", s.end_at);
+  get("half_life", s.half_life);
+  get("success_target", s.success_target);
+  if (!c.Omitted(prefix + ".values")) s.values = c.FloatList(prefix + ".values");
+  if (!c.Omitted(prefix + ".boundaries")) s.boundaries = c.FloatList(prefix + ".boundaries");
+  return s;
+}
 
 const core::Schema& ExperimentSchema() {
   static const core::Schema schema = BuildSchema();
@@ -272,11 +413,17 @@ Experiment ResolveExperiment(core::Config config) {
   }
   // Method sections: keys of another method are refused when set and left out when not.
   for (const auto& spec : ExperimentSchema().Keys()) {
-    const bool ppo_key = spec.key.rfind("ppo.", 0) == 0 || spec.key.rfind("model.", 0) == 0;
-    if (!ppo_key || x.method == "ppo") continue;
-    if (c.IsSet(spec.key)) throw c.ErrorAt(spec.key, "does not apply to method '" + x.method + "'");
-    c.Omit(spec.key);
+    for (const MethodSection& section : kMethodSections) {
+      if (spec.key.rfind(section.prefix, 0) != 0) continue;
+      const auto& m = section.methods;
+      if (std::find(m.begin(), m.end(), x.method) != m.end()) continue;
+      if (c.IsSet(spec.key)) {
+        throw c.ErrorAt(spec.key, "does not apply to method '" + x.method + "'");
+      }
+      c.Omit(spec.key);
+    }
   }
+  if (x.method == "mira") ResolveShaping(c);
   const int64_t batch = c.Int("train.batch_size");
   const int64_t num_envs = c.Int("env.num_envs");
   if (c.Str("train.batch_mode") == "fragments" && batch % num_envs != 0) {
@@ -284,7 +431,7 @@ Experiment ResolveExperiment(core::Config config) {
                                             std::to_string(num_envs) + "), got " +
                                             std::to_string(batch));
   }
-  if (x.method == "ppo" && c.Int("ppo.minibatch_size") > batch) {
+  if ((x.method == "ppo" || x.method == "mira") && c.Int("ppo.minibatch_size") > batch) {
     throw c.ErrorAt("ppo.minibatch_size",
                     "larger than train.batch_size (" + std::to_string(batch) + ")");
   }

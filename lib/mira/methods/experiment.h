@@ -9,6 +9,7 @@
 
 #include "mira/core/config.h"
 #include "mira/env/env.h"
+#include "mira/shaping/schedule.h"
 
 namespace mira::methods {
 
@@ -39,6 +40,9 @@ Experiment EnvOnlyExperiment(const std::string& env_name, const std::vector<std:
 
 // Cross-key resolution of an already typed config (env defaults, observation mode, seeds).
 Experiment ResolveExperiment(core::Config config);
+
+// The ξ or η schedule under `prefix` ("shaping.xi", "shaping.eta") of a resolved config.
+shaping::Schedule ScheduleFrom(const core::Config& config, const std::string& prefix);
 
 // runs_root/<experiment>/<variant>/seed<k>.
 std::filesystem::path DefaultRunDir(const Experiment& experiment,

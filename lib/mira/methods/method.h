@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -39,6 +40,13 @@ class Method {
   virtual void LoadState(std::string_view blob) = 0;
   // The policy network, for evaluation and the "best" checkpoint (nullptr when there is none).
   virtual const nn::ActorCritic* Policy() const { return nullptr; }
+  // progress.csv columns of this method beyond the common ones (e.g. shaping/xi); Iterate
+  // fills IterationStats::extra with one value per column, in this order.
+  virtual std::vector<std::string> ExtraColumns() const { return {}; }
+  // Called after every iteration's row is written, with the run folder; `final` on the last
+  // one. Methods with files of their own (MIRA's graph snapshots in memory/) write them here.
+  virtual void AfterIteration(const IterationStats& /*stats*/,
+                              const std::filesystem::path& /*run_dir*/, bool /*final*/) {}
 };
 
 // The method `experiment.method` names.

@@ -6,12 +6,11 @@
 #include "mira/core/rng.h"
 #include "mira/env/vec_env.h"
 #include "mira/methods/method.h"
+#include "mira/methods/method_parts.h"
 #include "mira/methods/train.h"
 #include "mira/rl/ppo.h"
 
 namespace mira::methods {
-
-namespace {
 
 // Success is MiniGrid's: the episode terminated with a positive reward.
 EpisodeRecord Record(const rl::FinishedEpisode& e) {
@@ -20,14 +19,42 @@ EpisodeRecord Record(const rl::FinishedEpisode& e) {
       e.terminated, e.truncated};
 }
 
-EpisodeRecord Record(int env_index, const env::EpisodeEnd& e) {
-  return Record(rl::FinishedEpisode{env_index, e.level_seed, e.episode_return, e.length,
-                                    e.terminated, e.truncated});
-}
-
 env::VecEnv MakeVecEnv(const Experiment& x) {
   return env::VecEnv(x.env, x.obs, static_cast<int>(x.config.Int("env.num_envs")), x.train_levels,
                      core::DeriveSeed(x.seed, "levels"));
+}
+
+void FillPpoStats(const rl::PpoIterationStats& s, IterationStats& stats) {
+  stats.approx_kl = s.approx_kl;
+  stats.clip_fraction = s.clip_fraction;
+  stats.entropy_loss = s.entropy_loss;
+  stats.explained_variance = s.explained_variance;
+  stats.policy_gradient_loss = s.policy_gradient_loss;
+  stats.value_loss = s.value_loss;
+  stats.loss = s.loss;
+  stats.learning_rate = s.learning_rate;
+  stats.grad_norm = s.grad_norm;
+  stats.rollout_seconds = s.rollout_seconds;
+  stats.update_seconds = s.update_seconds;
+}
+
+void CheckFinite(const rl::PpoIterationStats& s, const nn::ActorCritic& net) {
+  if (!std::isfinite(s.loss)) throw core::RuntimeError("the PPO loss is not finite");
+  const auto params = net.Params();
+  for (const auto& t : net.ParamTensors()) {
+    for (int k = 0; k < t.Size(); ++k) {
+      if (!std::isfinite(params[t.offset + k])) {
+        throw core::RuntimeError("parameter tensor '" + t.name + "' holds a non-finite value");
+      }
+    }
+  }
+}
+
+namespace {
+
+EpisodeRecord RecordEnd(int env_index, const env::EpisodeEnd& e) {
+  return Record(rl::FinishedEpisode{env_index, e.level_seed, e.episode_return, e.length,
+                                    e.terminated, e.truncated});
 }
 
 // Uniform random actions over the VecEnv: the floor every method must beat.
@@ -51,7 +78,7 @@ class RandomPolicy final : public Method {
       steps += n;
       const auto ends = envs_.Ends();
       for (int i = 0; i < n; ++i) {
-        if (ends[i].finished) finished.push_back(Record(i, ends[i]));
+        if (ends[i].finished) finished.push_back(RecordEnd(i, ends[i]));
       }
     }
     return steps;
@@ -80,6 +107,8 @@ class RandomPolicy final : public Method {
   int64_t batch_;
   std::vector<int> actions_;
 };
+
+}  // namespace
 
 rl::PpoOptions PpoOptionsFrom(const Experiment& x) {
   const core::Config& c = x.config;
@@ -117,6 +146,8 @@ rl::PpoOptions PpoOptionsFrom(const Experiment& x) {
   return o;
 }
 
+namespace {
+
 // PPO on the experiment's VecEnv.
 class PpoMethod final : public Method {
  public:
@@ -127,18 +158,8 @@ class PpoMethod final : public Method {
     episodes_.clear();
     const rl::PpoIterationStats s = agent_.Iterate(episodes_);
     for (const auto& e : episodes_) finished.push_back(Record(e));
-    stats.approx_kl = s.approx_kl;
-    stats.clip_fraction = s.clip_fraction;
-    stats.entropy_loss = s.entropy_loss;
-    stats.explained_variance = s.explained_variance;
-    stats.policy_gradient_loss = s.policy_gradient_loss;
-    stats.value_loss = s.value_loss;
-    stats.loss = s.loss;
-    stats.learning_rate = s.learning_rate;
-    stats.grad_norm = s.grad_norm;
-    stats.rollout_seconds = s.rollout_seconds;
-    stats.update_seconds = s.update_seconds;
-    CheckFinite(s);
+    FillPpoStats(s, stats);
+    CheckFinite(s, agent_.Network());
     return s.steps;
   }
 
@@ -147,19 +168,6 @@ class PpoMethod final : public Method {
   const nn::ActorCritic* Policy() const override { return &agent_.Network(); }
 
  private:
-  // A NaN or Inf stops the run with the tensor that holds it; the last checkpoint is untouched.
-  void CheckFinite(const rl::PpoIterationStats& s) const {
-    if (!std::isfinite(s.loss)) throw core::RuntimeError("the PPO loss is not finite");
-    const auto params = agent_.Network().Params();
-    for (const auto& t : agent_.Network().ParamTensors()) {
-      for (int k = 0; k < t.Size(); ++k) {
-        if (!std::isfinite(params[t.offset + k])) {
-          throw core::RuntimeError("parameter tensor '" + t.name + "' holds a non-finite value");
-        }
-      }
-    }
-  }
-
   env::VecEnv envs_;
   rl::PpoAgent agent_;
   std::vector<rl::FinishedEpisode> episodes_;
@@ -196,6 +204,7 @@ nn::ActorCriticSpec ModelSpec(const Experiment& x) {
 std::unique_ptr<Method> MakeMethod(const Experiment& x) {
   if (x.method == "random") return std::make_unique<RandomPolicy>(x);
   if (x.method == "ppo") return std::make_unique<PpoMethod>(x);
+  if (x.method == "mira") return MakeMira(x);
   MIRA_CHECK(false, "method '" + x.method + "' passed the schema but has no implementation");
 }
 

@@ -51,14 +51,17 @@ const std::vector<std::string>& EpisodeColumns() {
 
 namespace {
 
-std::vector<std::string> ProgressRow(const IterationStats& s) {
+std::vector<std::string> ProgressRow(const IterationStats& s, size_t extra_columns) {
   using core::CsvCell;
-  return {CsvCell(s.total_timesteps),      CsvCell(s.iterations),   CsvCell(s.episodes),
+  MIRA_CHECK(s.extra.size() == extra_columns, "a method filled the wrong number of columns");
+  std::vector<std::string> row = {CsvCell(s.total_timesteps),      CsvCell(s.iterations),   CsvCell(s.episodes),
           CsvCell(s.time_elapsed),         CsvCell(s.fps),          CsvCell(s.ep_rew_mean),
           CsvCell(s.ep_len_mean),          CsvCell(s.success_rate), CsvCell(s.approx_kl),
           CsvCell(s.clip_fraction),        CsvCell(s.entropy_loss), CsvCell(s.explained_variance),
           CsvCell(s.policy_gradient_loss), CsvCell(s.value_loss),   CsvCell(s.loss),
           CsvCell(s.learning_rate),        CsvCell(s.grad_norm)};
+  for (double v : s.extra) row.push_back(CsvCell(v));
+  return row;
 }
 
 // Rolling means over the last `window` finished episodes (Stable-Baselines3's ep_info_buffer).
@@ -268,6 +271,9 @@ TrainOutcome Train(const Experiment& x, core::RunDir& dir, const TrainOptions& o
 
   try {
     auto method = MakeMethod(x);
+    std::vector<std::string> columns = ProgressColumns();
+    const std::vector<std::string> extra_columns = method->ExtraColumns();
+    columns.insert(columns.end(), extra_columns.begin(), extra_columns.end());
     const std::string config_hash = x.config.Hash();
     const fs::path last_path = dir.File("checkpoints/last.ckpt");
     const fs::path best_path = dir.File("checkpoints/best.ckpt");
@@ -290,7 +296,7 @@ TrainOutcome Train(const Experiment& x, core::RunDir& dir, const TrainOptions& o
       stats.time_elapsed = c.stats.time_elapsed;
       best_return = c.best_return;
       for (const auto& e : c.window) window.Add(e);
-      progress.emplace(core::CsvWriter::Resume(dir.File("progress.csv"), ProgressColumns(),
+      progress.emplace(core::CsvWriter::Resume(dir.File("progress.csv"), columns,
                                                static_cast<size_t>(c.stats.iterations)));
       episodes.emplace(core::CsvWriter::Resume(dir.File("episodes.csv"), EpisodeColumns(),
                                                static_cast<size_t>(c.stats.episodes)));
@@ -298,7 +304,7 @@ TrainOutcome Train(const Experiment& x, core::RunDir& dir, const TrainOptions& o
                    stats.iterations, stats.total_timesteps);
     } else {
       // A new run, or one killed before its first checkpoint: start from the beginning.
-      progress.emplace(core::CsvWriter::Create(dir.File("progress.csv"), ProgressColumns()));
+      progress.emplace(core::CsvWriter::Create(dir.File("progress.csv"), columns));
       episodes.emplace(core::CsvWriter::Create(dir.File("episodes.csv"), EpisodeColumns()));
     }
     const auto write_checkpoint = [&] {
@@ -356,9 +362,10 @@ TrainOutcome Train(const Experiment& x, core::RunDir& dir, const TrainOptions& o
       window.Fill(next);
       next.time_elapsed = t1 - start;
       next.fps = t1 > t0 ? static_cast<double>(steps) / (t1 - t0) : 0.0;
-      progress->WriteRow(ProgressRow(next));
+      progress->WriteRow(ProgressRow(next, extra_columns.size()));
       stats = next;
       const bool last = stats.total_timesteps >= total_frames;
+      method->AfterIteration(stats, dir.Path(), last);
       if (last || (checkpoint_every > 0 && stats.iterations % checkpoint_every == 0)) {
         write_checkpoint();
       }

@@ -36,12 +36,14 @@ struct IterationStats {
   double loss = kNotApplicable;
   double learning_rate = kNotApplicable;
   double grad_norm = kNotApplicable;
+  // The method's own columns (Method::ExtraColumns), in order.
+  std::vector<double> extra;
   // Wall time of the iteration's two halves (for `mira bench train`; not in progress.csv).
   double rollout_seconds = 0.0;
   double update_seconds = 0.0;
 };
 
-// The progress.csv columns, in order.
+// The progress.csv columns every method writes, in order (a method may add its own after them).
 const std::vector<std::string>& ProgressColumns();
 // The episodes.csv columns, in order.
 const std::vector<std::string>& EpisodeColumns();

@@ -101,6 +101,15 @@ void PpoAgent::ParallelForward(std::span<const uint8_t> obs, std::span<const int
   }
 }
 
+void PpoAgent::RecordState(int i, EnvSteps& s) {
+  const env::Env& e = envs_.At(i);
+  const env::Subgoal subgoal = env::CurrentSubgoal(e);
+  s.states.push_back(e.Symbolic());
+  s.subgoals.push_back(subgoal);
+  s.distances.push_back(env::PhaseCompletionDistance(e, subgoal));
+  s.levels.push_back(envs_.CurrentLevels()[i]);
+}
+
 void PpoAgent::Collect(std::vector<FinishedEpisode>& finished) {
   const int n = envs_.NumEnvs();
   const int ob = envs_.ObsBytes();
@@ -113,6 +122,7 @@ void PpoAgent::Collect(std::vector<FinishedEpisode>& finished) {
     s.obs.clear(), s.directions.clear(), s.actions.clear(), s.episode_step.clear();
     s.log_probs.clear(), s.values.clear(), s.rewards.clear(), s.next_values.clear();
     s.ends.clear(), s.bootstrap.clear(), s.bootstrap_obs.clear(), s.bootstrap_dirs.clear();
+    s.states.clear(), s.subgoals.clear(), s.distances.clear(), s.levels.clear();
   }
   std::vector<char> active(n, 1);
   int64_t collected = 0;
@@ -150,6 +160,7 @@ void PpoAgent::Collect(std::vector<FinishedEpisode>& finished) {
       s.episode_step.push_back(envs_.EpisodeLengths()[i]);
       s.log_probs.insert(s.log_probs.end(), row_log_probs_.begin(), row_log_probs_.end());
       s.values.push_back(fwd_values_[j]);
+      if (options_.record_states) RecordState(i, s);
     }
     envs_.Step(actions_);
     const auto rewards = envs_.Rewards();
@@ -231,6 +242,12 @@ void PpoAgent::Collect(std::vector<FinishedEpisode>& finished) {
   out.returns.resize(total);
   out.env_index.resize(total);
   out.episode_step.resize(total);
+  out.ends.resize(total);
+  const bool record = options_.record_states;
+  out.states.resize(record ? total : 0);
+  out.subgoals.resize(record ? total : 0);
+  out.distances.resize(record ? total : 0);
+  out.levels.resize(record ? total : 0);
   const float gamma = static_cast<float>(options_.gamma);
   const float lambda = static_cast<float>(options_.gae_lambda);
   int at = 0;
@@ -250,7 +267,14 @@ void PpoAgent::Collect(std::vector<FinishedEpisode>& finished) {
     std::copy(s.values.begin(), s.values.end(), out.values.begin() + at);
     std::copy(s.rewards.begin(), s.rewards.end(), out.rewards.begin() + at);
     std::copy(s.episode_step.begin(), s.episode_step.end(), out.episode_step.begin() + at);
+    std::copy(s.ends.begin(), s.ends.end(), out.ends.begin() + at);
     std::fill(out.env_index.begin() + at, out.env_index.begin() + at + m, i);
+    if (record) {
+      std::copy(s.states.begin(), s.states.end(), out.states.begin() + at);
+      std::copy(s.subgoals.begin(), s.subgoals.end(), out.subgoals.begin() + at);
+      std::copy(s.distances.begin(), s.distances.end(), out.distances.begin() + at);
+      std::copy(s.levels.begin(), s.levels.end(), out.levels.begin() + at);
+    }
     at += m;
   }
 }

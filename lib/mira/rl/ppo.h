@@ -12,6 +12,7 @@
 
 #include "mira/core/rng.h"
 #include "mira/core/thread_pool.h"
+#include "mira/env/subgoal.h"
 #include "mira/env/vec_env.h"
 #include "mira/nn/actor_critic.h"
 #include "mira/nn/optim.h"
@@ -40,6 +41,9 @@ struct PpoOptions {
   nn::LrSchedule lr = nn::LrSchedule::Constant(2.5e-4);
   nn::AdamOptions adam;
   int threads = 1;
+  // Record each step's symbolic state, subgoal and distance to it in the Rollout (what MIRA's
+  // utility and memory graph read). Off for plain PPO: it costs a search per step.
+  bool record_states = false;
 };
 
 // One episode that ended during an iteration.
@@ -85,6 +89,14 @@ struct Rollout {
   std::vector<float> returns;
   std::vector<int> env_index;     // which env each step came from
   std::vector<int> episode_step;  // the step's index within its episode (0-based)
+  std::vector<uint8_t> ends;      // StepEnd of each step
+  // With PpoOptions::record_states (else empty), per step before its action: the symbolic state,
+  // the subgoal the env's plan assigns, the actions still needed to complete that subgoal
+  // (SubgoalDistance, plus one for a pickup, drop or toggle; kUnreachable = -1), the level seed.
+  std::vector<env::SymbolicState> states;
+  std::vector<env::Subgoal> subgoals;
+  std::vector<int> distances;
+  std::vector<uint64_t> levels;
 };
 
 // Changes the advantages of a collected batch after normalisation (MIRA's Ã = ηA + ξU).
@@ -145,8 +157,14 @@ class PpoAgent {
     std::vector<int> bootstrap;  // steps whose next value must be computed (truncations, cut end)
     std::vector<uint8_t> bootstrap_obs;
     std::vector<int> bootstrap_dirs;
+    std::vector<env::SymbolicState> states;
+    std::vector<env::Subgoal> subgoals;
+    std::vector<int> distances;
+    std::vector<uint64_t> levels;
   };
   std::vector<EnvSteps> steps_;
+  // Appends env i's symbolic state, subgoal, distance and level (record_states).
+  void RecordState(int i, EnvSteps& s);
   // Scratch, sized once.
   std::vector<uint8_t> fwd_obs_;
   std::vector<int> fwd_dirs_, fwd_env_, actions_;

@@ -1,0 +1,419 @@
+#include "mira/memory/graph_file.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "mira/core/error.h"
+#include "mira/core/fs.h"
+#include "mira/env/minigrid.h"
+
+namespace mira::memory {
+namespace {
+
+using nlohmann::json;
+
+constexpr const char* kFormat = "mira-graph";
+constexpr std::array<const char*, 3> kDoorStates = {"open", "closed", "locked"};
+
+// Throws with the file name and where in the document.
+[[noreturn]] void Fail(const std::string& name, const std::string& where, const std::string& what) {
+  throw core::RuntimeError(name + ": " + (where.empty() ? "" : where + ": ") + what);
+}
+
+std::string Join(const std::vector<std::string>& v) {
+  std::string out;
+  for (const auto& s : v) out += (out.empty() ? "" : ", ") + s;
+  return out;
+}
+
+// "yellow key" -> (type, colour); "none" or "" -> nothing.
+bool ParseCarrying(const std::string& text, uint8_t& type, uint8_t& colour) {
+  type = 0;
+  colour = 0;
+  if (text.empty() || text == "none" || text == "nothing") return true;
+  const size_t space = text.find(' ');
+  const std::string c = space == std::string::npos ? "" : text.substr(0, space);
+  const std::string t = space == std::string::npos ? text : text.substr(space + 1);
+  int found_type = -1;
+  for (int i = env::kKey; i <= env::kBox; ++i) {
+    if (t == env::TypeName(i)) found_type = i;
+  }
+  if (found_type < 0) return false;
+  int found_colour = c.empty() ? env::kGrey : -1;
+  for (int i = 0; i < env::kNumColours; ++i) {
+    if (c == env::ColourName(i)) found_colour = i;
+  }
+  if (found_colour < 0) return false;
+  type = static_cast<uint8_t>(found_type);
+  colour = static_cast<uint8_t>(found_colour);
+  return true;
+}
+
+std::string CarryingText(const env::SymbolicState& s) {
+  if (s.carrying_type == 0) return "";
+  return std::string(env::ColourName(s.carrying_colour)) + " " + env::TypeName(s.carrying_type);
+}
+
+const json& Field(const json& obj, const char* key, const std::string& name,
+                  const std::string& where) {
+  const auto it = obj.find(key);
+  if (it == obj.end()) Fail(name, where, std::string("missing \"") + key + "\"");
+  return *it;
+}
+
+int64_t IntField(const json& v, const std::string& name, const std::string& where,
+                 const char* key) {
+  if (!v.is_number_integer()) Fail(name, where, std::string("\"") + key + "\" must be an integer");
+  return v.get<int64_t>();
+}
+
+double UnitField(const json& v, const std::string& name, const std::string& where,
+                 const char* key) {
+  if (!v.is_number()) Fail(name, where, std::string("\"") + key + "\" must be a number");
+  const double d = v.get<double>();
+  if (!std::isfinite(d) || d < 0.0 || d > 1.0) {
+    Fail(name, where, fmt::format("\"{}\" must be in [0, 1], got {}", key, d));
+  }
+  return d;
+}
+
+std::string StringField(const json& v, const std::string& name, const std::string& where,
+                        const char* key) {
+  if (!v.is_string()) Fail(name, where, std::string("\"") + key + "\" must be a string");
+  return v.get<std::string>();
+}
+
+}  // namespace
+
+GraphFile ParseGraph(std::string_view text, const std::string& name) {
+  json doc;
+  try {
+    doc = json::parse(text);
+  } catch (const json::parse_error& e) {
+    Fail(name, "", std::string("not valid JSON (") + e.what() + ")");
+  }
+  if (!doc.is_object()) Fail(name, "", "expected a JSON object");
+  const auto format = doc.find("format");
+  if (format == doc.end() || *format != kFormat) {
+    Fail(name, "", "not a mira graph file (\"format\" must be \"mira-graph\")");
+  }
+  const json& version = Field(doc, "version", name, "");
+  if (!version.is_number_integer() || version.get<int64_t>() != kGraphFormatVersion) {
+    Fail(name, "",
+         fmt::format("unsupported graph format version {} (this build reads version {})",
+                     version.dump(), kGraphFormatVersion));
+  }
+  GraphFile out;
+  out.env = StringField(Field(doc, "env", name, ""), name, "", "env");
+  if (env::FindEnv(out.env) == nullptr) Fail(name, "", "unknown env '" + out.env + "'");
+  const std::vector<std::string>& action_names = env::ActionNames(out.env);
+  Graph& g = out.graph;
+
+  // Goals and subgoals.
+  std::set<std::string> ids;
+  if (const auto goals = doc.find("goals"); goals != doc.end()) {
+    if (!goals->is_array()) Fail(name, "", "\"goals\" must be an array");
+    for (size_t i = 0; i < goals->size(); ++i) {
+      const json& node = (*goals)[i];
+      std::string where = fmt::format("goal #{}", i + 1);
+      if (!node.is_object()) Fail(name, where, "expected an object");
+      GoalNode gn;
+      gn.id = StringField(Field(node, "id", name, where), name, where, "id");
+      where = "goal '" + gn.id + "'";
+      if (gn.id.empty() || !ids.insert(gn.id).second) Fail(name, where, "duplicate or empty id");
+      gn.text = StringField(Field(node, "text", name, where), name, where, "text");
+      gn.final_goal = node.value("final", false);
+      if (const auto t = node.find("tokens"); t != node.end()) {
+        if (!t->is_array()) Fail(name, where, "\"tokens\" must be an array of strings");
+        for (const json& tok : *t) {
+          const auto bit = tok.is_string() ? TokenBit(tok.get<std::string>()) : std::nullopt;
+          if (!bit) {
+            Fail(name, where, "unknown token " + tok.dump() + " (known: " +
+                                  Join(TokenVocabulary()) + ")");
+          }
+          gn.tokens |= *bit;
+        }
+      } else {
+        gn.tokens = ParseSubgoalTokens(gn.text);
+      }
+      if (const auto sub = node.find("subgoals"); sub != node.end()) {
+        if (!sub->is_array()) Fail(name, where, "\"subgoals\" must be an array of ids");
+        for (const json& s : *sub) gn.subgoals.push_back(StringField(s, name, where, "subgoals"));
+      }
+      g.AddGoal(std::move(gn));
+    }
+    for (const GoalNode& gn : g.Goals()) {
+      for (const std::string& s : gn.subgoals) {
+        if (!ids.count(s)) Fail(name, "goal '" + gn.id + "'", "unknown subgoal '" + s + "'");
+      }
+    }
+  }
+
+  // Segments.
+  if (const auto segments = doc.find("segments"); segments != doc.end()) {
+    if (!segments->is_array()) Fail(name, "", "\"segments\" must be an array");
+    std::set<uint64_t> seen;
+    for (size_t i = 0; i < segments->size(); ++i) {
+      const json& node = (*segments)[i];
+      std::string where = fmt::format("segment #{}", i + 1);
+      if (!node.is_object()) Fail(name, where, "expected an object");
+      Segment s;
+      if (const auto id = node.find("id"); id != node.end()) {
+        const int64_t v = IntField(*id, name, where, "id");
+        if (v <= 0) Fail(name, where, "\"id\" must be positive");
+        s.id = static_cast<uint64_t>(v);
+        where = fmt::format("segment {}", s.id);
+        if (!seen.insert(s.id).second) Fail(name, where, "duplicate id");
+      }
+      s.zeta = StringField(Field(node, "zeta", name, where), name, where, "zeta");
+      if (!ids.count(s.zeta)) Fail(name, where, "\"zeta\" names no goal or subgoal: '" + s.zeta + "'");
+      const json& level = Field(node, "level", name, where);
+      if (level.is_string() && level.get<std::string>() == "any") {
+        s.level.reset();
+      } else if (level.is_number_unsigned() || (level.is_number_integer() && level >= 0)) {
+        s.level = level.get<uint64_t>();
+      } else {
+        Fail(name, where, "\"level\" must be a level seed or \"any\"");
+      }
+      const std::string source =
+          StringField(Field(node, "source", name, where), name, where, "source");
+      const auto src = ParseSource(source);
+      if (!src) Fail(name, where, "unknown source '" + source + "' (expected offline_llm, online_llm or agent)");
+      s.source = *src;
+      s.confidence = node.contains("confidence")
+                         ? UnitField(node["confidence"], name, where, "confidence")
+                         : 1.0;
+      s.r_hat = node.contains("r_hat") ? UnitField(node["r_hat"], name, where, "r_hat")
+                                       : kRHatUnknown;
+      if (node.contains("accesses")) s.accesses = IntField(node["accesses"], name, where, "accesses");
+      if (node.contains("last_access"))
+        s.last_access = IntField(node["last_access"], name, where, "last_access");
+      if (node.contains("created")) s.created = IntField(node["created"], name, where, "created");
+      env::SymbolicState start;
+      if (const auto c = node.find("carrying"); c != node.end()) {
+        const std::string carry = StringField(*c, name, where, "carrying");
+        if (!ParseCarrying(carry, start.carrying_type, start.carrying_colour)) {
+          Fail(name, where, "\"carrying\" must be \"<colour> <key|ball|box>\" or \"none\", got '" +
+                                carry + "'");
+        }
+      }
+      if (const auto d = node.find("doors"); d != node.end()) {
+        if (!d->is_array() || d->size() > env::kMaxSymbolicDoors) {
+          Fail(name, where, fmt::format("\"doors\" must be an array of at most {} door states",
+                                        env::kMaxSymbolicDoors));
+        }
+        start.num_doors = static_cast<uint8_t>(d->size());
+        for (size_t k = 0; k < d->size(); ++k) {
+          const std::string st = StringField((*d)[k], name, where, "doors");
+          int code = -1;
+          for (size_t c = 0; c < kDoorStates.size(); ++c) {
+            if (st == kDoorStates[c]) code = static_cast<int>(c);
+          }
+          if (code < 0) Fail(name, where, "door state '" + st + "' (expected open, closed or locked)");
+          start.door_states[k] = static_cast<uint8_t>(code);
+        }
+      } else {
+        start.num_doors = kLevelDoors;  // filled in when the level is known
+      }
+      const json& steps = Field(node, "steps", name, where);
+      if (!steps.is_array() || steps.empty()) Fail(name, where, "\"steps\" must be a non-empty array");
+      for (size_t k = 0; k < steps.size(); ++k) {
+        const json& st = steps[k];
+        const std::string sw = where + fmt::format(", step {}", k + 1);
+        if (!st.is_array() || st.size() != 4 || !st[0].is_number_integer() ||
+            !st[1].is_number_integer() || !st[2].is_number_integer()) {
+          Fail(name, sw, "expected [x, y, dir, action]");
+        }
+        const int64_t x = st[0].get<int64_t>(), y = st[1].get<int64_t>(), dir = st[2].get<int64_t>();
+        if (x < 0 || y < 0 || x >= env::kMaxGridSide || y >= env::kMaxGridSide) {
+          Fail(name, sw, fmt::format("cell ({}, {}) is outside any level", x, y));
+        }
+        if (dir < 0 || dir > 3) Fail(name, sw, fmt::format("direction {} (expected 0-3)", dir));
+        int action = -1;
+        if (st[3].is_string()) {
+          for (size_t a = 0; a < action_names.size(); ++a) {
+            if (st[3].get<std::string>() == action_names[a]) action = static_cast<int>(a);
+          }
+        }
+        if (action < 0) {
+          Fail(name, sw, "unknown action " + st[3].dump() + " (expected " + Join(action_names) + ")");
+        }
+        Step step;
+        step.state = start;
+        step.state.x = static_cast<int>(x);
+        step.state.y = static_cast<int>(y);
+        step.state.dir = static_cast<int>(dir);
+        step.action = action;
+        s.steps.push_back(step);
+      }
+      g.Insert(std::move(s));
+    }
+  }
+  int64_t clock = 0;
+  std::map<uint64_t, int64_t> level_clocks;
+  if (const auto v = doc.find("episode_clock"); v != doc.end())
+    clock = IntField(*v, name, "", "episode_clock");
+  if (const auto v = doc.find("level_clocks"); v != doc.end()) {
+    if (!v->is_object()) Fail(name, "", "\"level_clocks\" must map level seeds to episode counts");
+    for (const auto& [k, count] : v->items()) {
+      uint64_t level = 0;
+      try {
+        size_t used = 0;
+        level = std::stoull(k, &used);
+        if (used != k.size()) throw std::invalid_argument(k);
+      } catch (const std::exception&) {
+        Fail(name, "level_clocks", "\"" + k + "\" is not a level seed");
+      }
+      level_clocks[level] = IntField(count, name, "level_clocks", k.c_str());
+    }
+  }
+  g.SetClocks(clock, std::move(level_clocks));
+  if (const auto v = doc.find("next_id"); v != doc.end()) {
+    const int64_t next = IntField(*v, name, "", "next_id");
+    if (next > 0 && static_cast<uint64_t>(next) > g.NextId()) g.SetNextId(static_cast<uint64_t>(next));
+  }
+  return out;
+}
+
+GraphFile LoadGraphFile(const std::filesystem::path& path) {
+  return ParseGraph(core::ReadFile(path), path.string());
+}
+
+SnapshotInfo ParseSnapshotInfo(std::string_view text, const std::string& name) {
+  json doc;
+  try {
+    doc = json::parse(text);
+  } catch (const json::parse_error& e) {
+    Fail(name, "", std::string("not valid JSON (") + e.what() + ")");
+  }
+  SnapshotInfo info;
+  if (!doc.is_object()) Fail(name, "", "expected a JSON object");
+  if (doc.contains("iteration")) info.iteration = IntField(doc["iteration"], name, "", "iteration");
+  if (doc.contains("total_timesteps"))
+    info.total_timesteps = IntField(doc["total_timesteps"], name, "", "total_timesteps");
+  return info;
+}
+
+std::string GraphToJson(const Graph& graph, const std::string& env, const SnapshotInfo& info) {
+  const std::vector<std::string>& action_names = env::ActionNames(env);
+  std::string out = "{\n";
+  out += fmt::format("  \"format\": \"{}\",\n  \"version\": {},\n  \"env\": {},\n", kFormat,
+                     kGraphFormatVersion, json(env).dump());
+  if (info.iteration >= 0) {
+    out += fmt::format("  \"iteration\": {},\n  \"total_timesteps\": {},\n", info.iteration,
+                       info.total_timesteps);
+  }
+  out += fmt::format("  \"episode_clock\": {},\n  \"next_id\": {},\n", graph.EpisodeClock(),
+                     graph.NextId());
+  json clocks = json::object();
+  for (const auto& [level, count] : graph.LevelClocks()) clocks[std::to_string(level)] = count;
+  out += "  \"level_clocks\": " + clocks.dump() + ",\n";
+  out += "  \"goals\": [";
+  for (size_t i = 0; i < graph.Goals().size(); ++i) {
+    const GoalNode& g = graph.Goals()[i];
+    json node = {{"id", g.id}, {"text", g.text}, {"tokens", TokenNames(g.tokens)}};
+    if (g.final_goal) node["final"] = true;
+    if (!g.subgoals.empty()) node["subgoals"] = g.subgoals;
+    out += (i ? ",\n    " : "\n    ") + node.dump();
+  }
+  out += graph.Goals().empty() ? "],\n" : "\n  ],\n";
+  out += "  \"segments\": [";
+  for (size_t i = 0; i < graph.Segments().size(); ++i) {
+    const Segment& s = graph.Segments()[i];
+    const env::SymbolicState& start = s.steps.front().state;
+    std::string line = fmt::format("{{\"id\": {}, \"zeta\": {}, \"level\": {}, \"source\": \"{}\", ",
+                                   s.id, json(s.zeta).dump(),
+                                   s.level ? std::to_string(*s.level) : "\"any\"",
+                                   SourceName(s.source));
+    line += fmt::format("\"confidence\": {}, \"r_hat\": {}, ", json(s.confidence).dump(),
+                        json(s.r_hat).dump());
+    line += fmt::format("\"accesses\": {}, \"last_access\": {}, \"created\": {}, ", s.accesses,
+                        s.last_access, s.created);
+    if (start.carrying_type != 0) line += "\"carrying\": " + json(CarryingText(start)).dump() + ", ";
+    if (start.num_doors != kLevelDoors && start.num_doors > 0) {
+      json doors = json::array();
+      for (int d = 0; d < start.num_doors && d < env::kMaxSymbolicDoors; ++d)
+        doors.push_back(kDoorStates[std::min<int>(start.door_states[d], 2)]);
+      line += "\"doors\": " + doors.dump() + ", ";
+    }
+    line += "\"steps\": [";
+    for (size_t k = 0; k < s.steps.size(); ++k) {
+      const Step& st = s.steps[k];
+      line += fmt::format("{}[{}, {}, {}, \"{}\"]", k ? ", " : "", st.state.x, st.state.y,
+                          st.state.dir, action_names.at(st.action));
+    }
+    line += "]}";
+    out += (i ? ",\n    " : "\n    ") + line;
+  }
+  out += graph.Segments().empty() ? "]\n}\n" : "\n  ]\n}\n";
+  return out;
+}
+
+void SaveGraphFile(const std::filesystem::path& path, const Graph& graph, const std::string& env,
+                   const SnapshotInfo& info) {
+  core::WriteFileAtomic(path, GraphToJson(graph, env, info));
+}
+
+std::string GraphToDot(const Graph& graph) {
+  const auto quote = [](const std::string& s) { return json(s).dump(); };
+  std::string out = "digraph memory {\n  rankdir=LR;\n  node [fontname=\"Helvetica\"];\n";
+  for (const GoalNode& g : graph.Goals()) {
+    out += fmt::format("  {} [shape={}, label={}];\n", quote(g.id),
+                       g.final_goal ? "doubleoctagon" : "box", quote(g.id + ": " + g.text));
+  }
+  for (const GoalNode& g : graph.Goals()) {
+    for (size_t i = 0; i < g.subgoals.size(); ++i) {
+      out += fmt::format("  {} -> {} [label=\"{}\"];\n", quote(g.id), quote(g.subgoals[i]), i + 1);
+    }
+  }
+  for (const Segment& s : graph.Segments()) {
+    const std::string id = fmt::format("s{}", s.id);
+    const std::string label =
+        fmt::format("{}\\nlevel {} | {}\\nc={:.2f} r={:.2f} len={}", id,
+                    s.level ? std::to_string(*s.level) : "any", SourceName(s.source),
+                    s.confidence, s.r_hat, s.steps.size());
+    out += fmt::format("  \"{}\" [shape=ellipse, label=\"{}\"];\n  {} -> \"{}\";\n", id, label,
+                       quote(s.zeta), id);
+  }
+  out += "}\n";
+  return out;
+}
+
+std::string GraphSummary(const Graph& graph, const std::string& env) {
+  std::string out = fmt::format("memory graph for {}: {} goal(s) and subgoal(s), {} segment(s), "
+                                "episode clock {}\n",
+                                env, graph.Goals().size(), graph.Segments().size(),
+                                graph.EpisodeClock());
+  for (const GoalNode& g : graph.Goals()) {
+    out += fmt::format("  {} {:<4} \"{}\" [{}]", g.final_goal ? "goal   " : "subgoal", g.id, g.text,
+                       Join(TokenNames(g.tokens)));
+    if (!g.subgoals.empty()) out += " plan: " + Join(g.subgoals);
+    out += "\n";
+  }
+  std::map<std::string, int> by_source;
+  std::map<std::string, int> by_zeta;
+  std::set<std::string> levels;
+  for (const Segment& s : graph.Segments()) {
+    ++by_source[SourceName(s.source)];
+    ++by_zeta[s.zeta];
+    levels.insert(s.level ? std::to_string(*s.level) : "any");
+  }
+  out += "segments by source:";
+  for (const auto& [k, v] : by_source) out += fmt::format(" {} {}", k, v);
+  out += "\nsegments by (sub)goal:";
+  for (const auto& [k, v] : by_zeta) out += fmt::format(" {} {}", k, v);
+  out += fmt::format("\nlevels with segments: {}\n", levels.size());
+  out += "   id  zeta  level  source       c     r_hat  len  accesses  last_access\n";
+  for (const Segment& s : graph.Segments()) {
+    out += fmt::format("{:>5}  {:<4}  {:>5}  {:<11}  {:.2f}  {:.3f}  {:>4}  {:>8}  {:>11}\n", s.id,
+                       s.zeta, s.level ? std::to_string(*s.level) : "any", SourceName(s.source),
+                       s.confidence, s.r_hat, s.steps.size(), s.accesses, s.last_access);
+  }
+  return out;
+}
+
+}  // namespace mira::memory

@@ -1,0 +1,27 @@
+// Prior graphs from the env's own shortest plans: what a perfectly accurate teacher would give.
+// They stand in for an offline LLM answer in experiments and tests (`mira graph oracle`), and
+// bound from above what any LLM prior can do. Not a language model.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "mira/env/env.h"
+#include "mira/memory/graph.h"
+
+namespace mira::memory {
+
+struct OracleOptions {
+  int from_stage = 0;       // plan stages before this one get no segment (DoorKey 2: after the key)
+  double confidence = 1.0;  // c of every segment
+  int max_steps = 1000;     // actions per level at most
+};
+
+// For each level: the env's plan played from the level's start (env/planner.h), one segment per
+// subgoal phase from `from_stage` on, serving that phase's subgoal (the last phase of a
+// successful plan serves the final goal). Goals: the final goal with the plan's subgoals in
+// order. Segments are offline-prior nodes (source offline_llm) with r̂ estimated from the level.
+Graph OraclePrior(const env::EnvParams& params, const std::vector<uint64_t>& levels,
+                  const OracleOptions& options);
+
+}  // namespace mira::memory

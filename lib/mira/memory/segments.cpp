@@ -1,0 +1,207 @@
+#include "mira/memory/segments.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+
+#include "mira/core/error.h"
+#include "mira/env/frozenlake.h"
+#include "mira/env/minigrid.h"
+#include "mira/env/subgoal.h"
+#include "mira/memory/graph_file.h"
+
+namespace mira::memory {
+
+double SegmentReward(int d_start, int d_end, int length) {
+  if (d_start <= 0 || length <= 0) return 0.0;
+  const double progress =
+      d_end < 0 ? 0.0 : std::clamp(1.0 - static_cast<double>(d_end) / d_start, 0.0, 1.0);
+  const double efficiency = std::min(1.0, static_cast<double>(d_start) / length);
+  return progress * efficiency;
+}
+
+std::string PlaceState(env::Env& e, const env::SymbolicState& s) {
+  if (auto* lake = dynamic_cast<env::FrozenLakeEnv*>(&e)) {
+    const int side = lake->Side();
+    if (s.x < 0 || s.y < 0 || s.x >= side || s.y >= side) {
+      return fmt::format("cell ({}, {}) is outside the {}x{} lake", s.x, s.y, side, side);
+    }
+    const int state = s.y * side + s.x;
+    if (lake->Letter(state) == 'H' || lake->Letter(state) == 'G') {
+      return fmt::format("cell ({}, {}) is a {}, where no step starts", s.x, s.y,
+                         lake->Letter(state) == 'H' ? "hole" : "goal");
+    }
+    lake->SetState(state, 0);
+    return "";
+  }
+  auto* grid = dynamic_cast<env::MiniGridEnv*>(&e);
+  if (grid == nullptr) return "this env has no symbolic states";
+  env::MiniGridState st = grid->ExportState();
+  if (s.x < 0 || s.y < 0 || s.x >= st.width || s.y >= st.height) {
+    return fmt::format("cell ({}, {}) is outside the {}x{} level", s.x, s.y, st.width, st.height);
+  }
+  // The carried object leaves the grid (the first one of its kind, x-then-y order).
+  st.carrying = env::kEmptyCell;
+  if (s.carrying_type != 0) {
+    bool found = false;
+    for (int x = 0; x < st.width && !found; ++x) {
+      for (int y = 0; y < st.height && !found; ++y) {
+        env::Cell& c = st.At(x, y);
+        if (c.type == s.carrying_type && c.colour == s.carrying_colour) {
+          st.carrying = c;
+          st.carrying.tag = 0;
+          c = env::kEmptyCell;
+          found = true;
+        }
+      }
+    }
+    if (!found) {
+      return fmt::format("the level has no {} {} to carry", env::ColourName(s.carrying_colour),
+                         env::TypeName(s.carrying_type));
+    }
+  }
+  if (s.num_doors != kLevelDoors) {
+    int k = 0;
+    for (int x = 0; x < st.width; ++x) {
+      for (int y = 0; y < st.height; ++y) {
+        env::Cell& c = st.At(x, y);
+        if (c.type != env::kDoor) continue;
+        if (k < s.num_doors && k < env::kMaxSymbolicDoors) c.state = s.door_states[k];
+        ++k;
+      }
+    }
+    if (k != s.num_doors) {
+      return fmt::format("the state lists {} door(s), the level has {}", s.num_doors, k);
+    }
+  }
+  const env::Cell& here = st.At(s.x, s.y);
+  const bool standable = here.type == env::kEmpty || here.type == env::kFloor ||
+                         here.type == env::kGoal ||
+                         (here.type == env::kDoor && here.state == env::kOpen);
+  if (!standable) {
+    return fmt::format("cell ({}, {}) holds a {}, where the agent cannot stand", s.x, s.y,
+                       env::TypeName(here.type));
+  }
+  st.agent_pos = {s.x, s.y};
+  st.agent_dir = s.dir;
+  st.step_count = 0;
+  try {
+    grid->LoadState(st);
+  } catch (const std::invalid_argument& err) {
+    return err.what();
+  }
+  return "";
+}
+
+std::vector<PhasePiece> ReplaySegment(const Segment& s, const env::EnvParams& params,
+                                      const std::string& where) {
+  if (!s.level) throw core::RuntimeError(where + ": a segment of any level cannot be replayed");
+  const auto env = env::MakeEnv(params);
+  env->Reset(*s.level);
+  const bool has_dir = params.name != "frozenlake";
+  if (std::string err = PlaceState(*env, s.steps.front().state); !err.empty()) {
+    throw core::RuntimeError(where + ", step 1: " + err);
+  }
+  std::vector<PhasePiece> pieces;
+  int d_start = 0;
+  for (size_t k = 0; k < s.steps.size(); ++k) {
+    const Step& step = s.steps[k];
+    const env::SymbolicState now = env->Symbolic();
+    if (now.x != step.state.x || now.y != step.state.y ||
+        (has_dir && now.dir != step.state.dir)) {
+      throw core::RuntimeError(fmt::format(
+          "{}, step {}: the actions lead to ({}, {}) facing {}, the step says ({}, {}) facing {}",
+          where, k + 1, now.x, now.y, now.dir, step.state.x, step.state.y, step.state.dir));
+    }
+    if (step.action < 0 || step.action >= env->NumActions()) {
+      throw core::RuntimeError(fmt::format("{}, step {}: action {} is not one of the env's {}",
+                                           where, k + 1, step.action, env->NumActions()));
+    }
+    const env::Subgoal sub = env::CurrentSubgoal(*env);
+    if (pieces.empty() || pieces.back().subgoal.stage != sub.stage) {
+      if (!pieces.empty()) {
+        PhasePiece& prev = pieces.back();
+        prev.completed = sub.stage > prev.subgoal.stage;
+        const int d_end = prev.completed ? 0 : env::PhaseCompletionDistance(*env, prev.subgoal);
+        prev.r_hat = SegmentReward(d_start, d_end, static_cast<int>(prev.steps.size()));
+      }
+      pieces.push_back({sub, {}, 0.0, false});
+      d_start = env::PhaseCompletionDistance(*env, sub);
+    }
+    Step recorded;
+    recorded.state = now;
+    recorded.action = step.action;
+    pieces.back().steps.push_back(recorded);
+    if (env->Done()) {
+      throw core::RuntimeError(
+          fmt::format("{}, step {}: the episode is already over here", where, k + 1));
+    }
+    const env::StepResult r = env->Step(step.action);
+    if ((r.terminated || r.truncated) && k + 1 < s.steps.size()) {
+      throw core::RuntimeError(fmt::format("{}, step {}: the episode ends here ({}), {} step(s) "
+                                           "before the segment does",
+                                           where, k + 1, r.reward > 0 ? "success" : "failure",
+                                           s.steps.size() - k - 1));
+    }
+    if (k + 1 == s.steps.size()) {
+      PhasePiece& last = pieces.back();
+      const env::Subgoal after = env::CurrentSubgoal(*env);
+      last.completed = (r.terminated && r.reward > 0) || (!env->Done() && after.stage > last.subgoal.stage);
+      const int d_end =
+          last.completed ? 0 : (env->Done() ? -1 : env::PhaseCompletionDistance(*env, last.subgoal));
+      last.r_hat = SegmentReward(d_start, d_end, static_cast<int>(last.steps.size()));
+    }
+  }
+  return pieces;
+}
+
+void PrepareGraph(Graph& graph, const env::EnvParams& params, const std::string& name) {
+  const auto probe = env::MakeEnv(params);
+  const int num_actions = probe->NumActions();
+  Graph out;
+  for (const GoalNode& g : graph.Goals()) out.AddGoal(g);
+  out.SetClocks(graph.EpisodeClock(), graph.LevelClocks());
+  out.SetNextId(graph.NextId());
+  out.Counters() = graph.Counters();
+  for (const Segment& s : graph.Segments()) {
+    const std::string where = fmt::format("{}: segment {}", name, s.id);
+    for (size_t k = 0; k < s.steps.size(); ++k) {
+      if (s.steps[k].action >= num_actions) {
+        throw core::RuntimeError(fmt::format("{}, step {}: action {} is not one of {}'s {}", where,
+                                             k + 1, s.steps[k].action, params.name, num_actions));
+      }
+    }
+    if (!s.level) {
+      if (s.r_hat == kRHatUnknown) {
+        throw core::RuntimeError(where + ": a segment of any level needs its \"r_hat\"");
+      }
+      Segment copy = s;
+      for (Step& st : copy.steps) {
+        if (st.state.num_doors == kLevelDoors) st.state.num_doors = 0;
+      }
+      out.Insert(std::move(copy));
+      continue;
+    }
+    std::vector<PhasePiece> pieces = ReplaySegment(s, params, where);
+    if (pieces.size() == 1) {
+      Segment copy = s;
+      copy.steps = std::move(pieces.front().steps);
+      if (copy.r_hat == kRHatUnknown) copy.r_hat = pieces.front().r_hat;
+      out.Insert(std::move(copy));
+      continue;
+    }
+    // One segment per phase: the last keeps the segment's id and ζ, earlier ones get new ids
+    // (above every id of the file: `out` starts from its next_id).
+    for (size_t p = 0; p < pieces.size(); ++p) {
+      Segment piece = s;
+      piece.id = p + 1 == pieces.size() ? s.id : 0;
+      piece.steps = std::move(pieces[p].steps);
+      piece.r_hat = pieces[p].r_hat;
+      if (p + 1 < pieces.size()) piece.zeta = out.EnsureSubgoal(env::SubgoalText(pieces[p].subgoal));
+      out.Insert(std::move(piece));
+    }
+  }
+  graph = std::move(out);
+}
+
+}  // namespace mira::memory

@@ -1,0 +1,50 @@
+// Segments against their level: the estimated subgoal reward r̂, placing a stored state into a
+// simulator, and checking (and splitting) a segment from a file or an LLM by replaying it.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "mira/env/env.h"
+#include "mira/memory/graph.h"
+
+namespace mira::memory {
+
+// r̂ of a segment of `length` actions that starts `d_start` actions from completing its subgoal
+// and ends `d_end` actions from it (0 when it completes it), from the env's shortest paths:
+//   r̂ = progress · efficiency,  progress = clamp(1 − d_end / d_start, 0, 1),
+//                                efficiency = min(1, d_start / length)
+// so a segment that completes its subgoal along a shortest path scores 1, a detour of twice the
+// length 0.5, and one that gets only half-way along a shortest path 0.5. A segment that starts
+// where its subgoal cannot be reached (d_start < 0) or is already done (d_start = 0) scores 0.
+double SegmentReward(int d_start, int d_end, int length);
+
+// Puts `env` (reset on the segment's level) into symbolic state `s`: the agent's cell and
+// direction, the carried object (taken off the grid), door states (unless kLevelDoors).
+// Returns an error message ("" on success): a cell outside the level or one the agent cannot
+// stand on, an object the level does not have.
+std::string PlaceState(env::Env& env, const env::SymbolicState& s);
+
+// One subgoal phase of a replayed segment.
+struct PhasePiece {
+  env::Subgoal subgoal;     // the env's plan subgoal during the piece
+  std::vector<Step> steps;  // states as the replay produced them
+  double r_hat = 0.0;       // SegmentReward over the piece
+  bool completed = false;   // the piece ends with its subgoal done
+};
+
+// Replays segment `s` (which must have a level) on `params`' env from its first state, checking
+// that every stated cell and direction is where its actions lead, and cuts it at subgoal-phase
+// boundaries. Throws core::RuntimeError prefixed with `where` ("prior.json: segment 3, step 4:
+// the actions lead to (2, 3) facing 1, the step says (2, 4) facing 1").
+std::vector<PhasePiece> ReplaySegment(const Segment& s, const env::EnvParams& params,
+                                      const std::string& where);
+
+// Checks every segment of `graph` against `params` (actions the env has; for level segments,
+// the replay above) and makes the graph ready for training: a segment spanning several subgoal
+// phases becomes one segment per phase (the last keeps its ζ, earlier ones serve the env's
+// subgoal of their phase, as subgoal nodes found or made by text), and every r̂ the file left
+// out is estimated. Segments of any level keep their r̂ (which the file must then give).
+void PrepareGraph(Graph& graph, const env::EnvParams& params, const std::string& name);
+
+}  // namespace mira::memory

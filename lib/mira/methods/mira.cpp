@@ -1,0 +1,342 @@
+// MIRA, the paper's Algorithm "Shaped PPO actor": PPO whose advantages are replaced by
+//   Ã_t = η_t·A_t + ξ_t·Ū·U_t     (Ū = max(mean |A|, floor), Assumption 1b)
+// after GAE and advantage normalisation, with U_t from the memory graph (shaping/utility.h) and
+// the graph evolving by the Evolving-Memory-Graph algorithm (memory/graph.h): agent segments
+// offered after every batch, inactive segments pruned.
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <cmath>
+#include <deque>
+
+#include "mira/core/blob.h"
+#include "mira/core/error.h"
+#include "mira/env/subgoal.h"
+#include "mira/memory/graph.h"
+#include "mira/memory/graph_file.h"
+#include "mira/memory/segments.h"
+#include "mira/methods/method_parts.h"
+#include "mira/shaping/schedule.h"
+#include "mira/shaping/utility.h"
+
+namespace mira::methods {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr std::string_view kStateMagic = "miraMIR1";
+constexpr uint32_t kStateVersion = 1;
+
+enum class AgentSegments { kSuccessful, kCompleted, kOff };
+
+struct MiraSettings {
+  memory::MaintenanceOptions maintenance;
+  shaping::SimilarityLevels similarity;
+  shaping::Schedule xi, eta;
+  double delta = 0.9;
+  double adv_floor = 0.05;
+  AgentSegments agent_segments = AgentSegments::kSuccessful;
+  double agent_min_r_hat = 0.5;
+  double validate_fraction = 0.5;
+  int64_t snapshot_every = 10;
+  int64_t total_frames = 1;
+  size_t success_window = 100;
+};
+
+MiraSettings SettingsFrom(const Experiment& x) {
+  const core::Config& c = x.config;
+  MiraSettings s;
+  s.maintenance.prune_window = c.Int("memory.prune_window");
+  s.maintenance.max_nodes = c.Int("memory.max_nodes");
+  s.maintenance.delta_c = c.Float("memory.delta_c");
+  s.similarity.high = c.Float("shaping.sim_high");
+  s.similarity.mid = c.Float("shaping.sim_mid");
+  s.similarity.low = c.Float("shaping.sim_low");
+  s.similarity.use_direction = x.env.name != "frozenlake";
+  s.xi = ScheduleFrom(c, "shaping.xi");
+  s.eta = ScheduleFrom(c, "shaping.eta");
+  s.delta = c.Float("shaping.delta");
+  s.adv_floor = c.Float("shaping.adv_floor");
+  const std::string mode = c.Str("memory.agent_segments");
+  s.agent_segments = mode == "successful"  ? AgentSegments::kSuccessful
+                     : mode == "completed" ? AgentSegments::kCompleted
+                                           : AgentSegments::kOff;
+  s.agent_min_r_hat = c.Float("memory.agent_min_r_hat");
+  s.validate_fraction = c.Float("memory.validate_fraction");
+  s.snapshot_every = c.Int("memory.snapshot_every");
+  s.total_frames = c.Int("train.total_frames");
+  s.success_window = static_cast<size_t>(c.Int("train.stats_window"));
+  return s;
+}
+
+// The rollout as the utility reads it.
+shaping::AgentTrace TraceOf(const rl::Rollout& r) {
+  shaping::AgentTrace t;
+  t.states = r.states;
+  t.actions = r.actions;
+  t.subgoals = r.subgoals;
+  t.distances = r.distances;
+  t.levels = r.levels;
+  t.env_index = r.env_index;
+  t.episode_step = r.episode_step;
+  t.ends = r.ends;
+  t.rewards = r.rewards;
+  return t;
+}
+
+// Ã = η·A + ξ·Ū·U on the collected batch; keeps what it computed for the graph's maintenance.
+class UtilityShaper final : public rl::AdvantageShaper {
+ public:
+  UtilityShaper(const memory::Graph& graph, const MiraSettings& settings)
+      : graph_(graph), settings_(settings) {}
+
+  void SetWeights(const shaping::ShapingWeights& w) { weights_ = w; }
+
+  void Shape(rl::Rollout& r) override {
+    const shaping::AgentTrace trace = TraceOf(r);
+    runs_ = shaping::PhaseRuns(trace);
+    result_ = shaping::ComputeUtility(graph_, trace, runs_, settings_.similarity);
+    double abs_sum = 0.0, u_sum = 0.0;
+    int64_t nonzero = 0;
+    for (int t = 0; t < r.size; ++t) {
+      abs_sum += std::fabs(r.advantages[t]);
+      u_sum += result_.u[t];
+      nonzero += result_.u[t] > 0.0f ? 1 : 0;
+    }
+    const double n = std::max(1, r.size);
+    adv_abs_mean_ = abs_sum / n;
+    u_mean_ = u_sum / n;
+    u_nonzero_frac_ = static_cast<double>(nonzero) / n;
+    const double scale = std::max(adv_abs_mean_, settings_.adv_floor);
+    const float eta = static_cast<float>(weights_.eta);
+    const float k = static_cast<float>(weights_.xi * scale);
+    for (int t = 0; t < r.size; ++t) r.advantages[t] = eta * r.advantages[t] + k * result_.u[t];
+  }
+
+  const std::vector<shaping::PhaseRun>& Runs() const { return runs_; }
+  const shaping::UtilityResult& Result() const { return result_; }
+  double AdvAbsMean() const { return adv_abs_mean_; }
+  double UMean() const { return u_mean_; }
+  double UNonzeroFrac() const { return u_nonzero_frac_; }
+
+ private:
+  const memory::Graph& graph_;
+  const MiraSettings& settings_;
+  shaping::ShapingWeights weights_;
+  std::vector<shaping::PhaseRun> runs_;
+  shaping::UtilityResult result_;
+  double adv_abs_mean_ = 0.0, u_mean_ = 0.0, u_nonzero_frac_ = 0.0;
+};
+
+rl::PpoOptions MiraPpoOptions(const Experiment& x) {
+  rl::PpoOptions o = PpoOptionsFrom(x);
+  o.record_states = true;
+  return o;
+}
+
+// memory.init, relative to the config file that set it (a --set value: to the working folder).
+fs::path InitPath(const core::Config& c) {
+  const fs::path p = c.Str("memory.init");
+  if (p.is_absolute()) return p;
+  const core::SourceLocation where = c.Where("memory.init");
+  if (where.file.empty() || where.file == "--set" || where.file.front() == '(') return p;
+  return fs::path(where.file).parent_path() / p;
+}
+
+class MiraMethod final : public Method {
+ public:
+  explicit MiraMethod(const Experiment& x)
+      : settings_(SettingsFrom(x)),
+        env_name_(x.env.name),
+        envs_(MakeVecEnv(x)),
+        agent_(MiraPpoOptions(x), ModelSpec(x), envs_, x.seed),
+        shaper_(graph_, settings_) {
+    if (!x.config.Str("memory.init").empty()) {
+      const fs::path path = InitPath(x.config);
+      memory::GraphFile file = memory::LoadGraphFile(path);
+      if (file.env != x.env.name) {
+        throw core::ConfigError(path.string() + ": a graph for env '" + file.env +
+                                "', the experiment trains on '" + x.env.name + "' (memory.init)");
+      }
+      memory::PrepareGraph(file.graph, x.env, path.string());
+      graph_ = std::move(file.graph);
+      size_t foreign = 0;
+      for (const memory::Segment& s : graph_.Segments()) {
+        if (s.level && std::find(x.train_levels.begin(), x.train_levels.end(), *s.level) ==
+                           x.train_levels.end()) {
+          ++foreign;
+        }
+      }
+      spdlog::info("memory graph from {}: {} goal(s) and subgoal(s), {} segment(s)",
+                   path.string(), graph_.Goals().size(), graph_.Segments().size());
+      if (foreign > 0) {
+        spdlog::warn("{}: {} segment(s) belong to levels outside env.train_levels and will not "
+                     "shape anything",
+                     path.string(), foreign);
+      }
+    }
+    // The final goal the agent's successful last phases serve.
+    for (const memory::GoalNode& g : graph_.Goals()) {
+      if (g.final_goal) {
+        final_goal_ = g.id;
+        break;
+      }
+    }
+    if (final_goal_.empty()) {
+      const auto probe = env::MakeEnv(x.env);
+      probe->Reset(x.train_levels.front());
+      memory::GoalNode g;
+      g.text = env::SubgoalText(env::FinalSubgoal(*probe));
+      g.tokens = memory::SubgoalTokenSet(env::FinalSubgoal(*probe));
+      g.final_goal = true;
+      int n = 0;
+      while (graph_.FindGoal(fmt::format("g{}", n))) ++n;
+      g.id = fmt::format("g{}", n);
+      final_goal_ = g.id;
+      graph_.AddGoal(std::move(g));
+    }
+  }
+
+  std::vector<std::string> ExtraColumns() const override {
+    return {"shaping/xi",         "shaping/eta",     "shaping/delta",   "shaping/u_mean",
+            "shaping/u_nonzero_frac", "shaping/adv_abs_mean", "memory/nodes", "memory/segments",
+            "memory/added",       "memory/replaced", "memory/validated", "memory/pruned"};
+  }
+
+  int64_t Iterate(std::vector<EpisodeRecord>& finished, IterationStats& stats) override {
+    const double progress = static_cast<double>(frames_) / settings_.total_frames;
+    const shaping::ShapingWeights w =
+        shaping::WeightsAt(settings_.xi, settings_.eta, settings_.delta, progress, SuccessRate());
+    shaper_.SetWeights(w);
+    const memory::GraphCounters before = graph_.Counters();
+    episodes_.clear();
+    const rl::PpoIterationStats s = agent_.Iterate(episodes_, &shaper_);
+    for (const auto& e : episodes_) finished.push_back(Record(e));
+    FillPpoStats(s, stats);
+    CheckFinite(s, agent_.Network());
+
+    // The memory graph after the batch: contributions, agent segments, clocks, pruning.
+    for (uint64_t id : shaper_.Result().contributors) graph_.Touch(id);
+    if (settings_.agent_segments != AgentSegments::kOff) OfferAgentSegments();
+    for (const auto& e : episodes_) {
+      graph_.CountEpisode(e.level);
+      successes_.push_back(e.terminated && e.episode_return > 0.0);
+      if (successes_.size() > settings_.success_window) successes_.pop_front();
+    }
+    graph_.Prune(settings_.maintenance);
+    frames_ += s.steps;
+
+    const memory::GraphCounters& after = graph_.Counters();
+    stats.extra = {w.xi,
+                   w.eta,
+                   w.delta_t,
+                   shaper_.UMean(),
+                   shaper_.UNonzeroFrac(),
+                   shaper_.AdvAbsMean(),
+                   static_cast<double>(graph_.Goals().size() + graph_.Segments().size()),
+                   static_cast<double>(graph_.Segments().size()),
+                   static_cast<double>(after.added - before.added),
+                   static_cast<double>(after.replaced - before.replaced),
+                   static_cast<double>(after.validated - before.validated),
+                   static_cast<double>(after.pruned - before.pruned)};
+    return s.steps;
+  }
+
+  void AfterIteration(const IterationStats& stats, const fs::path& run_dir, bool final) override {
+    const bool due = settings_.snapshot_every > 0 && stats.iterations % settings_.snapshot_every == 0;
+    if (!due && !final) return;
+    memory::SaveGraphFile(run_dir / "memory" / fmt::format("graph_{:06d}.json", stats.iterations),
+                          graph_, env_name_, {stats.iterations, stats.total_timesteps});
+  }
+
+  std::string SaveState() const override {
+    core::BlobWriter w(kStateMagic, kStateVersion);
+    w.String(agent_.SaveState());
+    w.String(memory::GraphToJson(graph_, env_name_));
+    const memory::GraphCounters& c = graph_.Counters();
+    for (int64_t v : {c.added, c.replaced, c.validated, c.pruned}) w.U64(static_cast<uint64_t>(v));
+    w.U64(static_cast<uint64_t>(frames_));
+    w.U64(successes_.size());
+    for (bool b : successes_) w.U8(b ? 1 : 0);
+    return w.Finish();
+  }
+
+  void LoadState(std::string_view blob) override {
+    core::BlobReader in(blob, kStateMagic, kStateVersion, "MIRA state");
+    const std::string agent = in.String();
+    memory::GraphFile file = memory::ParseGraph(in.String(), "checkpoint memory graph");
+    memory::GraphCounters c;
+    c.added = static_cast<int64_t>(in.U64());
+    c.replaced = static_cast<int64_t>(in.U64());
+    c.validated = static_cast<int64_t>(in.U64());
+    c.pruned = static_cast<int64_t>(in.U64());
+    const int64_t frames = static_cast<int64_t>(in.U64());
+    const uint64_t count = in.U64();
+    if (count > 10'000'000) in.Fail("implausible success window");
+    std::deque<bool> successes;
+    for (uint64_t i = 0; i < count; ++i) successes.push_back(in.U8() != 0);
+    in.ExpectEnd();
+    agent_.LoadState(agent);
+    graph_ = std::move(file.graph);
+    graph_.Counters() = c;
+    frames_ = frames;
+    successes_ = std::move(successes);
+  }
+
+  const nn::ActorCritic* Policy() const override { return &agent_.Network(); }
+
+ private:
+  double SuccessRate() const {
+    if (successes_.empty()) return NAN;
+    double n = 0;
+    for (bool b : successes_) n += b ? 1.0 : 0.0;
+    return n / static_cast<double>(successes_.size());
+  }
+
+  // Completed subgoal phases of the batch's finished episodes (of successful ones by default)
+  // are offered to the graph as agent segments, r̂ from the env's shortest paths.
+  void OfferAgentSegments() {
+    const rl::Rollout& r = agent_.LastRollout();
+    const auto& runs = shaper_.Runs();
+    const auto& follows = shaper_.Result().follows;
+    for (size_t k = 0; k < runs.size(); ++k) {
+      const shaping::PhaseRun& run = runs[k];
+      if (!run.completed || !run.episode_ended) continue;
+      if (settings_.agent_segments == AgentSegments::kSuccessful && !run.episode_success) continue;
+      const double r_hat = memory::SegmentReward(r.distances[run.begin], 0, run.Length());
+      if (r_hat < settings_.agent_min_r_hat) continue;
+      memory::Segment c;
+      const bool final_goal = run.last_in_episode && run.episode_success;
+      c.zeta = final_goal ? final_goal_ : graph_.EnsureSubgoal(env::SubgoalText(run.subgoal));
+      c.level = run.level;
+      c.r_hat = r_hat;
+      c.confidence = 1.0;
+      c.source = memory::Source::kAgent;
+      for (int t = run.begin; t < run.end; ++t) c.steps.push_back({r.states[t], r.actions[t]});
+      bool revalidates = false;
+      if (const memory::Segment* best = graph_.Best(c.level, c.zeta)) {
+        for (const shaping::Follow& f : follows[k]) {
+          if (f.segment == best->id && f.fraction >= settings_.validate_fraction) revalidates = true;
+        }
+      }
+      graph_.Offer(std::move(c), revalidates, settings_.maintenance);
+    }
+  }
+
+  MiraSettings settings_;
+  std::string env_name_;
+  env::VecEnv envs_;
+  rl::PpoAgent agent_;
+  memory::Graph graph_;
+  UtilityShaper shaper_;
+  std::string final_goal_;
+  std::vector<rl::FinishedEpisode> episodes_;
+  std::deque<bool> successes_;
+  int64_t frames_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<Method> MakeMira(const Experiment& x) { return std::make_unique<MiraMethod>(x); }
+
+}  // namespace mira::methods
