@@ -10,7 +10,6 @@ namespace mira::env {
 std::vector<int> PlanSubgoal(const Env& env) {
   const Subgoal sub = CurrentSubgoal(env);
   std::vector<int> plan;
-  if (sub.phase == Phase::kDrop) return {kDrop};
   const DistanceField field = DistanceField::ForSubgoal(env, sub);
   SymbolicState s = env.Symbolic();
   int d = field.At(s);
@@ -51,6 +50,7 @@ std::vector<int> PlanSubgoal(const Env& env) {
   }
   if (sub.phase == Phase::kPickup) plan.push_back(kPickup);
   if (sub.phase == Phase::kToggle) plan.push_back(kToggle);
+  if (sub.phase == Phase::kDrop) plan.push_back(kDrop);
   return plan;
 }
 

@@ -11,7 +11,8 @@ namespace mira::env {
 
 // Actions that complete the current subgoal of `env` along a shortest path: forward steps and
 // turns descending the subgoal's DistanceField (ties: forward, then left, then right; FrozenLake:
-// the intended move, slips ignored), then the pickup, toggle or drop the subgoal needs. Empty
+// the intended move, slips ignored), then the pickup, toggle or drop (facing an empty cell) the
+// subgoal needs. Empty
 // when the subgoal cannot be reached.
 std::vector<int> PlanSubgoal(const Env& env);
 

@@ -160,7 +160,7 @@ std::string SubgoalText(const Subgoal& s) {
   if (s.colour >= 0) object += std::string(ColourName(s.colour)) + " ";
   object += EntityName(s.entity);
   switch (s.phase) {
-    case Phase::kNavigate: return "go to " + object;
+    case Phase::kNavigate: return (s.entity == Entity::kGoal ? "approach " : "go to ") + object;
     case Phase::kPickup: return "pick up " + object;
     case Phase::kDrop: return "drop " + object;
     case Phase::kToggle: return (s.entity == Entity::kDoor ? "open " : "toggle ") + object;
@@ -219,7 +219,16 @@ DistanceField DistanceField::ForSubgoal(const Env& env, const Subgoal& subgoal) 
   if (const auto* grid = dynamic_cast<const MiniGridEnv*>(&env)) {
     const GridCore& g = grid->Core();
     std::vector<Pos> targets;
-    if (g.task == Task::kGoToRedBall && subgoal.entity == Entity::kBall) {
+    if (subgoal.phase == Phase::kDrop) {
+      // MiniGrid drops only onto an empty cell ahead: face any of them.
+      for (int x = 0; x < g.width; ++x) {
+        for (int y = 0; y < g.height; ++y) {
+          if (g.At(x, y).type == kEmpty && GridCore::Index(x, y) != g.agent) {
+            targets.push_back({x, y});
+          }
+        }
+      }
+    } else if (g.task == Task::kGoToRedBall && subgoal.entity == Entity::kBall) {
       // Facing any red ball succeeds.
       for (int x = 0; x < g.width; ++x) {
         for (int y = 0; y < g.height; ++y) {
@@ -279,15 +288,14 @@ int DistanceField::At(int x, int y, int dir) const {
 
 int SubgoalDistance(const Env& env) {
   const Subgoal s = CurrentSubgoal(env);
-  if (s.phase == Phase::kDrop) return 0;  // one drop away; nothing to walk to
   return DistanceField::ForSubgoal(env, s).At(env.Symbolic());
 }
 
 int PhaseCompletionDistance(const Env& env, const Subgoal& subgoal) {
-  if (subgoal.phase == Phase::kDrop) return 1;
   const int walk = DistanceField::ForSubgoal(env, subgoal).At(env.Symbolic());
   if (walk == DistanceField::kUnreachable) return walk;
-  const bool acts = subgoal.phase == Phase::kPickup || subgoal.phase == Phase::kToggle;
+  const bool acts = subgoal.phase == Phase::kPickup || subgoal.phase == Phase::kToggle ||
+                    subgoal.phase == Phase::kDrop;
   return walk + (acts ? 1 : 0);
 }
 

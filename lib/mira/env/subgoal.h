@@ -81,7 +81,8 @@ class DistanceField {
 // or DistanceField::kUnreachable.
 int SubgoalDistance(const Env& env);
 // Actions from the current state of `env` until `subgoal` (the env's current one) is complete:
-// the walk to its target plus the pickup, drop or toggle itself; kUnreachable when it cannot be.
+// the walk to its target (for a drop: to face an empty cell) plus the pickup, drop or toggle
+// itself; kUnreachable when it cannot be.
 int PhaseCompletionDistance(const Env& env, const Subgoal& subgoal);
 
 }  // namespace mira::env

@@ -111,6 +111,7 @@ OfferResult Graph::Offer(Segment candidate, bool revalidates, const MaintenanceO
     m.r_hat = candidate.r_hat;
     m.confidence = candidate.confidence;
     m.source = candidate.source;
+    m.created = ClockFor(m);  // new content: its inactivity window starts again
     ++counters_.replaced;
     result = OfferResult::kReplaced;
   }
@@ -173,7 +174,9 @@ int64_t Graph::Prune(const MaintenanceOptions& options) {
     for (size_t k = 0; k < excess; ++k) drop[order[k]] = 1;
     size_t w = 0;
     for (size_t i = 0; i < segments_.size(); ++i) {
-      if (!drop[i]) segments_[w++] = std::move(segments_[i]);
+      if (drop[i]) continue;
+      if (w != i) segments_[w] = std::move(segments_[i]);
+      ++w;
     }
     segments_.resize(w);
   }

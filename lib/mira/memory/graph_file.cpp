@@ -126,7 +126,10 @@ GraphFile ParseGraph(std::string_view text, const std::string& name) {
       where = "goal '" + gn.id + "'";
       if (gn.id.empty() || !ids.insert(gn.id).second) Fail(name, where, "duplicate or empty id");
       gn.text = StringField(Field(node, "text", name, where), name, where, "text");
-      gn.final_goal = node.value("final", false);
+      if (const auto f = node.find("final"); f != node.end()) {
+        if (!f->is_boolean()) Fail(name, where, "\"final\" must be true or false");
+        gn.final_goal = f->get<bool>();
+      }
       if (const auto t = node.find("tokens"); t != node.end()) {
         if (!t->is_array()) Fail(name, where, "\"tokens\" must be an array of strings");
         for (const json& tok : *t) {
@@ -157,6 +160,7 @@ GraphFile ParseGraph(std::string_view text, const std::string& name) {
   if (const auto segments = doc.find("segments"); segments != doc.end()) {
     if (!segments->is_array()) Fail(name, "", "\"segments\" must be an array");
     std::set<uint64_t> seen;
+    std::vector<Segment> parsed;
     for (size_t i = 0; i < segments->size(); ++i) {
       const json& node = (*segments)[i];
       std::string where = fmt::format("segment #{}", i + 1);
@@ -250,6 +254,12 @@ GraphFile ParseGraph(std::string_view text, const std::string& name) {
         step.action = action;
         s.steps.push_back(step);
       }
+      parsed.push_back(std::move(s));
+    }
+    // Segments without an id get ids after every explicit one.
+    uint64_t next = seen.empty() ? 1 : *seen.rbegin() + 1;
+    for (Segment& s : parsed) {
+      if (s.id == 0) s.id = next++;
       g.Insert(std::move(s));
     }
   }

@@ -12,7 +12,7 @@ namespace mira::memory {
 Graph OraclePrior(const env::EnvParams& params, const std::vector<uint64_t>& levels,
                   const OracleOptions& options) {
   Graph g;
-  const auto e = env::MakeEnv(params);
+  const auto e = env::MakeEnv(ReplayParams(params));
   GoalNode goal;
   goal.id = "g0";
   goal.final_goal = true;

@@ -20,6 +20,12 @@ double SegmentReward(int d_start, int d_end, int length) {
   return progress * efficiency;
 }
 
+env::EnvParams ReplayParams(const env::EnvParams& params) {
+  env::EnvParams p = params;
+  if (p.name == "frozenlake") p.slippery = false;
+  return p;
+}
+
 std::string PlaceState(env::Env& e, const env::SymbolicState& s) {
   if (auto* lake = dynamic_cast<env::FrozenLakeEnv*>(&e)) {
     const int side = lake->Side();
@@ -96,7 +102,7 @@ std::string PlaceState(env::Env& e, const env::SymbolicState& s) {
 std::vector<PhasePiece> ReplaySegment(const Segment& s, const env::EnvParams& params,
                                       const std::string& where) {
   if (!s.level) throw core::RuntimeError(where + ": a segment of any level cannot be replayed");
-  const auto env = env::MakeEnv(params);
+  const auto env = env::MakeEnv(ReplayParams(params));
   env->Reset(*s.level);
   const bool has_dir = params.name != "frozenlake";
   if (std::string err = PlaceState(*env, s.steps.front().state); !err.empty()) {

@@ -19,6 +19,11 @@ namespace mira::memory {
 // where its subgoal cannot be reached (d_start < 0) or is already done (d_start = 0) scores 0.
 double SegmentReward(int d_start, int d_end, int length);
 
+// The env segments are replayed in: `params` with FrozenLake's slips turned off, since stored
+// and suggested trajectories are sequences of intended moves (the paper's FrozenLake prompt asks
+// for trajectories "under deterministic dynamics"). Other envs are deterministic already.
+env::EnvParams ReplayParams(const env::EnvParams& params);
+
 // Puts `env` (reset on the segment's level) into symbolic state `s`: the agent's cell and
 // direction, the carried object (taken off the grid), door states (unless kLevelDoors).
 // Returns an error message ("" on success): a cell outside the level or one the agent cannot

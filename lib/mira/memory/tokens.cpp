@@ -80,7 +80,7 @@ std::vector<std::string> TokenNames(TokenSet set) {
 TokenSet ParseSubgoalTokens(const std::string& text) {
   const std::vector<std::string> w = Words(text);
   const auto at = [&](size_t i) { return i < w.size() ? w[i] : std::string(); };
-  // The entity: the first entity word; a colour right before it (or "<entity> is <colour>").
+  // The entity: the first entity word, and a colour right before it.
   std::string entity, colour;
   for (size_t i = 0; i < w.size() && entity.empty(); ++i) {
     entity = EntityWord(w[i], at(i + 1));
@@ -91,8 +91,14 @@ TokenSet ParseSubgoalTokens(const std::string& text) {
   for (size_t i = 0; i < w.size() && phase.empty(); ++i) {
     const std::string& a = w[i];
     const std::string b = at(i + 1);
+    const auto key_within = [&](size_t from) {  // "get the (yellow) key"
+      for (size_t k = from; k < from + 3 && k < w.size(); ++k) {
+        if (EntityWord(w[k], "") == "key") return true;
+      }
+      return false;
+    };
     if (a == "pick" || a == "pickup" || a == "grab" || a == "take" || a == "collect" ||
-        (a == "get" && EntityWord(at(i + 2), "") == "key") || (a == "get" && b == "key")) {
+        (a == "get" && b != "to" && key_within(i + 1))) {
       phase = "pickup";
     } else if (a == "drop" || (a == "put" && b == "down") || a == "release") {
       phase = "drop";
@@ -102,9 +108,10 @@ TokenSet ParseSubgoalTokens(const std::string& text) {
       phase = "reach";
     } else if (a == "avoid" || (a == "stay" && b == "away") || a == "don't" || a == "dont") {
       phase = "avoid";
-    } else if (a == "go" || a == "move" || a == "walk" || a == "navigate" || a == "approach" ||
-               a == "face" || a == "head") {
-      phase = entity == "goal" ? "reach" : "navigate";
+    } else if (a == "go" || a == "move" || a == "walk" || a == "head") {
+      phase = entity == "goal" ? "reach" : "navigate";  // "go to the goal" means reach it
+    } else if (a == "navigate" || a == "approach" || a == "face") {
+      phase = "navigate";
     }
   }
   if (phase.empty()) phase = entity == "goal" ? "reach" : "navigate";

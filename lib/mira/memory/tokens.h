@@ -29,7 +29,8 @@ std::vector<std::string> TokenNames(TokenSet set);
 //   open / toggle / unlock                                  -> toggle
 //   reach / get to / arrive / finish, or "go to the goal"   -> reach
 //   avoid / stay away / don't step                          -> avoid
-//   go to / move to / walk / navigate / approach / face     -> navigate
+//   go to / move to / walk / head (to an object)           -> navigate
+//   navigate / approach / face                              -> navigate (also for the goal)
 // A text naming no phase gets "navigate" for objects and "reach" for the goal.
 TokenSet ParseSubgoalTokens(const std::string& text);
 // The tokens of an env subgoal (the same set ParseSubgoalTokens gives for SubgoalText(s)).

@@ -1,5 +1,7 @@
 #include "mira/methods/experiment.h"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <set>
 
@@ -26,6 +28,7 @@ const std::vector<MethodSection> kMethodSections = {
     {"model.", {"ppo", "mira"}},
     {"memory.", {"mira"}},
     {"shaping.", {"mira"}},
+    {"llm.", {"mira"}},
 };
 
 // Which fields each schedule kind reads.
@@ -158,6 +161,9 @@ core::Schema BuildSchema() {
   s.String("memory.init", "",
            "Graph file the memory starts from (offline prior; relative to the config file); \"\" "
            "= an empty graph");
+  s.Int("memory.oracle_from_stage", -1, Range{-1.0, 100.0},
+        "Start from an oracle prior instead (the env's shortest plans on the training levels, "
+        "segments from this plan stage on; DoorKey 2 = after the key); -1 = off");
   s.Int("memory.prune_window", 100, Range{0.0, 1e9},
         "W: episodes (on a segment's own level) without a contribution before it is pruned; 0 = "
         "never");
@@ -179,12 +185,51 @@ core::Schema BuildSchema() {
   ScheduleKeys(s, "shaping.eta", "Advantage weight eta", 0.5, 1.0);
   s.Float("shaping.delta", 0.9, Range{0.0, 1.0, false, true},
           "delta < 1: xi <= delta * eta is checked at load and enforced while training");
+  s.Enum("shaping.order", "after_normalisation", {"after_normalisation", "before_normalisation"},
+         "Where the Ae = eta*A + xi*U step sits: after advantage normalisation (U scaled to the "
+         "normalised A), or before it (U scaled to the raw A, then Ae normalised)");
   s.Float("shaping.adv_floor", 0.05, non_negative,
           "U is scaled by max(mean |A|, adv_floor) (Assumption 1b with a floor)");
   s.Float("shaping.sim_high", 1.0, Range{0.0, 1.0}, "Similarity: same cell, direction and action");
   s.Float("shaping.sim_mid", 0.7, Range{0.0, 1.0}, "Similarity: same cell and action");
   s.Float("shaping.sim_low", 0.4, Range{0.0, 1.0},
           "Similarity: directions within one turn (equal or +-1 mod 4)");
+  // LLM guidance.
+  s.Enum("llm.provider", "simulated", {"simulated", "replay"},
+         "simulated: the built-in teacher (no network; a simulation, not a language model); "
+         "replay: answers from llm.cache_dir only");
+  s.Enum("llm.profile", "accurate_segmented",
+         {"accurate_segmented", "full", "wasteful", "unreliable"},
+         "Simulated teacher profile (see the README)");
+  s.Float("llm.wrong_action_rate", -1.0, Range{-1.0, 1.0},
+          "Simulated teacher: rate of wrong actions; -1 = the profile's");
+  s.Float("llm.hallucination_rate", -1.0, Range{-1.0, 1.0},
+          "Simulated teacher: rate of hallucinated segment starts; -1 = the profile's");
+  s.Bool("llm.confident", true,
+         "Simulated teacher: its errors carry high token probabilities (false: low)");
+  s.Float("llm.latency_ms", 0.0, non_negative, "Simulated teacher: wait per request");
+  s.Int("llm.teacher_seed", 0, Range{0.0, 9007199254740991.0}, "Simulated teacher's seed");
+  s.String("llm.model", "", "Model name sent to the provider (part of the cache key)");
+  s.Float("llm.temperature", 0.7, Range{0.0, 2.0}, "Sampling temperature");
+  s.Int("llm.max_tokens", 1024, Range{1.0, 1e6}, "Completion token limit");
+  s.Int("llm.samples", 3, Range{1.0, 32.0}, "k: samples for agreement when log-probs are missing");
+  s.Enum("llm.logprobs", "auto", {"auto", "on", "off"},
+         "Token log-probabilities: auto (use them when the provider gives them), on, off "
+         "(always k-sample agreement)");
+  s.Bool("llm.screening", true, "Screen answers (off: the paper's no-screening ablation)");
+  s.Float("llm.tau", 0.65, Range{0.0, 1.0}, "Geometric-mean token probability threshold");
+  s.Float("llm.agreement", 2.0 / 3.0, Range{0.0, 1.0}, "k-sample agreement threshold");
+  s.String("llm.cache_dir", "llm-cache",
+           "Response cache folder (relative to the working folder), shared by runs");
+  s.Enum("llm.cache_mode", "read_write", {"read_write", "read_only", "off"},
+         "Response cache use");
+  s.Enum("llm.on_miss", "skip", {"skip", "error"},
+         "Replay provider: a request not in the cache fails screening (skip) or stops the run");
+  s.Int("llm.offline_queries", 0, Range{0.0, 1e6},
+        "Offline prompts: one per training level, the first N of env.train_levels (MIRA's "
+        "prior); 0 = none");
+  s.String("llm.offline_prompt", "",
+           "Offline prompt template file; \"\" = the built-in <env>.offline.v1.txt");
   // Evaluation.
   s.Int("eval.episodes", 100, Range{1.0, 1e7}, "Episodes per evaluation");
   s.Bool("eval.greedy", false, "Evaluate with the most likely action instead of sampling");
@@ -211,7 +256,8 @@ constexpr EnvKey kEnvKeys[] = {{"size", "env.size"},
                                {"slippery", "env.slippery"},
                                {"max_steps", "env.max_steps"}};
 
-// Schedule fields the kind does not read are refused when set and left out when not; the
+// Schedule fields the kind does not read are refused when set in the same layer as the kind,
+// and left out of the resolved config; the
 // constraint xi <= delta * eta (0 < eta <= 1) is checked over the whole run.
 void ResolveShaping(core::Config& c) {
   for (const char* which : {"shaping.xi", "shaping.eta"}) {
@@ -224,7 +270,12 @@ void ResolveShaping(core::Config& c) {
       const std::string key = prefix + "." + f;
       const auto& used = fields->second;
       if (std::find(used.begin(), used.end(), f) != used.end()) continue;
-      if (c.IsSet(key)) throw c.ErrorAt(key, "is not used by a '" + kind + "' schedule");
+      // Set beside the kind that does not use it: a mistake. Set in another layer (a base
+      // config written for another kind): left out.
+      const bool kind_set = c.IsSet(prefix + ".kind");
+      if (c.IsSet(key) && (!kind_set || c.Where(key).file == c.Where(prefix + ".kind").file)) {
+        throw c.ErrorAt(key, "is not used by a '" + kind + "' schedule");
+      }
       c.Omit(key);
     }
     if (kind == "step") {
@@ -247,9 +298,16 @@ void ResolveShaping(core::Config& c) {
                                                       ScheduleFrom(c, "shaping.eta"),
                                                       c.Float("shaping.delta"));
   if (!problem.empty()) {
-    const std::string key = c.IsSet("shaping.xi.kind") || !c.IsSet("shaping.eta.kind")
-                                ? "shaping.xi.kind"
-                                : "shaping.eta.kind";
+    // Point at a key the configs set (the first of these), else at the xi schedule.
+    std::string key = "shaping.xi.kind";
+    for (const char* k : {"shaping.xi.start", "shaping.xi.values", "shaping.xi.kind",
+                          "shaping.eta.start", "shaping.eta.values", "shaping.eta.kind",
+                          "shaping.delta"}) {
+      if (c.IsSet(k) && !c.Omitted(k)) {
+        key = k;
+        break;
+      }
+    }
     throw c.ErrorAt(key, problem);
   }
 }
@@ -411,19 +469,34 @@ Experiment ResolveExperiment(core::Config config) {
                     std::to_string(shared.size()) + " level seed(s) also in env.train_levels (" +
                         list + "); unseen levels must be disjoint from training levels");
   }
-  // Method sections: keys of another method are refused when set and left out when not.
-  for (const auto& spec : ExperimentSchema().Keys()) {
-    for (const MethodSection& section : kMethodSections) {
+  // Method sections: another method's keys are left out of the resolved config. When set they
+  // are ignored with a warning, so one config serves several methods (`--set method=ppo`).
+  for (const MethodSection& section : kMethodSections) {
+    const auto& m = section.methods;
+    if (std::find(m.begin(), m.end(), x.method) != m.end()) continue;
+    std::string set_keys;
+    for (const auto& spec : ExperimentSchema().Keys()) {
       if (spec.key.rfind(section.prefix, 0) != 0) continue;
-      const auto& m = section.methods;
-      if (std::find(m.begin(), m.end(), x.method) != m.end()) continue;
-      if (c.IsSet(spec.key)) {
-        throw c.ErrorAt(spec.key, "does not apply to method '" + x.method + "'");
-      }
+      if (c.IsSet(spec.key)) set_keys += (set_keys.empty() ? "" : ", ") + spec.key;
       c.Omit(spec.key);
     }
+    if (!set_keys.empty()) {
+      spdlog::warn("{}: method '{}' does not use {} (ignored)", c.File().string(), x.method,
+                   set_keys);
+    }
   }
-  if (x.method == "mira") ResolveShaping(c);
+  if (x.method == "mira") {
+    ResolveShaping(c);
+    const int sources = (c.Int("memory.oracle_from_stage") >= 0 ? 1 : 0) +
+                        (c.Str("memory.init").empty() ? 0 : 1) +
+                        (c.Int("llm.offline_queries") > 0 ? 1 : 0);
+    if (sources > 1) {
+      const char* key = c.Int("llm.offline_queries") > 0 ? "llm.offline_queries"
+                                                         : "memory.oracle_from_stage";
+      throw c.ErrorAt(key, "a run starts from one prior: set one of memory.init, "
+                           "memory.oracle_from_stage and llm.offline_queries");
+    }
+  }
   const int64_t batch = c.Int("train.batch_size");
   const int64_t num_envs = c.Int("env.num_envs");
   if (c.Str("train.batch_mode") == "fragments" && batch % num_envs != 0) {

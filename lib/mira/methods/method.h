@@ -43,6 +43,10 @@ class Method {
   // progress.csv columns of this method beyond the common ones (e.g. shaping/xi); Iterate
   // fills IterationStats::extra with one value per column, in this order.
   virtual std::vector<std::string> ExtraColumns() const { return {}; }
+  // Called once before the first iteration of this process, with the run folder; `resumed`
+  // when LoadState restored a checkpoint. Methods that ask an LLM before training (MIRA's
+  // offline prior) do it here, logging to the run folder.
+  virtual void Begin(const std::filesystem::path& /*run_dir*/, bool /*resumed*/) {}
   // Called after every iteration's row is written, with the run folder; `final` on the last
   // one. Methods with files of their own (MIRA's graph snapshots in memory/) write them here.
   virtual void AfterIteration(const IterationStats& /*stats*/,

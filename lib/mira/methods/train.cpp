@@ -307,6 +307,7 @@ TrainOutcome Train(const Experiment& x, core::RunDir& dir, const TrainOptions& o
       progress.emplace(core::CsvWriter::Create(dir.File("progress.csv"), columns));
       episodes.emplace(core::CsvWriter::Create(dir.File("episodes.csv"), EpisodeColumns()));
     }
+    method->Begin(dir.Path(), stats.iterations > 0);
     const auto write_checkpoint = [&] {
       Checkpoint c;
       c.config_hash = config_hash;

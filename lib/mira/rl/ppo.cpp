@@ -419,6 +419,7 @@ PpoIterationStats PpoAgent::Iterate(std::vector<FinishedEpisode>& finished,
     var_ret += d * d, var_err += e * e;
   }
   stats.explained_variance = var_ret > 0 ? 1.0 - var_err / var_ret : std::nan("");
+  if (shaper && shaper->BeforeNormalisation()) shaper->Shape(r);
   if (options_.normalize_advantages && r.size > 1) {
     double mean = 0, var = 0;
     for (int i = 0; i < r.size; ++i) mean += r.advantages[i];
@@ -428,7 +429,7 @@ PpoIterationStats PpoAgent::Iterate(std::vector<FinishedEpisode>& finished,
     for (int i = 0; i < r.size; ++i)
       r.advantages[i] = static_cast<float>((r.advantages[i] - mean) * inv_std);
   }
-  if (shaper) shaper->Shape(r);
+  if (shaper && !shaper->BeforeNormalisation()) shaper->Shape(r);
   const double t1 = core::MonotonicSeconds();
   Update(stats);
   stats.rollout_seconds = t1 - t0;

@@ -99,11 +99,14 @@ struct Rollout {
   std::vector<uint64_t> levels;
 };
 
-// Changes the advantages of a collected batch after normalisation (MIRA's Ã = ηA + ξU).
+// Changes the advantages of a collected batch (MIRA's Ã = ηA + ξU): after GAE and, by default,
+// after advantage normalisation.
 class AdvantageShaper {
  public:
   virtual ~AdvantageShaper() = default;
   virtual void Shape(Rollout& rollout) = 0;
+  // True to shape before normalisation (the shaped advantages are then normalised).
+  virtual bool BeforeNormalisation() const { return false; }
 };
 
 class PpoAgent {

@@ -102,13 +102,19 @@ std::string CheckSchedules(const Schedule& xi, const Schedule& eta, double delta
   const bool adaptive = xi.kind == ScheduleKind::kAdaptive || eta.kind == ScheduleKind::kAdaptive;
   for (double p : points) {
     if (p < 0.0 || p > 1.0) continue;
-    // The adaptive kind can sit anywhere between its extremes: check the worst case.
-    const double x = xi.kind == ScheduleKind::kAdaptive ? xi.Max() : xi.Value(p, NAN);
-    const double e = eta.kind == ScheduleKind::kAdaptive ? eta.Min() : eta.Value(p, NAN);
-    if (!(e > 0.0 && e <= 1.0)) {
-      return fmt::format("eta must stay in (0, 1], it is {} at progress {:.3f}", e, p);
+    // The adaptive kind can sit anywhere between its extremes: check both.
+    const bool xa = xi.kind == ScheduleKind::kAdaptive, ea = eta.kind == ScheduleKind::kAdaptive;
+    const double x = xa ? xi.Max() : xi.Value(p, NAN);
+    const double x_low = xa ? xi.Min() : x;
+    const double e = ea ? eta.Min() : eta.Value(p, NAN);
+    const double e_high = ea ? eta.Max() : e;
+    if (!(e > 0.0 && e_high <= 1.0)) {
+      return fmt::format("eta must stay in (0, 1], it is {} at progress {:.3f}",
+                         e > 0.0 ? e_high : e, p);
     }
-    if (x < 0.0) return fmt::format("xi must stay >= 0, it is {} at progress {:.3f}", x, p);
+    if (x_low < 0.0) {
+      return fmt::format("xi must stay >= 0, it is {} at progress {:.3f}", x_low, p);
+    }
     if (x > delta * e + 1e-12) {
       return fmt::format(
           "xi <= delta * eta fails at progress {:.3f}{}: xi = {}, eta = {}, delta = {} "

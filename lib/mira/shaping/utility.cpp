@@ -95,7 +95,10 @@ UtilityResult ComputeUtility(const memory::Graph& graph, const AgentTrace& trace
         const memory::Step agent{trace.states[t], trace.actions[t]};
         const memory::Step& ref = m->steps[node0 + j];
         const double s = Similarity(agent, ref, levels);
-        if (s >= levels.mid && agent.action == ref.action) ++matched;
+        if (agent.state.x == ref.state.x && agent.state.y == ref.state.y &&
+            agent.action == ref.action) {
+          ++matched;
+        }
         const double u = weight * s;
         if (u > 0.0) {
           contributed = true;
