@@ -10,3 +10,5 @@ train:
 ppo:
   learning_rate: 2.5e-4
   gae_lambda: 0.95
+shaping:
+  xi: {kind: step, values: [0.25, 0.15, 0.0], boundaries: [0.2, 0.4]}

@@ -1,8 +1,7 @@
 # FrozenLake 8x8 (Gymnasium FrozenLake-v1 map 8x8, slippery, horizon 200), the paper's
 # FrozenLake table row; the state index is one-hot encoded.
-extends: base/common.yaml
+extends: [base/common.yaml, base/mira.yaml]
 experiment: frozenlake
-method: ppo
 env:
   name: frozenlake
   size: 8
@@ -25,3 +24,8 @@ ppo:
   value_coef: 1.0
   kl_coef: 0.2
   kl_target: 0.01
+# xi 0.9 (the paper's row) needs eta near 1 from the start: xi <= delta * eta.
+shaping:
+  delta: 0.95
+  eta: {start: 0.95, end: 1.0}
+  xi: {start: 0.9}

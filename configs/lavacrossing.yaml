@@ -10,3 +10,5 @@ train:
 ppo:
   learning_rate: 2.5e-4
   gae_lambda: 0.95
+shaping:
+  xi: {start: 0.3}

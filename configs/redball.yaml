@@ -11,3 +11,5 @@ train:
 ppo:
   learning_rate: 2e-4
   gae_lambda: 0.95
+shaping:
+  xi: {start: 0.2}

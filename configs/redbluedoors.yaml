@@ -9,3 +9,5 @@ train:
 ppo:
   learning_rate: 5e-5
   gae_lambda: 0.9
+shaping:
+  xi: {start: 0.25}

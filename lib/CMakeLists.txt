@@ -8,3 +8,29 @@ target_link_libraries(mira_lib
   PUBLIC mira_flags Eigen3::Eigen yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json
          Threads::Threads
   PRIVATE CURL::libcurl OpenSSL::Crypto)
+
+# The prompt templates in prompts/ are compiled in (llm/prompts.h), so the binary needs no data
+# files; a config may still point at another template file. Editing a template re-runs cmake.
+file(GLOB MIRA_PROMPTS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/prompts/*.txt)
+list(SORT MIRA_PROMPTS)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${MIRA_PROMPTS})
+set(MIRA_PROMPTS_CPP "// Generated from prompts/*.txt by lib/CMakeLists.txt.\n")
+string(APPEND MIRA_PROMPTS_CPP "#include \"mira/llm/prompts.h\"\nnamespace mira::llm {\n")
+string(APPEND MIRA_PROMPTS_CPP "const std::vector<EmbeddedPrompt>& EmbeddedPrompts() {\n")
+string(APPEND MIRA_PROMPTS_CPP "  static const std::vector<EmbeddedPrompt> prompts = {\n")
+foreach(file ${MIRA_PROMPTS})
+  get_filename_component(name ${file} NAME)
+  file(READ ${file} text)
+  string(APPEND MIRA_PROMPTS_CPP "    {\"${name}\", R\"mira_prompt(${text})mira_prompt\"},\n")
+endforeach()
+string(APPEND MIRA_PROMPTS_CPP "  };\n  return prompts;\n}\n}  // namespace mira::llm\n")
+set(MIRA_PROMPTS_OUT ${CMAKE_BINARY_DIR}/generated/prompts_embedded.cpp)
+if(EXISTS ${MIRA_PROMPTS_OUT})
+  file(READ ${MIRA_PROMPTS_OUT} MIRA_PROMPTS_OLD)
+else()
+  set(MIRA_PROMPTS_OLD "")
+endif()
+if(NOT "${MIRA_PROMPTS_OLD}" STREQUAL "${MIRA_PROMPTS_CPP}")
+  file(WRITE ${MIRA_PROMPTS_OUT} "${MIRA_PROMPTS_CPP}")
+endif()
+target_sources(mira_lib PRIVATE ${MIRA_PROMPTS_OUT})

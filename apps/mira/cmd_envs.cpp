@@ -8,6 +8,7 @@
 #include "mira/core/error.h"
 #include "mira/env/env.h"
 #include "mira/env/golden.h"
+#include "mira/env/text.h"
 #include "mira/methods/experiment.h"
 
 namespace mira::app {
@@ -34,6 +35,7 @@ struct ShowArgs {
   std::string name;
   std::vector<std::string> sets;
   uint64_t level = 0;
+  bool text = false;
 };
 
 int RunShow(const ShowArgs& args) {
@@ -43,6 +45,11 @@ int RunShow(const ShowArgs& args) {
   std::printf("%s level %llu: %s (max_steps %d)\n%s", x.env.name.c_str(),
               static_cast<unsigned long long>(args.level), e->Mission().c_str(), e->MaxSteps(),
               e->Ascii().c_str());
+  if (args.text) {
+    std::printf("\n-- the level in words (offline prompts) --\n%s\n-- the agent's view in words "
+                "(online prompts) --\n%s",
+                env::DescribeLevel(*e).c_str(), env::DescribeView(*e).c_str());
+  }
   return kExitOk;
 }
 
@@ -75,6 +82,8 @@ void RegisterEnvs(CLI::App& app, const GlobalOptions&, VerbRun& run) {
   show->add_option("env", show_args->name, "Environment name (see `mira envs list`)")->required();
   show->add_option("--set", show_args->sets, "An env parameter: size=5 or env.size=5 (repeatable)");
   show->add_option("--level", show_args->level, "Level seed")->capture_default_str();
+  show->add_flag("--text", show_args->text,
+                 "Also print the level and the agent's view in words, as LLM prompts get them");
   show->callback([show_args, &run] { run = [show_args] { return RunShow(*show_args); }; });
 
   auto files = std::make_shared<std::vector<std::string>>();

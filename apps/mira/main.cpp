@@ -71,6 +71,7 @@ int main(int argc, char** argv) {
   app::RegisterEval(cli, global, run);
   app::RegisterBench(cli, global, run);
   app::RegisterGraph(cli, global, run);
+  app::RegisterPrior(cli, global, run);
   app::RegisterVersion(cli, global, run);
 
   try {

@@ -1,9 +1,10 @@
 # The MIRA paper's MiniGrid setup: RGB agent view (56x56x3), horizon 300 (which also sets
 # MiniGrid's reward scale), RLlib PPOConfig defaults where the paper's tables are silent
 # (clip 0.3, value coefficient 1.0, adaptive KL penalty 0.2 towards 0.01, no gradient clipping),
-# complete-episode batches. Each env config adds its table row.
-extends: common.yaml
-method: ppo
+# complete-episode batches. Each env config adds its table row, xi included.
+# The method is MIRA; `--set method=ppo` runs the paper's PPO baseline on the same settings
+# (MIRA's memory and shaping keys are then ignored).
+extends: [common.yaml, mira.yaml]
 env:
   obs: rgb
   max_steps: 300

@@ -14,7 +14,10 @@
 #include "mira/env/subgoal.h"
 #include "mira/memory/graph.h"
 #include "mira/memory/graph_file.h"
+#include "mira/llm/offline.h"
+#include "mira/memory/oracle.h"
 #include "mira/memory/segments.h"
+#include "mira/methods/llm_setup.h"
 #include "mira/methods/method_parts.h"
 #include "mira/shaping/schedule.h"
 #include "mira/shaping/utility.h"
@@ -35,6 +38,7 @@ struct MiraSettings {
   shaping::Schedule xi, eta;
   double delta = 0.9;
   double adv_floor = 0.05;
+  bool before_normalisation = false;
   AgentSegments agent_segments = AgentSegments::kSuccessful;
   double agent_min_r_hat = 0.5;
   double validate_fraction = 0.5;
@@ -57,6 +61,7 @@ MiraSettings SettingsFrom(const Experiment& x) {
   s.eta = ScheduleFrom(c, "shaping.eta");
   s.delta = c.Float("shaping.delta");
   s.adv_floor = c.Float("shaping.adv_floor");
+  s.before_normalisation = c.Str("shaping.order") == "before_normalisation";
   const std::string mode = c.Str("memory.agent_segments");
   s.agent_segments = mode == "successful"  ? AgentSegments::kSuccessful
                      : mode == "completed" ? AgentSegments::kCompleted
@@ -91,6 +96,7 @@ class UtilityShaper final : public rl::AdvantageShaper {
       : graph_(graph), settings_(settings) {}
 
   void SetWeights(const shaping::ShapingWeights& w) { weights_ = w; }
+  bool BeforeNormalisation() const override { return settings_.before_normalisation; }
 
   void Shape(rl::Rollout& r) override {
     const shaping::AgentTrace trace = TraceOf(r);
@@ -175,6 +181,42 @@ class MiraMethod final : public Method {
                      path.string(), foreign);
       }
     }
+    if (const int64_t stage = x.config.Int("memory.oracle_from_stage"); stage >= 0) {
+      memory::OracleOptions o;
+      o.from_stage = static_cast<int>(stage);
+      graph_ = memory::OraclePrior(x.env, x.train_levels, o);
+      spdlog::info("memory graph: oracle prior from plan stage {}: {} segment(s) on {} level(s)",
+                   stage, graph_.Segments().size(), x.train_levels.size());
+    }
+    if (x.config.Int("llm.offline_queries") > 0) {
+      // The offline prior is asked for in Begin, where the run folder (for the call log) is known.
+      client_ = MakeLlmClient(x);
+      offline_prompt_ = OfflineTemplate(x);
+      offline_levels_ = OfflineLevels(x);
+      env_params_ = x.env;
+      return;
+    }
+    EnsureFinalGoal(x);
+  }
+
+  void Begin(const fs::path& run_dir, bool resumed) override {
+    if (!client_ || resumed) return;
+    client_->SetCallLog(run_dir / "llm" / "calls.jsonl");
+    llm::OfflineReport report;
+    graph_ = llm::BuildOfflinePrior(env_params_, offline_levels_, offline_prompt_, *client_, &report);
+    spdlog::info(
+        "offline prior from the {} teacher: {} queries, {} accepted, {} segment(s) ({} dropped, {} "
+        "step(s) cut), {} cache hit(s)",
+        client_->GetProvider().Name(), report.queries, report.accepted, report.segments,
+        report.segments_dropped, report.steps_cut, client_->Counters().cache_hits);
+    memory::SaveGraphFile(run_dir / "memory" / "prior.json", graph_, env_name_);
+    for (const memory::GoalNode& g : graph_.Goals()) {
+      if (g.final_goal) final_goal_ = g.id;
+    }
+  }
+
+ private:
+  void EnsureFinalGoal(const Experiment& x) {
     // The final goal the agent's successful last phases serve.
     for (const memory::GoalNode& g : graph_.Goals()) {
       if (g.final_goal) {
@@ -197,10 +239,13 @@ class MiraMethod final : public Method {
     }
   }
 
+ public:
   std::vector<std::string> ExtraColumns() const override {
     return {"shaping/xi",         "shaping/eta",     "shaping/delta",   "shaping/u_mean",
             "shaping/u_nonzero_frac", "shaping/adv_abs_mean", "memory/nodes", "memory/segments",
-            "memory/added",       "memory/replaced", "memory/validated", "memory/pruned"};
+            "memory/added",       "memory/replaced", "memory/validated", "memory/pruned",
+            "llm/queries_offline", "llm/completions", "llm/cache_hits",
+            "llm/screened_out", "llm/errors"};
   }
 
   int64_t Iterate(std::vector<EpisodeRecord>& finished, IterationStats& stats) override {
@@ -239,6 +284,10 @@ class MiraMethod final : public Method {
                    static_cast<double>(after.replaced - before.replaced),
                    static_cast<double>(after.validated - before.validated),
                    static_cast<double>(after.pruned - before.pruned)};
+    const llm::ClientCounters q = client_ ? client_->Counters() : llm_counters_;
+    for (int64_t v : {q.queries_offline, q.completions, q.cache_hits, q.screened_out, q.errors}) {
+      stats.extra.push_back(static_cast<double>(v));
+    }
     return s.steps;
   }
 
@@ -258,6 +307,12 @@ class MiraMethod final : public Method {
     w.U64(static_cast<uint64_t>(frames_));
     w.U64(successes_.size());
     for (bool b : successes_) w.U8(b ? 1 : 0);
+    const llm::ClientCounters q = client_ ? client_->Counters() : llm_counters_;
+    for (int64_t v : {q.queries_offline, q.queries_online, q.completions, q.cache_hits,
+                      q.screened_out, q.errors, q.tokens_in, q.tokens_out}) {
+      w.U64(static_cast<uint64_t>(v));
+    }
+    w.String(final_goal_);
     return w.Finish();
   }
 
@@ -275,7 +330,19 @@ class MiraMethod final : public Method {
     if (count > 10'000'000) in.Fail("implausible success window");
     std::deque<bool> successes;
     for (uint64_t i = 0; i < count; ++i) successes.push_back(in.U8() != 0);
+    llm::ClientCounters q;
+    for (int64_t* v : {&q.queries_offline, &q.queries_online, &q.completions, &q.cache_hits,
+                       &q.screened_out, &q.errors, &q.tokens_in, &q.tokens_out}) {
+      *v = static_cast<int64_t>(in.U64());
+    }
+    const std::string final_goal = in.String();
     in.ExpectEnd();
+    if (client_) {
+      client_->Counters() = q;
+    } else {
+      llm_counters_ = q;
+    }
+    final_goal_ = final_goal;
     agent_.LoadState(agent);
     graph_ = std::move(file.graph);
     graph_.Counters() = c;
@@ -325,6 +392,11 @@ class MiraMethod final : public Method {
 
   MiraSettings settings_;
   std::string env_name_;
+  env::EnvParams env_params_;
+  std::unique_ptr<llm::Client> client_;  // when the prior comes from the LLM
+  llm::PromptTemplate offline_prompt_;
+  std::vector<uint64_t> offline_levels_;
+  llm::ClientCounters llm_counters_;  // zeros when no LLM is asked
   env::VecEnv envs_;
   rl::PpoAgent agent_;
   memory::Graph graph_;

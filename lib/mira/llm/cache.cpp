@@ -1,0 +1,172 @@
+#include "mira/llm/cache.h"
+
+#include <fcntl.h>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <ctime>
+#include <nlohmann/json.hpp>
+
+#include "mira/core/error.h"
+#include "mira/core/fs.h"
+#include "mira/core/hash.h"
+#include "mira/core/rng.h"
+
+namespace mira::llm {
+namespace {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+std::string UtcNow() {
+  const std::time_t t = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+}  // namespace
+
+std::string CanonicalRequest(const std::string& provider_identity, const ChatRequest& request,
+                             const std::string& template_hash, int sample) {
+  json messages = json::array();
+  for (const ChatMessage& m : request.messages) {
+    messages.push_back({{"content", m.content}, {"role", m.role}});
+  }
+  // nlohmann's json objects keep their keys sorted: the dump is canonical.
+  const json canonical = {{"format", "mira-llm-request-v1"},
+                          {"provider", provider_identity},
+                          {"model", request.model},
+                          {"messages", messages},
+                          {"temperature", request.temperature},
+                          {"max_tokens", request.max_tokens},
+                          {"logprobs", request.logprobs},
+                          {"template", template_hash},
+                          {"sample", sample}};
+  return canonical.dump();
+}
+
+std::string CacheKey(const std::string& canonical_request) {
+  return core::Sha256Hex(canonical_request);
+}
+
+ResponseCache::ResponseCache(fs::path dir, CacheMode mode) : dir_(std::move(dir)), mode_(mode) {
+  if (mode_ == CacheMode::kReadWrite) core::CreateDirectories(dir_);
+}
+
+fs::path ResponseCache::PathOf(const std::string& key) const {
+  return dir_ / key.substr(0, 2) / (key + ".json");
+}
+
+std::optional<CacheEntry> ResponseCache::Get(const std::string& key) const {
+  if (mode_ == CacheMode::kOff) return std::nullopt;
+  const fs::path path = PathOf(key);
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return std::nullopt;
+  std::string text;
+  try {
+    text = core::ReadFile(path);
+  } catch (const core::RuntimeError& e) {
+    spdlog::warn("LLM cache: {} (treated as a miss)", e.what());
+    return std::nullopt;
+  }
+  std::string why;
+  std::optional<CacheEntry> entry = ParseCacheEntry(text, &why);
+  if (!entry) {
+    spdlog::warn("LLM cache: {}: {} (treated as a miss)", path.string(), why);
+    return std::nullopt;
+  }
+  if (entry->key != key) {
+    spdlog::warn("LLM cache: {}: holds key {} (treated as a miss)", path.string(), entry->key);
+    return std::nullopt;
+  }
+  return entry;
+}
+
+void ResponseCache::Put(const CacheEntry& entry) const {
+  if (mode_ != CacheMode::kReadWrite) return;
+  const fs::path path = PathOf(entry.key);
+  try {
+    core::CreateDirectories(path.parent_path());
+    // A private temporary file, then link(2): the entry appears whole or not at all, and a
+    // second writer of the same key finds it there (EEXIST) and leaves it.
+    const uint64_t tag = core::DeriveSeed(static_cast<uint64_t>(::getpid()),
+                                          entry.key, static_cast<uint64_t>(
+                                              std::chrono::steady_clock::now().time_since_epoch().count()));
+    const fs::path tmp = path.parent_path() / (".tmp." + std::to_string(tag));
+    core::WriteFileAtomic(tmp, CacheEntryToJson(entry));
+    if (::link(tmp.c_str(), path.c_str()) != 0 && errno != EEXIST) {
+      const int err = errno;
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw core::RuntimeError(path.string() + ": " + core::ErrnoText(err));
+    }
+    std::error_code ec;
+    fs::remove(tmp, ec);
+  } catch (const core::RuntimeError& e) {
+    spdlog::warn("LLM cache: could not store an entry: {}", e.what());
+  }
+}
+
+std::string CacheEntryToJson(const CacheEntry& e) {
+  json choice = {{"text", e.choice.text}, {"finish_reason", e.choice.finish_reason}};
+  if (!e.choice.logprobs.empty()) {
+    choice["tokens"] = e.choice.tokens;
+    choice["logprobs"] = e.choice.logprobs;
+  }
+  const json doc = {{"format", "mira-llm-cache-v1"},
+                    {"key", e.key},
+                    {"request", json::parse(e.request_json)},
+                    {"choice", choice},
+                    {"served_model", e.served_model},
+                    {"latency_ms", e.latency_ms},
+                    {"prompt_tokens", e.prompt_tokens},
+                    {"completion_tokens", e.completion_tokens},
+                    {"created", e.created.empty() ? UtcNow() : e.created}};
+  return doc.dump(1) + "\n";
+}
+
+std::optional<CacheEntry> ParseCacheEntry(const std::string& text, std::string* why) {
+  const auto fail = [&](const std::string& w) -> std::optional<CacheEntry> {
+    if (why) *why = w;
+    return std::nullopt;
+  };
+  json doc;
+  try {
+    doc = json::parse(text);
+  } catch (const json::parse_error&) {
+    return fail("not valid JSON (truncated?)");
+  }
+  try {
+    if (!doc.is_object() || doc.value("format", "") != "mira-llm-cache-v1") {
+      return fail("not a mira cache entry");
+    }
+    CacheEntry e;
+    e.key = doc.at("key").get<std::string>();
+    e.request_json = doc.at("request").dump();
+    if (CacheKey(e.request_json) != e.key) return fail("its key does not match its request");
+    const json& c = doc.at("choice");
+    e.choice.text = c.at("text").get<std::string>();
+    e.choice.finish_reason = c.value("finish_reason", "");
+    if (c.contains("logprobs")) {
+      e.choice.tokens = c.at("tokens").get<std::vector<std::string>>();
+      e.choice.logprobs = c.at("logprobs").get<std::vector<double>>();
+      if (e.choice.tokens.size() != e.choice.logprobs.size()) {
+        return fail("tokens and logprobs differ in length");
+      }
+    }
+    e.served_model = doc.value("served_model", "");
+    e.latency_ms = doc.value("latency_ms", 0.0);
+    e.prompt_tokens = doc.value("prompt_tokens", int64_t{0});
+    e.completion_tokens = doc.value("completion_tokens", int64_t{0});
+    e.created = doc.value("created", "");
+    return e;
+  } catch (const json::exception& ex) {
+    return fail(std::string("malformed entry: ") + ex.what());
+  }
+}
+
+}  // namespace mira::llm

@@ -1,0 +1,60 @@
+// The response cache (`llm.cache_dir`): one JSON file per completion, content-addressed by the
+// SHA-256 of the canonical request (provider identity, model, messages, sampling settings,
+// prompt template hash, sample index; never an API key or a server address). Files are written
+// under a temporary name and linked into place, so several processes (a sweep) can share one
+// directory: a reader sees a whole entry or none, and two writers of one key both succeed.
+// A corrupt entry is a miss with a warning, never fatal.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include "mira/llm/provider.h"
+
+namespace mira::llm {
+
+enum class CacheMode { kReadWrite, kReadOnly, kOff };
+
+// One stored completion.
+struct CacheEntry {
+  std::string key;
+  std::string request_json;  // the canonical request the key hashes
+  Choice choice;
+  std::string served_model;
+  double latency_ms = 0.0;
+  int64_t prompt_tokens = 0;
+  int64_t completion_tokens = 0;
+  std::string created;  // UTC time, ISO 8601
+};
+
+// The canonical request of sample `sample` (sorted-key JSON, no secrets) and its key.
+std::string CanonicalRequest(const std::string& provider_identity, const ChatRequest& request,
+                             const std::string& template_hash, int sample);
+std::string CacheKey(const std::string& canonical_request);
+
+class ResponseCache {
+ public:
+  ResponseCache(std::filesystem::path dir, CacheMode mode);
+
+  CacheMode Mode() const { return mode_; }
+  const std::filesystem::path& Dir() const { return dir_; }
+  // The entry for `key`, or nullopt (also for a corrupt entry, with a warning).
+  std::optional<CacheEntry> Get(const std::string& key) const;
+  // Stores `entry` (read-write mode only); an I/O failure is a warning, not an error.
+  void Put(const CacheEntry& entry) const;
+  // Where an entry lives: DIR/<first two hex digits>/<key>.json.
+  std::filesystem::path PathOf(const std::string& key) const;
+
+ private:
+  std::filesystem::path dir_;
+  CacheMode mode_;
+};
+
+// Parses an entry file's text; nullopt with `why` when it is corrupt, truncated or its key does
+// not match its request.
+std::optional<CacheEntry> ParseCacheEntry(const std::string& text, std::string* why);
+std::string CacheEntryToJson(const CacheEntry& entry);
+
+}  // namespace mira::llm

@@ -1,0 +1,179 @@
+#include "mira/llm/client.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <map>
+#include <nlohmann/json.hpp>
+
+#include "mira/core/error.h"
+
+namespace mira::llm {
+
+using nlohmann::json;
+
+std::optional<double> TokenConfidence(const Choice& choice) {
+  if (choice.logprobs.empty() || choice.logprobs.size() != choice.tokens.size()) {
+    return std::nullopt;
+  }
+  double sum = 0.0;
+  int n = 0;
+  for (size_t i = 0; i < choice.tokens.size(); ++i) {
+    const std::string& t = choice.tokens[i];
+    const bool answer_token = std::any_of(t.begin(), t.end(), [](char c) {
+      return std::isalnum(static_cast<unsigned char>(c));
+    });
+    if (!answer_token || !std::isfinite(choice.logprobs[i])) continue;
+    sum += std::min(0.0, choice.logprobs[i]);
+    ++n;
+  }
+  if (n == 0) return std::nullopt;
+  return std::exp(sum / n);
+}
+
+Client::Client(std::unique_ptr<Provider> provider, std::optional<ResponseCache> cache,
+               ClientOptions options)
+    : provider_(std::move(provider)), cache_(std::move(cache)), options_(std::move(options)) {}
+
+void Client::Log(const std::string& line) const {
+  if (call_log_.empty()) return;
+  // One write(2) per line, appended: a kill leaves at most a torn last line.
+  const int fd = ::open(call_log_.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) return;
+  const std::string data = line + "\n";
+  [[maybe_unused]] const ssize_t n = ::write(fd, data.data(), data.size());
+  ::close(fd);
+}
+
+std::optional<Choice> Client::Sample(const ChatRequest& request, const std::string& template_hash,
+                                     int sample, std::string* error) {
+  const std::string canonical =
+      CanonicalRequest(provider_->Identity(request), request, template_hash, sample);
+  const std::string key = CacheKey(canonical);
+  if (cache_) {
+    if (std::optional<CacheEntry> hit = cache_->Get(key)) {
+      ++counters_.completions;
+      ++counters_.cache_hits;
+      return hit->choice;
+    }
+  }
+  if (provider_->Name() == "replay") {
+    *error = "not in the cache (replay provider)";
+    return std::nullopt;
+  }
+  ChatRequest one = request;
+  one.n = 1;
+  one.seed = static_cast<uint64_t>(sample);
+  ProviderError perr;
+  std::optional<ChatResponse> response = provider_->Complete(one, &perr);
+  if (!response || response->choices.empty()) {
+    ++counters_.errors;
+    *error = response ? "no choices in the response" : perr.message;
+    return std::nullopt;
+  }
+  ++counters_.completions;
+  counters_.tokens_in += response->prompt_tokens;
+  counters_.tokens_out += response->completion_tokens;
+  counters_.latencies_ms.push_back(response->latency_ms);
+  Choice choice = response->choices.front();
+  if (choice.logprobs.empty() && request.logprobs) logprobs_unavailable_ = true;
+  if (cache_) {
+    CacheEntry entry;
+    entry.key = key;
+    entry.request_json = canonical;
+    entry.choice = choice;
+    entry.served_model = response->served_model;
+    entry.latency_ms = response->latency_ms;
+    entry.prompt_tokens = response->prompt_tokens;
+    entry.completion_tokens = response->completion_tokens;
+    cache_->Put(entry);
+  }
+  return choice;
+}
+
+Screened Client::Ask(
+    const std::string& prompt, const std::string& template_hash, bool online,
+    const std::function<std::optional<std::string>(const std::string&, std::string*)>& canonical) {
+  ++(online ? counters_.queries_online : counters_.queries_offline);
+  ChatRequest request;
+  request.model = options_.model;
+  request.messages.push_back({"user", prompt});
+  request.temperature = options_.temperature;
+  request.max_tokens = options_.max_tokens;
+  request.logprobs = options_.logprobs != LogprobsMode::kOff && !logprobs_unavailable_;
+  Screened out;
+  json log = {{"kind", online ? "online" : "offline"}, {"template", template_hash}};
+
+  std::string error;
+  std::optional<Choice> first = Sample(request, template_hash, 0, &error);
+  if (!first) {
+    out.reason = error;
+    ++counters_.screened_out;
+    log["result"] = "error";
+    log["reason"] = error;
+    Log(log.dump());
+    if (options_.miss_is_error && provider_->Name() == "replay") {
+      throw core::RuntimeError("LLM replay: a request is not in the cache (llm.on_miss: error)");
+    }
+    return out;
+  }
+  std::string why;
+  const std::optional<std::string> first_form = canonical(first->text, &why);
+  const std::optional<double> token_conf = TokenConfidence(*first);
+  if (!options_.screening) {
+    // Screening off (the paper's ablation): any parsable answer goes in at full confidence.
+    out.accepted = first_form.has_value();
+    out.confidence = 1.0;
+    out.text = first->text;
+    out.reason = first_form ? "" : why;
+  } else if (token_conf && options_.logprobs != LogprobsMode::kOff) {
+    out.text = first->text;
+    out.confidence = *token_conf;
+    out.accepted = first_form.has_value() && *token_conf >= options_.tau;
+    out.reason = !first_form ? why
+                 : out.accepted
+                     ? ""
+                     : "token confidence " + std::to_string(*token_conf) + " below tau";
+  } else {
+    // No log-probabilities: k samples and majority agreement over canonical answers.
+    std::map<std::string, int> votes;
+    std::map<std::string, std::string> text_of;
+    if (first_form) {
+      ++votes[*first_form];
+      text_of[*first_form] = first->text;
+    }
+    const int k = std::max(1, options_.samples);
+    for (int s = 1; s < k; ++s) {
+      std::string e;
+      const std::optional<Choice> c = Sample(request, template_hash, s, &e);
+      if (!c) continue;
+      std::string w;
+      if (const auto form = canonical(c->text, &w)) {
+        ++votes[*form];
+        text_of.emplace(*form, c->text);
+      }
+    }
+    std::string best;
+    int best_votes = 0;
+    for (const auto& [form, n] : votes) {
+      if (n > best_votes) best = form, best_votes = n;
+    }
+    out.confidence = static_cast<double>(best_votes) / k;
+    out.accepted = best_votes > 0 && out.confidence >= options_.agreement - 1e-9;
+    out.text = best_votes > 0 ? text_of[best] : first->text;
+    out.reason = out.accepted ? ""
+                 : best_votes == 0
+                     ? (first_form ? "no parsable sample" : why)
+                     : "agreement " + std::to_string(out.confidence) + " below the threshold";
+  }
+  if (!out.accepted) ++counters_.screened_out;
+  log["result"] = out.accepted ? "accepted" : "screened_out";
+  log["confidence"] = out.confidence;
+  if (!out.reason.empty()) log["reason"] = out.reason;
+  log["answer"] = out.text.size() > 4096 ? out.text.substr(0, 4096) + "..." : out.text;
+  Log(log.dump());
+  return out;
+}
+
+}  // namespace mira::llm

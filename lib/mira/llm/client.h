@@ -1,0 +1,97 @@
+// The LLM client MIRA and the baselines use: a provider behind the response cache, the screening
+// unit (paper "Screening Unit", appendix "LLM Confidence Settings"), query counting and a log of
+// every request.
+//
+// Screening: with token log-probabilities, the confidence of an answer is the geometric mean of
+// its answer tokens' probabilities, exp(mean log p) over tokens holding a letter or digit (JSON
+// punctuation is left out), and the answer passes when it parses and the confidence is at least
+// τ (`llm.tau`, 0.65). Without them, k samples (`llm.samples`, 3) are asked for and the answer
+// passes when a majority of the parsable samples agree (same canonical answer) with agreement
+// at least `llm.agreement` (2/3); its confidence is then the agreement.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "mira/llm/cache.h"
+#include "mira/llm/provider.h"
+
+namespace mira::llm {
+
+enum class LogprobsMode { kAuto, kOn, kOff };
+
+struct ClientOptions {
+  std::string model;
+  double temperature = 0.7;
+  int max_tokens = 1024;
+  int samples = 3;  // k for agreement
+  LogprobsMode logprobs = LogprobsMode::kAuto;
+  bool screening = true;
+  double tau = 0.65;
+  double agreement = 2.0 / 3.0;
+  bool miss_is_error = false;  // replay provider: a cache miss fails (else: screened out)
+};
+
+// Counters as progress.csv reports them (llm/*).
+struct ClientCounters {
+  int64_t queries_offline = 0;  // questions asked (a cache hit still counts)
+  int64_t queries_online = 0;
+  int64_t completions = 0;      // completions obtained (from the provider or the cache)
+  int64_t cache_hits = 0;       // completions the cache answered
+  int64_t screened_out = 0;     // questions whose answer failed screening
+  int64_t errors = 0;           // provider failures
+  int64_t tokens_in = 0;
+  int64_t tokens_out = 0;
+  std::vector<double> latencies_ms;  // provider calls (not cache hits)
+};
+
+// A screened answer.
+struct Screened {
+  bool accepted = false;
+  double confidence = 0.0;
+  std::string text;    // the accepted (or best) answer text
+  std::string reason;  // why it failed, when it did
+};
+
+// The geometric-mean token probability of `choice` over its answer tokens; nullopt without
+// log-probabilities.
+std::optional<double> TokenConfidence(const Choice& choice);
+
+class Client {
+ public:
+  Client(std::unique_ptr<Provider> provider, std::optional<ResponseCache> cache,
+         ClientOptions options);
+
+  // Asks `prompt` (rendered from a template with hash `template_hash`) and screens the answer.
+  // `canonical` maps an answer text to its canonical form, or nullopt when it does not parse
+  // (the parser's reason in the string pointer). Never throws for provider or answer failures.
+  Screened Ask(const std::string& prompt, const std::string& template_hash, bool online,
+               const std::function<std::optional<std::string>(const std::string&, std::string*)>&
+                   canonical);
+
+  const ClientCounters& Counters() const { return counters_; }
+  ClientCounters& Counters() { return counters_; }
+  // Appends one JSON line per request to this file (llm/calls.jsonl); "" = no log.
+  void SetCallLog(std::filesystem::path path) { call_log_ = std::move(path); }
+  const Provider& GetProvider() const { return *provider_; }
+
+ private:
+  // Completion `sample` of the request: from the cache, else from the provider (stored).
+  std::optional<Choice> Sample(const ChatRequest& request, const std::string& template_hash,
+                               int sample, std::string* error);
+  void Log(const std::string& line) const;
+
+  std::unique_ptr<Provider> provider_;
+  std::optional<ResponseCache> cache_;
+  ClientOptions options_;
+  ClientCounters counters_;
+  bool logprobs_unavailable_ = false;  // learned from the provider's answers
+  std::filesystem::path call_log_;
+};
+
+}  // namespace mira::llm

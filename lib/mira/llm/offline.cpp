@@ -1,0 +1,164 @@
+#include "mira/llm/offline.h"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+
+#include "mira/env/minigrid.h"
+#include "mira/env/subgoal.h"
+#include "mira/env/text.h"
+#include "mira/memory/graph_file.h"
+#include "mira/memory/segments.h"
+#include "mira/memory/tokens.h"
+
+namespace mira::llm {
+namespace {
+
+// The final goal node of `graph`, made from the env's plan when there is none.
+std::string FinalGoal(memory::Graph& graph, const env::Env& e) {
+  for (const memory::GoalNode& g : graph.Goals()) {
+    if (g.final_goal) return g.id;
+  }
+  memory::GoalNode g;
+  g.id = "g0";
+  g.final_goal = true;
+  g.text = env::SubgoalText(env::FinalSubgoal(e));
+  g.tokens = memory::SubgoalTokenSet(env::FinalSubgoal(e));
+  graph.AddGoal(g);
+  return g.id;
+}
+
+// True when `action` changed nothing it was meant to (a blocked move, an empty pickup, ...).
+bool Impossible(int action, const env::SymbolicState& before, const env::SymbolicState& after,
+                bool lake) {
+  if (lake) return before.x == after.x && before.y == after.y;
+  switch (action) {
+    case env::kForward: return before.x == after.x && before.y == after.y;
+    case env::kPickup:
+    case env::kDrop: return before.carrying_type == after.carrying_type;
+    case env::kToggle: return before.door_states == after.door_states;
+    case env::kDone: return true;
+    default: return false;  // turns always turn
+  }
+}
+
+}  // namespace
+
+void AddAnswerToGraph(const OfflineAnswer& answer, const env::EnvParams& params, uint64_t level,
+                      double confidence, memory::Graph& graph, OfflineReport& report) {
+  const auto e = env::MakeEnv(memory::ReplayParams(params));
+  e->Reset(level);
+  const bool lake = params.name == "frozenlake";
+  const std::string final_goal = FinalGoal(graph, *e);
+  // The plan's subgoals join the final goal's ordered list.
+  memory::GoalNode goal = *graph.FindGoal(final_goal);
+  for (const std::string& text : answer.subgoals) {
+    const std::string id = graph.EnsureSubgoal(text);
+    if (id != final_goal &&
+        std::find(goal.subgoals.begin(), goal.subgoals.end(), id) == goal.subgoals.end()) {
+      goal.subgoals.push_back(id);
+    }
+  }
+  graph.AddGoal(goal);
+  const env::SymbolicState level_start = e->Symbolic();
+  for (const AnswerSegment& seg : answer.segments) {
+    e->Reset(level);
+    env::SymbolicState start = seg.start;
+    if (!seg.doors_given) {
+      // The level's own doors; one the segment starts in must be open.
+      start.num_doors = level_start.num_doors;
+      start.door_states = level_start.door_states;
+      if (const auto* grid = dynamic_cast<const env::MiniGridEnv*>(e.get())) {
+        int k = 0;
+        for (int x = 0; x < grid->Width(); ++x) {
+          for (int y = 0; y < grid->Height(); ++y) {
+            if (grid->CellAt(x, y).type != env::kDoor) continue;
+            if (x == start.x && y == start.y && k < env::kMaxSymbolicDoors) {
+              start.door_states[k] = env::kOpen;
+            }
+            ++k;
+          }
+        }
+      }
+    }
+    if (const std::string err = memory::PlaceState(*e, start); !err.empty()) {
+      ++report.segments_dropped;
+      spdlog::debug("offline answer, level {}: segment dropped: {}", level, err);
+      continue;
+    }
+    memory::Segment s;
+    s.level = level;
+    s.source = memory::Source::kOfflineLlm;
+    s.confidence = confidence;
+    s.r_hat = memory::kRHatUnknown;
+    const std::string id = graph.EnsureSubgoal(seg.subgoal);
+    s.zeta = id;
+    for (size_t k = 0; k < seg.actions.size(); ++k) {
+      const env::SymbolicState before = e->Symbolic();
+      const int action = seg.actions[k];
+      const std::unique_ptr<env::Env> probe = e->Clone();
+      const env::StepResult r = probe->Step(action);
+      const bool died = r.terminated && r.reward <= 0.0;
+      if (died || Impossible(action, before, probe->Symbolic(), lake)) {
+        report.steps_cut += static_cast<int>(seg.actions.size() - k);
+        break;
+      }
+      s.steps.push_back({before, action});
+      e->Step(action);
+      if (e->Done()) {
+        report.steps_cut += static_cast<int>(seg.actions.size() - k - 1);
+        break;
+      }
+    }
+    if (s.steps.empty()) {
+      ++report.segments_dropped;
+      continue;
+    }
+    // Steps carry the start's doors as the file format does (PrepareGraph replays from them).
+    for (memory::Step& st : s.steps) {
+      st.state.num_doors = start.num_doors;
+      st.state.door_states = start.door_states;
+      st.state.carrying_type = start.carrying_type;
+      st.state.carrying_colour = start.carrying_colour;
+    }
+    graph.Insert(std::move(s));
+    ++report.segments;
+  }
+}
+
+memory::Graph BuildOfflinePrior(const env::EnvParams& params, const std::vector<uint64_t>& levels,
+                                const PromptTemplate& prompt, Client& client,
+                                OfflineReport* report) {
+  OfflineReport local;
+  OfflineReport& rep = report ? *report : local;
+  memory::Graph graph;
+  const auto e = env::MakeEnv(params);
+  const std::string env_name = params.name;
+  for (uint64_t level : levels) {
+    e->Reset(level);
+    const std::string text = Render(prompt, {{"level", env::DescribeLevel(*e)}});
+    ++rep.queries;
+    const Screened answer =
+        client.Ask(text, prompt.hash, false, [&](const std::string& t, std::string* why) {
+          const auto a = ParseOfflineAnswer(t, env_name, why);
+          return a ? std::optional<std::string>(Canonical(*a)) : std::nullopt;
+        });
+    if (!answer.accepted) {
+      spdlog::info("offline query for level {}: screened out ({})", level, answer.reason);
+      continue;
+    }
+    std::string why;
+    const auto parsed = ParseOfflineAnswer(answer.text, env_name, &why);
+    if (!parsed) continue;  // cannot happen: screening parsed it
+    ++rep.accepted;
+    AddAnswerToGraph(*parsed, params, level, std::clamp(answer.confidence, 0.0, 1.0), graph, rep);
+  }
+  if (graph.Goals().empty()) {
+    e->Reset(levels.empty() ? 0 : levels.front());
+    FinalGoal(graph, *e);
+  }
+  memory::PrepareGraph(graph, params, "offline prior");
+  return graph;
+}
+
+}  // namespace mira::llm

@@ -1,0 +1,39 @@
+// Offline guidance: the offline prompt rendered for each queried level (the level in words),
+// asked through the client, screened, and turned into goal, subgoal and segment nodes of a
+// prior graph. Segments are replayed on their level: a start the level cannot have drops the
+// segment, and the first impossible step (a move into a wall, a pickup of nothing, a toggle
+// that changes nothing, a step into lava) cuts it there.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "mira/env/env.h"
+#include "mira/llm/answer.h"
+#include "mira/llm/client.h"
+#include "mira/llm/prompts.h"
+#include "mira/memory/graph.h"
+
+namespace mira::llm {
+
+struct OfflineReport {
+  int queries = 0;
+  int accepted = 0;
+  int segments = 0;          // segments that entered the graph (before phase splitting)
+  int segments_dropped = 0;  // starts the level cannot have
+  int steps_cut = 0;         // steps removed after an impossible one
+};
+
+// Converts one screened answer for `level` into nodes of `graph` (with confidence c);
+// counts into `report`.
+void AddAnswerToGraph(const OfflineAnswer& answer, const env::EnvParams& params, uint64_t level,
+                      double confidence, memory::Graph& graph, OfflineReport& report);
+
+// Asks the offline prompt for each of `levels` and builds the prior graph (ready for training:
+// phases split, r̂ estimated).
+memory::Graph BuildOfflinePrior(const env::EnvParams& params, const std::vector<uint64_t>& levels,
+                                const PromptTemplate& prompt, Client& client,
+                                OfflineReport* report);
+
+}  // namespace mira::llm

@@ -1,0 +1,93 @@
+#include "mira/methods/llm_setup.h"
+
+#include <algorithm>
+
+#include "mira/core/error.h"
+#include "mira/llm/teacher.h"
+
+namespace mira::methods {
+namespace {
+
+// The replay provider: every answer must come from the cache.
+class ReplayProvider final : public llm::Provider {
+ public:
+  explicit ReplayProvider(std::string identity) : identity_(std::move(identity)) {}
+  std::string Name() const override { return "replay"; }
+  std::string Identity(const llm::ChatRequest&) const override { return identity_; }
+  std::optional<llm::ChatResponse> Complete(const llm::ChatRequest&,
+                                            llm::ProviderError* error) override {
+    error->message = "not in the cache (replay provider)";
+    return std::nullopt;
+  }
+
+ private:
+  std::string identity_;
+};
+
+llm::TeacherProfile ProfileFrom(const core::Config& c) {
+  const auto profile = llm::MakeTeacherProfile(c.Str("llm.profile"));
+  if (!profile) throw c.ErrorAt("llm.profile", "unknown profile");
+  llm::TeacherProfile p = *profile;
+  if (c.Float("llm.wrong_action_rate") >= 0) p.wrong_action_rate = c.Float("llm.wrong_action_rate");
+  if (c.Float("llm.hallucination_rate") >= 0)
+    p.hallucination_rate = c.Float("llm.hallucination_rate");
+  p.confident = c.Bool("llm.confident");
+  p.latency_ms = c.Float("llm.latency_ms");
+  p.seed = static_cast<uint64_t>(c.Int("llm.teacher_seed"));
+  return p;
+}
+
+}  // namespace
+
+std::unique_ptr<llm::Client> MakeLlmClient(const Experiment& x) {
+  const core::Config& c = x.config;
+  std::unique_ptr<llm::Provider> provider;
+  // Replay answers what the simulated teacher (with this profile) once answered: same identity.
+  llm::SimulatedTeacher teacher(ProfileFrom(c));
+  if (c.Str("llm.provider") == "simulated") {
+    provider = std::make_unique<llm::SimulatedTeacher>(ProfileFrom(c));
+  } else {
+    provider = std::make_unique<ReplayProvider>(teacher.Identity({}));
+  }
+  llm::ClientOptions o;
+  o.model = c.Str("llm.model");
+  o.temperature = c.Float("llm.temperature");
+  o.max_tokens = static_cast<int>(c.Int("llm.max_tokens"));
+  o.samples = static_cast<int>(c.Int("llm.samples"));
+  const std::string lp = c.Str("llm.logprobs");
+  o.logprobs = lp == "on" ? llm::LogprobsMode::kOn
+               : lp == "off" ? llm::LogprobsMode::kOff
+                             : llm::LogprobsMode::kAuto;
+  o.screening = c.Bool("llm.screening");
+  o.tau = c.Float("llm.tau");
+  o.agreement = c.Float("llm.agreement");
+  o.miss_is_error = c.Str("llm.on_miss") == "error";
+  std::optional<llm::ResponseCache> cache;
+  const std::string mode = c.Str("llm.cache_mode");
+  if (mode != "off") {
+    if (c.Str("llm.cache_dir").empty()) throw c.ErrorAt("llm.cache_dir", "an empty folder name");
+    cache.emplace(c.Str("llm.cache_dir"),
+                  mode == "read_only" ? llm::CacheMode::kReadOnly : llm::CacheMode::kReadWrite);
+  } else if (c.Str("llm.provider") == "replay") {
+    throw c.ErrorAt("llm.cache_mode", "the replay provider needs the cache");
+  }
+  return std::make_unique<llm::Client>(std::move(provider), std::move(cache), o);
+}
+
+llm::PromptTemplate OfflineTemplate(const Experiment& x) {
+  const std::string file = x.config.Str("llm.offline_prompt");
+  if (file.empty()) return llm::BuiltinTemplate(x.env.name, "offline");
+  try {
+    return llm::LoadTemplate(file);
+  } catch (const core::RuntimeError& e) {
+    throw x.config.ErrorAt("llm.offline_prompt", e.what());
+  }
+}
+
+std::vector<uint64_t> OfflineLevels(const Experiment& x) {
+  const size_t n = std::min<size_t>(static_cast<size_t>(x.config.Int("llm.offline_queries")),
+                                    x.train_levels.size());
+  return std::vector<uint64_t>(x.train_levels.begin(), x.train_levels.begin() + n);
+}
+
+}  // namespace mira::methods

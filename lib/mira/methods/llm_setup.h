@@ -1,0 +1,20 @@
+// The LLM client and prompts an experiment's llm.* keys describe.
+#pragma once
+
+#include <memory>
+
+#include "mira/llm/client.h"
+#include "mira/llm/prompts.h"
+#include "mira/methods/experiment.h"
+
+namespace mira::methods {
+
+// The provider (simulated teacher with its profile, or replay), the cache and the screening
+// settings of llm.*. Throws core::ConfigError for an unusable setting.
+std::unique_ptr<llm::Client> MakeLlmClient(const Experiment& x);
+// llm.offline_prompt, or the built-in offline template of the env.
+llm::PromptTemplate OfflineTemplate(const Experiment& x);
+// The first llm.offline_queries training levels.
+std::vector<uint64_t> OfflineLevels(const Experiment& x);
+
+}  // namespace mira::methods
