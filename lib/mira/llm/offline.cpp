@@ -44,11 +44,67 @@ bool Impossible(int action, const env::SymbolicState& before, const env::Symboli
 
 }  // namespace
 
+std::vector<memory::Step> ReplaySuggestion(const env::EnvParams& params, uint64_t level,
+                                           env::SymbolicState start, bool doors_given,
+                                           const std::vector<int>& actions, int* cut) {
+  const auto e = env::MakeEnv(memory::ReplayParams(params));
+  e->Reset(level);
+  const bool lake = params.name == "frozenlake";
+  if (!doors_given) {
+    // The level's own doors; one the segment starts in must be open.
+    const env::SymbolicState level_start = e->Symbolic();
+    start.num_doors = level_start.num_doors;
+    start.door_states = level_start.door_states;
+    if (const auto* grid = dynamic_cast<const env::MiniGridEnv*>(e.get())) {
+      int k = 0;
+      for (int x = 0; x < grid->Width(); ++x) {
+        for (int y = 0; y < grid->Height(); ++y) {
+          if (grid->CellAt(x, y).type != env::kDoor) continue;
+          if (x == start.x && y == start.y && k < env::kMaxSymbolicDoors) {
+            start.door_states[k] = env::kOpen;
+          }
+          ++k;
+        }
+      }
+    }
+  }
+  std::vector<memory::Step> steps;
+  if (const std::string err = memory::PlaceState(*e, start); !err.empty()) {
+    spdlog::debug("suggested segment on level {} dropped: {}", level, err);
+    return steps;
+  }
+  for (size_t k = 0; k < actions.size(); ++k) {
+    const env::SymbolicState before = e->Symbolic();
+    const int action = actions[k];
+    const std::unique_ptr<env::Env> probe = e->Clone();
+    const env::StepResult r = probe->Step(action);
+    const bool died = r.terminated && r.reward <= 0.0;
+    if (died || Impossible(action, before, probe->Symbolic(), lake)) {
+      *cut += static_cast<int>(actions.size() - k);
+      break;
+    }
+    steps.push_back({before, action});
+    e->Step(action);
+    if (e->Done()) {
+      *cut += static_cast<int>(actions.size() - k - 1);
+      break;
+    }
+  }
+  // Steps carry the start's inventory and doors, as the graph file format does (PrepareGraph
+  // replays from them).
+  for (memory::Step& st : steps) {
+    st.state.num_doors = start.num_doors;
+    st.state.door_states = start.door_states;
+    st.state.carrying_type = start.carrying_type;
+    st.state.carrying_colour = start.carrying_colour;
+  }
+  return steps;
+}
+
 void AddAnswerToGraph(const OfflineAnswer& answer, const env::EnvParams& params, uint64_t level,
                       double confidence, memory::Graph& graph, OfflineReport& report) {
   const auto e = env::MakeEnv(memory::ReplayParams(params));
   e->Reset(level);
-  const bool lake = params.name == "frozenlake";
   const std::string final_goal = FinalGoal(graph, *e);
   // The plan's subgoals join the final goal's ordered list.
   memory::GoalNode goal = *graph.FindGoal(final_goal);
@@ -60,30 +116,13 @@ void AddAnswerToGraph(const OfflineAnswer& answer, const env::EnvParams& params,
     }
   }
   graph.AddGoal(goal);
-  const env::SymbolicState level_start = e->Symbolic();
   for (const AnswerSegment& seg : answer.segments) {
-    e->Reset(level);
-    env::SymbolicState start = seg.start;
-    if (!seg.doors_given) {
-      // The level's own doors; one the segment starts in must be open.
-      start.num_doors = level_start.num_doors;
-      start.door_states = level_start.door_states;
-      if (const auto* grid = dynamic_cast<const env::MiniGridEnv*>(e.get())) {
-        int k = 0;
-        for (int x = 0; x < grid->Width(); ++x) {
-          for (int y = 0; y < grid->Height(); ++y) {
-            if (grid->CellAt(x, y).type != env::kDoor) continue;
-            if (x == start.x && y == start.y && k < env::kMaxSymbolicDoors) {
-              start.door_states[k] = env::kOpen;
-            }
-            ++k;
-          }
-        }
-      }
-    }
-    if (const std::string err = memory::PlaceState(*e, start); !err.empty()) {
+    int cut = 0;
+    std::vector<memory::Step> steps =
+        ReplaySuggestion(params, level, seg.start, seg.doors_given, seg.actions, &cut);
+    report.steps_cut += cut;
+    if (steps.empty()) {
       ++report.segments_dropped;
-      spdlog::debug("offline answer, level {}: segment dropped: {}", level, err);
       continue;
     }
     memory::Segment s;
@@ -91,36 +130,8 @@ void AddAnswerToGraph(const OfflineAnswer& answer, const env::EnvParams& params,
     s.source = memory::Source::kOfflineLlm;
     s.confidence = confidence;
     s.r_hat = memory::kRHatUnknown;
-    const std::string id = graph.EnsureSubgoal(seg.subgoal);
-    s.zeta = id;
-    for (size_t k = 0; k < seg.actions.size(); ++k) {
-      const env::SymbolicState before = e->Symbolic();
-      const int action = seg.actions[k];
-      const std::unique_ptr<env::Env> probe = e->Clone();
-      const env::StepResult r = probe->Step(action);
-      const bool died = r.terminated && r.reward <= 0.0;
-      if (died || Impossible(action, before, probe->Symbolic(), lake)) {
-        report.steps_cut += static_cast<int>(seg.actions.size() - k);
-        break;
-      }
-      s.steps.push_back({before, action});
-      e->Step(action);
-      if (e->Done()) {
-        report.steps_cut += static_cast<int>(seg.actions.size() - k - 1);
-        break;
-      }
-    }
-    if (s.steps.empty()) {
-      ++report.segments_dropped;
-      continue;
-    }
-    // Steps carry the start's doors as the file format does (PrepareGraph replays from them).
-    for (memory::Step& st : s.steps) {
-      st.state.num_doors = start.num_doors;
-      st.state.door_states = start.door_states;
-      st.state.carrying_type = start.carrying_type;
-      st.state.carrying_colour = start.carrying_colour;
-    }
+    s.zeta = graph.EnsureSubgoal(seg.subgoal);
+    s.steps = std::move(steps);
     graph.Insert(std::move(s));
     ++report.segments;
   }

@@ -25,6 +25,13 @@ struct OfflineReport {
   int steps_cut = 0;         // steps removed after an impossible one
 };
 
+// The steps of a suggested segment replayed on `level` from `start` (doors: the start's, or the
+// level's with one the start stands in opened, when `doors_given` is false): empty when the
+// level cannot have that start; cut at the first impossible step (counted in `cut`).
+std::vector<memory::Step> ReplaySuggestion(const env::EnvParams& params, uint64_t level,
+                                           env::SymbolicState start, bool doors_given,
+                                           const std::vector<int>& actions, int* cut);
+
 // Converts one screened answer for `level` into nodes of `graph` (with confidence c);
 // counts into `report`.
 void AddAnswerToGraph(const OfflineAnswer& answer, const env::EnvParams& params, uint64_t level,

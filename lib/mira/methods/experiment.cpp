@@ -230,6 +230,22 @@ core::Schema BuildSchema() {
         "prior); 0 = none");
   s.String("llm.offline_prompt", "",
            "Offline prompt template file; \"\" = the built-in <env>.offline.v1.txt");
+  s.Int("llm.online_budget", 0, Range{0.0, 1e6},
+        "Online queries allowed over the run (the paper's 0 / 10 / 20); 0 = no online guidance");
+  s.Int("llm.online_trigger", 5, Range{1.0, 1e6},
+        "Ask online after this many consecutive finished episodes with zero utility everywhere");
+  s.Int("llm.online_cooldown", 20, Range{0.0, 1e9}, "Episodes between online queries at least");
+  s.Float("llm.online_min_xi", 0.05, non_negative, "No online query once xi is below this");
+  s.Int("llm.online_views", 4, Range{1.0, 64.0},
+        "Partial views (the triggering episode's last steps) an online prompt carries");
+  s.String("llm.online_prompt", "",
+           "Online prompt template file; \"\" = the built-in <env>.online.v1.txt");
+  s.Float("llm.injection_penalty", 2.0, non_negative,
+          "Soft logit injection: penalty on discouraged actions' logits, times xi_t / xi_0");
+  s.Float("llm.injection_cap", 3.0, non_negative, "Largest injection penalty");
+  s.Int("llm.injection_steps", 10, Range{1.0, 1e6},
+        "Steps an injection lasts in each env at most (it also ends when the env's subgoal "
+        "phase changes)");
   // Evaluation.
   s.Int("eval.episodes", 100, Range{1.0, 1e7}, "Episodes per evaluation");
   s.Bool("eval.greedy", false, "Evaluate with the most likely action instead of sampling");

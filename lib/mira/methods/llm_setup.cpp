@@ -84,6 +84,16 @@ llm::PromptTemplate OfflineTemplate(const Experiment& x) {
   }
 }
 
+llm::PromptTemplate OnlineTemplate(const Experiment& x) {
+  const std::string file = x.config.Str("llm.online_prompt");
+  if (file.empty()) return llm::BuiltinTemplate(x.env.name, "online");
+  try {
+    return llm::LoadTemplate(file);
+  } catch (const core::RuntimeError& e) {
+    throw x.config.ErrorAt("llm.online_prompt", e.what());
+  }
+}
+
 std::vector<uint64_t> OfflineLevels(const Experiment& x) {
   const size_t n = std::min<size_t>(static_cast<size_t>(x.config.Int("llm.offline_queries")),
                                     x.train_levels.size());

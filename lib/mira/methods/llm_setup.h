@@ -14,6 +14,8 @@ namespace mira::methods {
 std::unique_ptr<llm::Client> MakeLlmClient(const Experiment& x);
 // llm.offline_prompt, or the built-in offline template of the env.
 llm::PromptTemplate OfflineTemplate(const Experiment& x);
+// llm.online_prompt, or the built-in online template of the env.
+llm::PromptTemplate OnlineTemplate(const Experiment& x);
 // The first llm.offline_queries training levels.
 std::vector<uint64_t> OfflineLevels(const Experiment& x);
 

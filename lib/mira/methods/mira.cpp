@@ -15,6 +15,7 @@
 #include "mira/memory/graph.h"
 #include "mira/memory/graph_file.h"
 #include "mira/llm/offline.h"
+#include "mira/llm/online.h"
 #include "mira/memory/oracle.h"
 #include "mira/memory/segments.h"
 #include "mira/methods/llm_setup.h"
@@ -45,6 +46,15 @@ struct MiraSettings {
   int64_t snapshot_every = 10;
   int64_t total_frames = 1;
   size_t success_window = 100;
+  // Online guidance.
+  int64_t online_budget = 0;
+  int64_t online_trigger = 5;
+  int64_t online_cooldown = 20;
+  double online_min_xi = 0.05;
+  int online_views = 4;
+  double injection_penalty = 2.0;
+  double injection_cap = 3.0;
+  int injection_steps = 10;
 };
 
 MiraSettings SettingsFrom(const Experiment& x) {
@@ -71,6 +81,14 @@ MiraSettings SettingsFrom(const Experiment& x) {
   s.snapshot_every = c.Int("memory.snapshot_every");
   s.total_frames = c.Int("train.total_frames");
   s.success_window = static_cast<size_t>(c.Int("train.stats_window"));
+  s.online_budget = c.Int("llm.online_budget");
+  s.online_trigger = c.Int("llm.online_trigger");
+  s.online_cooldown = c.Int("llm.online_cooldown");
+  s.online_min_xi = c.Float("llm.online_min_xi");
+  s.online_views = static_cast<int>(c.Int("llm.online_views"));
+  s.injection_penalty = c.Float("llm.injection_penalty");
+  s.injection_cap = c.Float("llm.injection_cap");
+  s.injection_steps = static_cast<int>(c.Int("llm.injection_steps"));
   return s;
 }
 
@@ -134,6 +152,74 @@ class UtilityShaper final : public rl::AdvantageShaper {
   double adv_abs_mean_ = 0.0, u_mean_ = 0.0, u_nonzero_frac_ = 0.0;
 };
 
+// Soft logit injection (paper section 3.2): a screened "discourage" answer subtracts a bounded
+// penalty from those actions' logits in every env, for at most `steps` steps or until that env's
+// subgoal phase changes. The penalty is finite, so no action's probability reaches 0.
+class Injection final : public rl::ActionBias {
+ public:
+  explicit Injection(env::VecEnv& envs) : envs_(envs), per_env_(envs.NumEnvs()) {}
+
+  void Start(const std::vector<int>& actions, double penalty, int steps) {
+    for (int i = 0; i < envs_.NumEnvs(); ++i) {
+      PerEnv& p = per_env_[i];
+      p.remaining = steps;
+      p.penalty = penalty;
+      p.stage = env::CurrentSubgoal(envs_.At(i)).stage;
+      p.mask = 0;
+      for (int a : actions) p.mask |= 1u << a;
+    }
+  }
+
+  void Bias(int env, std::span<float> logits) override {
+    PerEnv& p = per_env_[env];
+    if (p.remaining <= 0) return;
+    if (env::CurrentSubgoal(envs_.At(env)).stage != p.stage) {
+      p.remaining = 0;  // the task segment it was about is over
+      return;
+    }
+    for (size_t a = 0; a < logits.size(); ++a) {
+      if (p.mask & (1u << a)) logits[a] -= static_cast<float>(p.penalty);
+    }
+    --p.remaining;
+  }
+
+  int Active() const {
+    int n = 0;
+    for (const PerEnv& p : per_env_) n += p.remaining > 0 ? 1 : 0;
+    return n;
+  }
+
+  void Save(core::BlobWriter& w) const {
+    w.U32(static_cast<uint32_t>(per_env_.size()));
+    for (const PerEnv& p : per_env_) {
+      w.I32(p.remaining);
+      w.F64(p.penalty);
+      w.I32(p.stage);
+      w.U32(p.mask);
+    }
+  }
+
+  void Load(core::BlobReader& in) {
+    if (in.U32() != per_env_.size()) in.Fail("injection state for another number of envs");
+    for (PerEnv& p : per_env_) {
+      p.remaining = in.I32();
+      p.penalty = in.F64();
+      p.stage = in.I32();
+      p.mask = in.U32();
+    }
+  }
+
+ private:
+  struct PerEnv {
+    int remaining = 0;
+    double penalty = 0.0;
+    int stage = 0;
+    uint32_t mask = 0;
+  };
+  env::VecEnv& envs_;
+  std::vector<PerEnv> per_env_;
+};
+
 rl::PpoOptions MiraPpoOptions(const Experiment& x) {
   rl::PpoOptions o = PpoOptionsFrom(x);
   o.record_states = true;
@@ -156,7 +242,14 @@ class MiraMethod final : public Method {
         env_name_(x.env.name),
         envs_(MakeVecEnv(x)),
         agent_(MiraPpoOptions(x), ModelSpec(x), envs_, x.seed),
-        shaper_(graph_, settings_) {
+        shaper_(graph_, settings_),
+        injection_(envs_) {
+    env_params_ = x.env;
+    xi0_ = std::max(0.0, settings_.xi.Value(0.0, NAN));
+    if (x.config.Int("llm.offline_queries") > 0 || settings_.online_budget > 0) {
+      client_ = MakeLlmClient(x);
+    }
+    if (settings_.online_budget > 0) online_prompt_ = OnlineTemplate(x);
     if (!x.config.Str("memory.init").empty()) {
       const fs::path path = InitPath(x.config);
       memory::GraphFile file = memory::LoadGraphFile(path);
@@ -190,18 +283,16 @@ class MiraMethod final : public Method {
     }
     if (x.config.Int("llm.offline_queries") > 0) {
       // The offline prior is asked for in Begin, where the run folder (for the call log) is known.
-      client_ = MakeLlmClient(x);
       offline_prompt_ = OfflineTemplate(x);
       offline_levels_ = OfflineLevels(x);
-      env_params_ = x.env;
       return;
     }
     EnsureFinalGoal(x);
   }
 
   void Begin(const fs::path& run_dir, bool resumed) override {
-    if (!client_ || resumed) return;
-    client_->SetCallLog(run_dir / "llm" / "calls.jsonl");
+    if (client_) client_->SetCallLog(run_dir / "llm" / "calls.jsonl");
+    if (!client_ || resumed || offline_levels_.empty()) return;
     llm::OfflineReport report;
     graph_ = llm::BuildOfflinePrior(env_params_, offline_levels_, offline_prompt_, *client_, &report);
     spdlog::info(
@@ -244,8 +335,8 @@ class MiraMethod final : public Method {
     return {"shaping/xi",         "shaping/eta",     "shaping/delta",   "shaping/u_mean",
             "shaping/u_nonzero_frac", "shaping/adv_abs_mean", "memory/nodes", "memory/segments",
             "memory/added",       "memory/replaced", "memory/validated", "memory/pruned",
-            "llm/queries_offline", "llm/completions", "llm/cache_hits",
-            "llm/screened_out", "llm/errors"};
+            "llm/queries_offline", "llm/queries_online", "llm/completions", "llm/cache_hits",
+            "llm/screened_out", "llm/errors", "llm/grafts", "llm/injections_active"};
   }
 
   int64_t Iterate(std::vector<EpisodeRecord>& finished, IterationStats& stats) override {
@@ -255,7 +346,7 @@ class MiraMethod final : public Method {
     shaper_.SetWeights(w);
     const memory::GraphCounters before = graph_.Counters();
     episodes_.clear();
-    const rl::PpoIterationStats s = agent_.Iterate(episodes_, &shaper_);
+    const rl::PpoIterationStats s = agent_.Iterate(episodes_, &shaper_, &injection_);
     for (const auto& e : episodes_) finished.push_back(Record(e));
     FillPpoStats(s, stats);
     CheckFinite(s, agent_.Network());
@@ -269,6 +360,7 @@ class MiraMethod final : public Method {
       if (successes_.size() > settings_.success_window) successes_.pop_front();
     }
     graph_.Prune(settings_.maintenance);
+    if (settings_.online_budget > 0) OnlineGuidance(w);
     frames_ += s.steps;
 
     const memory::GraphCounters& after = graph_.Counters();
@@ -285,9 +377,11 @@ class MiraMethod final : public Method {
                    static_cast<double>(after.validated - before.validated),
                    static_cast<double>(after.pruned - before.pruned)};
     const llm::ClientCounters q = client_ ? client_->Counters() : llm_counters_;
-    for (int64_t v : {q.queries_offline, q.completions, q.cache_hits, q.screened_out, q.errors}) {
+    for (int64_t v : {q.queries_offline, q.queries_online, q.completions, q.cache_hits,
+                      q.screened_out, q.errors, grafts_}) {
       stats.extra.push_back(static_cast<double>(v));
     }
+    stats.extra.push_back(injection_.Active());
     return s.steps;
   }
 
@@ -313,6 +407,10 @@ class MiraMethod final : public Method {
       w.U64(static_cast<uint64_t>(v));
     }
     w.String(final_goal_);
+    w.U64(static_cast<uint64_t>(zero_streak_));
+    w.U64(static_cast<uint64_t>(since_query_));
+    w.U64(static_cast<uint64_t>(grafts_));
+    injection_.Save(w);
     return w.Finish();
   }
 
@@ -336,7 +434,14 @@ class MiraMethod final : public Method {
       *v = static_cast<int64_t>(in.U64());
     }
     const std::string final_goal = in.String();
+    const int64_t zero_streak = static_cast<int64_t>(in.U64());
+    const int64_t since_query = static_cast<int64_t>(in.U64());
+    const int64_t grafts = static_cast<int64_t>(in.U64());
+    injection_.Load(in);
     in.ExpectEnd();
+    zero_streak_ = zero_streak;
+    since_query_ = since_query;
+    grafts_ = grafts;
     if (client_) {
       client_->Counters() = q;
     } else {
@@ -358,6 +463,61 @@ class MiraMethod final : public Method {
     double n = 0;
     for (bool b : successes_) n += b ? 1.0 : 0.0;
     return n / static_cast<double>(successes_.size());
+  }
+
+  // The online trigger (paper appendix "Online Grafting and Triggers"): after
+  // `online_trigger` consecutive finished episodes whose every step got zero utility, with
+  // budget left, `online_cooldown` episodes after the last query and xi still >= online_min_xi,
+  // the online prompt is asked with the last episode's final views. A screened plan is grafted
+  // where it was asked from; a screened "discourage" answer starts a soft logit injection.
+  void OnlineGuidance(const shaping::ShapingWeights& w) {
+    const rl::Rollout& r = agent_.LastRollout();
+    const auto& runs = shaper_.Runs();
+    const auto& u = shaper_.Result().u;
+    size_t k = 0;
+    while (k < runs.size()) {
+      // One episode: runs [k, e).
+      size_t e = k;
+      while (e < runs.size() && !runs[e].last_in_episode) ++e;
+      if (e == runs.size()) break;  // its episode goes on in the next batch
+      const int begin = runs[k].begin, end = runs[e].end;
+      k = e + 1;
+      if (!runs[e].episode_ended) continue;
+      bool zero = true;
+      for (int t = begin; t < end && zero; ++t) zero = u[t] == 0.0f;
+      zero_streak_ = zero ? zero_streak_ + 1 : 0;
+      ++since_query_;
+      const bool allowed = client_->Counters().queries_online < settings_.online_budget &&
+                           since_query_ >= settings_.online_cooldown &&
+                           w.xi >= settings_.online_min_xi;
+      if (zero_streak_ < settings_.online_trigger || !allowed) continue;
+      zero_streak_ = 0;
+      since_query_ = 0;
+      const int from = std::max(begin, end - settings_.online_views);
+      const uint64_t level = r.levels[end - 1];
+      const std::span<const env::SymbolicState> states(r.states.data() + from, end - from);
+      const std::string prompt =
+          llm::Render(online_prompt_, {{"views", llm::DescribeViews(env_params_, level, states)}});
+      const llm::Screened answer =
+          client_->Ask(prompt, online_prompt_.hash, true, [&](const std::string& t, std::string* why) {
+            const auto a = llm::ParseOnlineAnswer(t, env_name_, why);
+            return a ? std::optional<std::string>(llm::Canonical(*a)) : std::nullopt;
+          });
+      if (!answer.accepted) continue;
+      std::string why;
+      const auto parsed = llm::ParseOnlineAnswer(answer.text, env_name_, &why);
+      if (!parsed) continue;
+      if (parsed->kind == llm::OnlineAnswer::Kind::kPlan) {
+        grafts_ += llm::GraftPlan(*parsed, env_params_, level, r.states[end - 1],
+                                  std::clamp(answer.confidence, 0.0, 1.0), graph_,
+                                  settings_.maintenance);
+      } else {
+        const double scale = xi0_ > 0.0 ? w.xi / xi0_ : 0.0;
+        const double penalty =
+            std::min(settings_.injection_cap, settings_.injection_penalty * scale);
+        if (penalty > 0.0) injection_.Start(parsed->actions, penalty, settings_.injection_steps);
+      }
+    }
   }
 
   // Completed subgoal phases of the batch's finished episodes (of successful ones by default)
@@ -397,10 +557,16 @@ class MiraMethod final : public Method {
   llm::PromptTemplate offline_prompt_;
   std::vector<uint64_t> offline_levels_;
   llm::ClientCounters llm_counters_;  // zeros when no LLM is asked
+  llm::PromptTemplate online_prompt_;
+  double xi0_ = 0.0;
+  int64_t zero_streak_ = 0;  // consecutive finished episodes with zero utility everywhere
+  int64_t since_query_ = 0;  // finished episodes since the last online query
+  int64_t grafts_ = 0;       // segments grafted from online plans
   env::VecEnv envs_;
   rl::PpoAgent agent_;
   memory::Graph graph_;
   UtilityShaper shaper_;
+  Injection injection_;  // after envs_, which it steps with
   std::string final_goal_;
   std::vector<rl::FinishedEpisode> episodes_;
   std::deque<bool> successes_;

@@ -110,7 +110,7 @@ void PpoAgent::RecordState(int i, EnvSteps& s) {
   s.levels.push_back(envs_.CurrentLevels()[i]);
 }
 
-void PpoAgent::Collect(std::vector<FinishedEpisode>& finished) {
+void PpoAgent::Collect(std::vector<FinishedEpisode>& finished, ActionBias* bias) {
   const int n = envs_.NumEnvs();
   const int ob = envs_.ObsBytes();
   const int a = envs_.NumActions();
@@ -147,6 +147,7 @@ void PpoAgent::Collect(std::vector<FinishedEpisode>& finished) {
     std::fill(actions_.begin(), actions_.end(), -1);
     for (int j = 0; j < k; ++j) {
       const int i = fwd_env_[j];
+      if (bias) bias->Bias(i, std::span<float>(fwd_logits_).subspan(static_cast<size_t>(j) * a, a));
       nn::LogSoftmax<float>(
           std::span<const float>(fwd_logits_).subspan(static_cast<size_t>(j) * a, a), a,
           row_log_probs_);
@@ -401,10 +402,10 @@ void PpoAgent::Update(PpoIterationStats& stats) {
 }
 
 PpoIterationStats PpoAgent::Iterate(std::vector<FinishedEpisode>& finished,
-                                    AdvantageShaper* shaper) {
+                                    AdvantageShaper* shaper, ActionBias* bias) {
   PpoIterationStats stats;
   const double t0 = core::MonotonicSeconds();
-  Collect(finished);
+  Collect(finished, bias);
   Rollout& r = rollout_;
   stats.steps = r.size;
   // Explained variance of the value predictions for the returns.

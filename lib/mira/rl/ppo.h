@@ -109,6 +109,16 @@ class AdvantageShaper {
   virtual bool BeforeNormalisation() const { return false; }
 };
 
+// Adds a bias to the behaviour policy's logits while collecting (MIRA's soft logit injection).
+// The stored behaviour log-probabilities include it, so PPO's ratios compare the learner with the
+// policy that really acted; the learner itself never sees the bias.
+class ActionBias {
+ public:
+  virtual ~ActionBias() = default;
+  // Called once per step of env `env` before its action is sampled; may add to `logits`.
+  virtual void Bias(int env, std::span<float> logits) = 0;
+};
+
 class PpoAgent {
  public:
   // The agent owns its network (built from `spec`, seeded from `seed`) and steps `envs`.
@@ -118,7 +128,7 @@ class PpoAgent {
 
   // Collects one batch, appending the episodes that ended, and updates the network.
   PpoIterationStats Iterate(std::vector<FinishedEpisode>& finished,
-                            AdvantageShaper* shaper = nullptr);
+                            AdvantageShaper* shaper = nullptr, ActionBias* bias = nullptr);
 
   const nn::ActorCritic& Network() const { return net_; }
   nn::ActorCritic& Network() { return net_; }
@@ -131,7 +141,7 @@ class PpoAgent {
   void LoadState(std::string_view blob);
 
  private:
-  void Collect(std::vector<FinishedEpisode>& finished);
+  void Collect(std::vector<FinishedEpisode>& finished, ActionBias* bias);
   void Update(PpoIterationStats& stats);
   // Forward of `batch` rows split over the pool (rows [begin, end) per part).
   void ParallelForward(std::span<const uint8_t> obs, std::span<const int> dirs, int batch,
