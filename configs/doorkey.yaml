@@ -1,6 +1,7 @@
 # DoorKey (MiniGrid-DoorKey-8x8-v0, horizon 300), the paper's Table "Hyperparameters of DoorKey":
-# MIRA with xi 0.25 then 0.15 (a step schedule, 0 after 40% of training); the simulated
-# teacher's offline segments start after the key pickup (as the paper's best offline answer did).
+# MIRA with xi 0.25 then 0.15 (a step schedule, 0 after 40% of training) and the simulated
+# teacher's offline answers (base/mira.yaml; `--set llm.profile=accurate_segmented` gives
+# segments that start after the key pickup, as the paper's best offline answer did).
 extends: base/paper_minigrid.yaml
 experiment: doorkey
 env:

@@ -34,6 +34,7 @@ void RegisterEval(CLI::App& app, const GlobalOptions& global, VerbRun& run);
 void RegisterBench(CLI::App& app, const GlobalOptions& global, VerbRun& run);
 void RegisterGraph(CLI::App& app, const GlobalOptions& global, VerbRun& run);
 void RegisterPrior(CLI::App& app, const GlobalOptions& global, VerbRun& run);
+void RegisterCache(CLI::App& app, const GlobalOptions& global, VerbRun& run);
 
 // True when colour should be used on stderr (--color, NO_COLOR, and whether stderr is a TTY).
 bool UseColor(const GlobalOptions& global);

@@ -72,6 +72,7 @@ int main(int argc, char** argv) {
   app::RegisterBench(cli, global, run);
   app::RegisterGraph(cli, global, run);
   app::RegisterPrior(cli, global, run);
+  app::RegisterCache(cli, global, run);
   app::RegisterVersion(cli, global, run);
 
   try {

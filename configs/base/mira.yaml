@@ -3,8 +3,12 @@
 # xi from the paper's tables. The prior graph comes from offline prompts answered by the
 # built-in simulated teacher (a simulation, not a language model; no network, no API key).
 #
-# Two choices here differ from the schema's defaults, which follow the paper's text; both were
+# Three choices here differ from the schema's defaults, which follow the paper's text; all were
 # measured on DoorKey-8x8 with RGB observations (README, "MIRA: what we measured"):
+# - llm.profile full: whole trajectories from the start. The paper found segments that start
+#   after the key best with its LLMs; here the agent rarely reaches the key on its own, so a
+#   prior that starts there leaves the utility at zero on almost every step (0.1-0.4% of steps),
+#   while whole trajectories guide the hard part.
 # - shaping.sim_low 0: the Similarity Score's lowest level (0.4 for directions within one turn,
 #   whatever the cell and action) rewards every action near any stored segment alike; it made
 #   MIRA fail where PPO fails (return 0.00 at 1M frames), while 0 learns (0.74).
@@ -14,7 +18,7 @@
 method: mira
 llm:
   provider: simulated
-  profile: accurate_segmented
+  profile: full
   offline_queries: 64
 memory:
   prune_window: 100
