@@ -156,6 +156,7 @@ std::optional<TeacherProfile> MakeTeacherProfile(const std::string& name) {
     return p;
   }
   if (name == "unreliable") {
+    p.segmented = false;
     p.wrong_action_rate = 0.2;
     p.hallucination_rate = 0.3;
     return p;

@@ -11,8 +11,8 @@
 //                       goal")
 //   full                one shortest trajectory from the start
 //   wasteful            like full, but looks back after every pickup (four wasted turns)
-//   unreliable          like accurate_segmented with a rate of wrong actions and hallucinated
-//                       starts, its log-probabilities confident or not (`confident`)
+//   unreliable          like full, with a rate of wrong actions and hallucinated starts, its
+//                       log-probabilities confident or not (`confident`)
 #pragma once
 
 #include <cstdint>
