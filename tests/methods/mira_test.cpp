@@ -153,10 +153,13 @@ const std::vector<std::string> kMiraColumns = {"shaping/xi",
                                                "memory/validated",
                                                "memory/pruned",
                                                "llm/queries_offline",
+                                               "llm/queries_online",
                                                "llm/completions",
                                                "llm/cache_hits",
                                                "llm/screened_out",
-                                               "llm/errors"};
+                                               "llm/errors",
+                                               "llm/grafts",
+                                               "llm/injections_active"};
 
 }  // namespace
 

@@ -107,8 +107,12 @@ std::optional<json> ParseObject(std::string_view text, std::string* why) {
 
 std::optional<std::string> ExtractJsonObject(std::string_view text) {
   if (text.size() > kMaxAnswerBytes) return std::nullopt;
-  for (size_t begin = text.find('{'); begin != std::string_view::npos;
-       begin = text.find('{', begin + 1)) {
+  // At most this many candidate starts, so a pathological answer ("{{{{...") costs linear time
+  // times a constant, not quadratic.
+  constexpr int kMaxCandidates = 16;
+  int candidates = 0;
+  for (size_t begin = text.find('{'); begin != std::string_view::npos && candidates < kMaxCandidates;
+       begin = text.find('{', begin + 1), ++candidates) {
     // The matching brace, minding strings and escapes.
     int depth = 0;
     bool in_string = false, escaped = false;
@@ -140,6 +144,11 @@ std::optional<std::string> ExtractJsonObject(std::string_view text) {
 }
 
 int ParseAction(const std::string& name, const std::string& env) {
+  // A sign is not a separator: "-1" is no action.
+  if (name.find('-') != std::string::npos &&
+      name.find_first_of("0123456789") != std::string::npos) {
+    return -1;
+  }
   const std::string s = Lower(name);
   if (env == "frozenlake") {
     if (s == "left" || s == "0" || s == "move left" || s == "go left" || s == "west") return 0;
@@ -289,8 +298,15 @@ std::string Canonical(const OfflineAnswer& a) {
   std::string out = "subgoals:";
   for (const std::string& s : a.subgoals) out += fmt::format(" {}", memory::ParseSubgoalTokens(s));
   for (const AnswerSegment& s : a.segments) {
-    out += fmt::format("|{} {},{},{} c{}.{}:", memory::ParseSubgoalTokens(s.subgoal), s.start.x,
+    out += fmt::format("|{} {},{},{} c{}.{}", memory::ParseSubgoalTokens(s.subgoal), s.start.x,
                        s.start.y, s.start.dir, s.start.carrying_type, s.start.carrying_colour);
+    if (s.doors_given) {
+      out += " d";
+      for (int d = 0; d < s.start.num_doors && d < env::kMaxSymbolicDoors; ++d) {
+        out += fmt::format("{}", s.start.door_states[d]);
+      }
+    }
+    out += ":";
     for (int act : s.actions) out += fmt::format("{}", act);
   }
   return out;

@@ -48,8 +48,12 @@ void Client::Log(const std::string& line) const {
 
 std::optional<Choice> Client::Sample(const ChatRequest& request, const std::string& template_hash,
                                      int sample, std::string* error) {
+  // The key holds the configured log-prob setting, not what was learned from the provider, so a
+  // question keys the same before and after the provider turned out to give none.
+  ChatRequest keyed = request;
+  keyed.logprobs = options_.logprobs != LogprobsMode::kOff;
   const std::string canonical =
-      CanonicalRequest(provider_->Identity(request), request, template_hash, sample);
+      CanonicalRequest(provider_->Identity(keyed), keyed, template_hash, sample);
   const std::string key = CacheKey(canonical);
   if (cache_) {
     if (std::optional<CacheEntry> hit = cache_->Get(key)) {

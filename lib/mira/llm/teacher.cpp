@@ -267,7 +267,7 @@ std::optional<ParsedLevel> ParseLevelDescription(const std::string& prompt, std:
     if (red_doors.size() != 1 || blue_doors.size() != 1) return Fail(why, "RedBlueDoors doors");
     g.red_door_pos = red_doors[0];
     g.blue_door_pos = blue_doors[0];
-  } else if (m.find("go to the red ball") != std::string::npos) {
+  } else if (m.find("go to") != std::string::npos && m.find("red ball") != std::string::npos) {
     g.task = env::Task::kGoToRedBall;
     g.goto_targets = red_balls;
   } else if (m.find("lava") != std::string::npos) {
@@ -330,7 +330,7 @@ std::optional<ChatResponse> SimulatedTeacher::Complete(const ChatRequest& reques
         if (unsure) {
           for (const std::string& part : Split(text, "~")) {
             const bool corrupted = part.rfind("!", 0) == 0;
-            out.Add(corrupted ? part.substr(1) : part, corrupted ? 0.45 : 0.96);
+            out.Add(corrupted ? part.substr(1) : part, corrupted ? 0.3 : 0.96);
           }
         } else {
           out.Add(text, 0.96);
@@ -467,7 +467,11 @@ std::string SimulatedTeacher::OfflineAnswer(const ParsedLevel& level, uint64_t s
     }
     bool corrupted = false;
     if (profile_.hallucination_rate > 0 && rng.UniformDouble() < profile_.hallucination_rate) {
-      start.x = std::clamp(start.x + (rng.UniformDouble() < 0.5 ? 1 : -1), 1, level.grid.width - 2);
+      // One cell off, to either side that stays inside the walls (never the true cell).
+      const int step = rng.UniformDouble() < 0.5 ? 1 : -1;
+      const int x = start.x + step >= 1 && start.x + step <= level.grid.width - 2 ? start.x + step
+                                                                                 : start.x - step;
+      start.x = std::clamp(x, 1, level.grid.width - 2);
       corrupted = true;
     }
     for (int& a : actions) {
