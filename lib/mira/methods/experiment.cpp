@@ -195,9 +195,21 @@ core::Schema BuildSchema() {
   s.Float("shaping.sim_low", 0.4, Range{0.0, 1.0},
           "Similarity: directions within one turn (equal or +-1 mod 4)");
   // LLM guidance.
-  s.Enum("llm.provider", "simulated", {"simulated", "replay"},
+  s.Enum("llm.provider", "simulated", {"simulated", "openai", "replay"},
          "simulated: the built-in teacher (no network; a simulation, not a language model); "
-         "replay: answers from llm.cache_dir only");
+         "openai: an OpenAI-compatible chat-completions server; replay: answers from "
+         "llm.cache_dir only");
+  s.Enum("llm.replay_of", "simulated", {"simulated", "openai"},
+         "Replay: the provider whose cached answers are replayed");
+  s.String("llm.base_url", "http://127.0.0.1:8000/v1",
+           "openai: server base URL (OpenAI, vLLM, llama.cpp server, Ollama's /v1)");
+  s.String("llm.api_key_env", "OPENAI_API_KEY",
+           "openai: environment variable holding the API key (never a file; a loopback "
+           "base_url needs none)");
+  s.Float("llm.connect_timeout_s", 10.0, Range{0.0, 3600.0, true}, "openai: connect timeout");
+  s.Float("llm.timeout_s", 120.0, Range{0.0, 36000.0, true}, "openai: total request timeout");
+  s.Int("llm.max_retries", 5, Range{0.0, 100.0},
+        "openai: retries on 408/409/429/5xx and transport errors");
   s.Enum("llm.profile", "accurate_segmented",
          {"accurate_segmented", "full", "wasteful", "unreliable"},
          "Simulated teacher profile (see the README)");

@@ -3,6 +3,8 @@
 #include <algorithm>
 
 #include "mira/core/error.h"
+#include "mira/core/rng.h"
+#include "mira/llm/openai.h"
 #include "mira/llm/teacher.h"
 
 namespace mira::methods {
@@ -42,12 +44,33 @@ llm::TeacherProfile ProfileFrom(const core::Config& c) {
 std::unique_ptr<llm::Client> MakeLlmClient(const Experiment& x) {
   const core::Config& c = x.config;
   std::unique_ptr<llm::Provider> provider;
-  // Replay answers what the simulated teacher (with this profile) once answered: same identity.
-  llm::SimulatedTeacher teacher(ProfileFrom(c));
-  if (c.Str("llm.provider") == "simulated") {
+  const std::string name = c.Str("llm.provider");
+  const auto openai = [&] {
+    llm::OpenAiOptions o;
+    o.base_url = c.Str("llm.base_url");
+    o.api_key_env = c.Str("llm.api_key_env");
+    o.connect_timeout_s = c.Float("llm.connect_timeout_s");
+    o.total_timeout_s = c.Float("llm.timeout_s");
+    o.max_retries = static_cast<int>(c.Int("llm.max_retries"));
+    o.seed = core::DeriveSeed(x.seed, "llm.retry_jitter");
+    try {
+      return std::make_unique<llm::OpenAiProvider>(o);
+    } catch (const core::ConfigError& e) {
+      throw c.ErrorAt("llm.api_key_env", e.what());
+    }
+  };
+  if (name == "simulated") {
     provider = std::make_unique<llm::SimulatedTeacher>(ProfileFrom(c));
+  } else if (name == "openai") {
+    provider = openai();
   } else {
-    provider = std::make_unique<ReplayProvider>(teacher.Identity({}));
+    // Replay answers what the named provider once answered: the same identity, so the same keys.
+    llm::ChatRequest probe;
+    probe.model = c.Str("llm.model");
+    const std::string identity = c.Str("llm.replay_of") == "openai"
+                                     ? "openai:" + probe.model
+                                     : llm::SimulatedTeacher(ProfileFrom(c)).Identity(probe);
+    provider = std::make_unique<ReplayProvider>(identity);
   }
   llm::ClientOptions o;
   o.model = c.Str("llm.model");

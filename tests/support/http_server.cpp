@@ -1,0 +1,132 @@
+#include "support/http_server.h"
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <stdexcept>
+
+namespace mira::test {
+
+HttpServer::HttpServer(std::vector<HttpReply> replies) : replies_(std::move(replies)) {
+  listen_fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
+  if (listen_fd_ < 0) throw std::runtime_error("socket");
+  const int one = 1;
+  ::setsockopt(listen_fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  addr.sin_port = 0;
+  if (::bind(listen_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0 ||
+      ::listen(listen_fd_, 16) != 0) {
+    throw std::runtime_error("bind/listen");
+  }
+  socklen_t len = sizeof addr;
+  ::getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&addr), &len);
+  port_ = ntohs(addr.sin_port);
+  thread_ = std::thread([this] { Serve(); });
+}
+
+HttpServer::~HttpServer() {
+  stop_ = true;
+  thread_.join();
+  ::close(listen_fd_);
+}
+
+std::string HttpServer::BaseUrl() const {
+  return "http://127.0.0.1:" + std::to_string(port_) + "/v1";
+}
+
+std::vector<std::string> HttpServer::Requests() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return requests_;
+}
+
+void HttpServer::Serve() {
+  size_t next = 0;
+  while (!stop_) {
+    pollfd p{listen_fd_, POLLIN, 0};
+    if (::poll(&p, 1, 50) <= 0) continue;
+    const int fd = ::accept(listen_fd_, nullptr, nullptr);
+    if (fd < 0) continue;
+    workers_.emplace_back([this, fd, index = next++] { Handle(fd, index); });
+  }
+  for (std::thread& t : workers_) t.join();
+}
+
+void HttpServer::Handle(int fd, size_t index) {
+  // Read the headers, then Content-Length bytes of body.
+  std::string data;
+  char buf[4096];
+  size_t header_end = std::string::npos;
+  size_t want = 0;
+  while (true) {
+    pollfd q{fd, POLLIN, 0};
+    if (::poll(&q, 1, 2000) <= 0) break;
+    const ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n <= 0) break;
+    data.append(buf, static_cast<size_t>(n));
+    if (header_end == std::string::npos) {
+      header_end = data.find("\r\n\r\n");
+      if (header_end != std::string::npos) {
+        std::string lower = data.substr(0, header_end);
+        for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+        const size_t cl = lower.find("content-length:");
+        want = cl == std::string::npos ? 0 : std::stoul(lower.substr(cl + 15));
+      }
+    }
+    if (header_end != std::string::npos && data.size() >= header_end + 4 + want) break;
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    requests_.push_back(data);
+  }
+  const HttpReply& reply = replies_[std::min(index, replies_.size() - 1)];
+  if (reply.delay_ms > 0) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(reply.delay_ms);
+    while (!stop_ && std::chrono::steady_clock::now() < until) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  }
+  if (!reply.drop) {
+    std::ostringstream out;
+    out << "HTTP/1.1 " << reply.status << " Scripted\r\n";
+    out << "Content-Type: application/json\r\n";
+    for (const std::string& h : reply.headers) out << h << "\r\n";
+    out << "Content-Length: " << reply.body.size() << "\r\nConnection: close\r\n\r\n"
+        << reply.body;
+    const std::string text = out.str();
+    size_t sent = 0;
+    while (sent < text.size()) {
+      const ssize_t n = ::send(fd, text.data() + sent, text.size() - sent, MSG_NOSIGNAL);
+      if (n <= 0) break;
+      sent += static_cast<size_t>(n);
+    }
+  }
+  ::close(fd);
+}
+
+std::string ChatBody(const std::string& content, bool with_logprobs, double logprob) {
+  nlohmann::json choice = {{"index", 0},
+                           {"message", {{"role", "assistant"}, {"content", content}}},
+                           {"finish_reason", "stop"}};
+  if (with_logprobs) {
+    nlohmann::json tokens = nlohmann::json::array();
+    std::istringstream words(content);
+    std::string w;
+    while (words >> w) tokens.push_back({{"token", w}, {"logprob", logprob}});
+    choice["logprobs"] = {{"content", tokens}};
+  }
+  return nlohmann::json{{"id", "x"},
+                        {"model", "served-model"},
+                        {"choices", nlohmann::json::array({choice})},
+                        {"usage", {{"prompt_tokens", 11}, {"completion_tokens", 7}}}}
+      .dump();
+}
+
+}  // namespace mira::test
