@@ -10,6 +10,7 @@
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <map>
+#include <numeric>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -159,7 +160,9 @@ const std::vector<std::string> kMiraColumns = {"shaping/xi",
                                                "llm/screened_out",
                                                "llm/errors",
                                                "llm/grafts",
-                                               "llm/injections_active"};
+                                               "llm/injections_active",
+                                               "llm/tokens_in",
+                                               "llm/tokens_out"};
 
 }  // namespace
 
@@ -663,4 +666,135 @@ TEST_CASE("memory.init is read relative to the config file that sets it", "[meth
   REQUIRE(prior > 0);
   CHECK(progress.Numbers("memory/segments")[0] ==
         prior + progress.Numbers("memory/added")[0] - progress.Numbers("memory/pruned")[0]);
+}
+
+namespace {
+
+// MIRA with an empty graph (U is 0 everywhere, so every episode counts for the online trigger)
+// and online guidance from the simulated teacher.
+std::string OnlineConfig(int budget) {
+  return std::string("method: mira\n") + kCommon +
+         "llm:\n"
+         "  cache_dir: cache\n"
+         "  online_trigger: 2\n"
+         "  online_cooldown: 3\n"
+         "  online_budget: " +
+         std::to_string(budget) +
+         "\n"
+         // xi stays above llm.online_min_xi for the whole (short) run.
+         "shaping:\n"
+         "  xi: {end_at: 1.0}\n";
+}
+
+}  // namespace
+
+TEST_CASE("MIRA asks online after zero-utility episodes and never beyond its budget",
+          "[methods][mira][online]") {
+  TempDir dir;
+  WriteText(dir / "online.yaml", OnlineConfig(3));
+  const auto r = RunMira({"train", "online.yaml", "--run-dir", "run"}, dir.path());
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const Csv p = ReadCsv(dir / "run/progress.csv");
+  const std::vector<double> online = p.Numbers("llm/queries_online");
+  // Counts only grow, stop at the budget, and the budget is used (episodes end often here).
+  CHECK(std::is_sorted(online.begin(), online.end()));
+  CHECK(online.back() == 3);
+  for (double v : p.Numbers("llm/queries_offline")) CHECK(v == 0);
+  // Every online question is in the call log, with its answer and screening result.
+  int logged = 0;
+  for (const std::string& line : Lines(ReadText(dir / "run/llm/calls.jsonl"))) {
+    const json entry = json::parse(line);
+    if (entry["kind"] == "online") {
+      ++logged;
+      CHECK(entry.contains("result"));
+      CHECK(entry.contains("answer"));
+    }
+  }
+  CHECK(logged == 3);
+  // The teacher sees nothing to act on in most views and discourages object actions: those
+  // answers bias the behaviour policy for a few steps (counted), grafts add segments.
+  const std::vector<double> biased = p.Numbers("llm/injections_active");
+  const std::vector<double> grafts = p.Numbers("llm/grafts");
+  CHECK(std::accumulate(biased.begin(), biased.end(), 0.0) + grafts.back() > 0);
+  for (double b : biased) CHECK(b <= 8 * 10);  // 8 envs, at most 10 steps each per answer
+}
+
+TEST_CASE("MIRA without an online budget asks nothing online", "[methods][mira][online]") {
+  TempDir dir;
+  WriteText(dir / "offline.yaml", OnlineConfig(0));
+  const auto r = RunMira({"train", "offline.yaml", "--run-dir", "run"}, dir.path());
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const Csv p = ReadCsv(dir / "run/progress.csv");
+  for (double v : p.Numbers("llm/queries_online")) CHECK(v == 0);
+  for (double v : p.Numbers("llm/injections_active")) CHECK(v == 0);
+  CHECK_FALSE(fs::exists(dir / "cache"));
+}
+
+TEST_CASE("MIRA with online guidance resumes after SIGKILL exactly", "[methods][mira][online]") {
+  TempDir dir;
+  WriteText(dir / "online.yaml", OnlineConfig(12));
+  const std::vector<std::string> sets = {"--set", "train.total_frames=30720", "--set",
+                                         "train.checkpoint_every=3"};
+  std::vector<std::string> whole = {"train", "online.yaml", "--run-dir", "whole", "--set",
+                                    "llm.cache_dir=cache_whole"};
+  whole.insert(whole.end(), sets.begin(), sets.end());
+  REQUIRE(RunMira(whole, dir.path()).exit_code == 0);
+  const pid_t child = fork();
+  REQUIRE(child >= 0);
+  if (child == 0) {
+    if (chdir(dir.path().c_str()) != 0) _exit(99);
+    const int devnull = open("/dev/null", O_WRONLY);
+    if (devnull >= 0) dup2(devnull, STDERR_FILENO);
+    execl(mira::test::MiraBinary().c_str(), "mira", "train", "online.yaml", "--run-dir",
+          "killed", "--set", "train.total_frames=30720", "--set", "train.checkpoint_every=3",
+          "--set", "llm.cache_dir=cache_killed", static_cast<char*>(nullptr));
+    _exit(98);
+  }
+  for (int i = 0; i < 20000; ++i) {
+    std::error_code ec;
+    if (fs::exists(dir / "killed/progress.csv", ec) &&
+        Lines(ReadText(dir / "killed/progress.csv")).size() >= 12) {
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  kill(child, SIGKILL);
+  int status = 0;
+  waitpid(child, &status, 0);
+  REQUIRE(WIFSIGNALED(status));
+  REQUIRE_FALSE(fs::exists(dir / "killed/summary.json"));
+  // Online questions are asked after the kill point too, so the resumed run needs the trigger,
+  // budget and injection state it saved.
+  const size_t rows_at_kill = Lines(ReadText(dir / "killed/progress.csv")).size();
+  const auto online = ReadCsv(dir / "whole/progress.csv").Numbers("llm/queries_online");
+  REQUIRE(rows_at_kill >= 12);
+  CHECK(online.back() > online[std::min(online.size(), rows_at_kill) - 1]);
+  std::vector<std::string> resume = {"train",  "online.yaml", "--run-dir",
+                                     "killed", "--resume",    "--set",
+                                     "llm.cache_dir=cache_killed"};
+  resume.insert(resume.end(), sets.begin(), sets.end());
+  const auto resumed = RunMira(resume, dir.path());
+  INFO(resumed.err);
+  REQUIRE(resumed.exit_code == 0);
+  // Everything but the cache's share: questions asked between the checkpoint and the kill are
+  // answered from the cache the second time (more hits, fewer provider tokens), which is the
+  // cache doing its job.
+  const Csv a = ReadCsv(dir / "killed/progress.csv");
+  const Csv b = ReadCsv(dir / "whole/progress.csv");
+  REQUIRE(a.header == b.header);
+  REQUIRE(a.rows.size() == b.rows.size());
+  for (size_t c = 0; c < a.header.size(); ++c) {
+    const std::string& name = a.header[c];
+    if (name == "time/time_elapsed" || name == "time/fps" || name == "llm/cache_hits" ||
+        name == "llm/tokens_in" || name == "llm/tokens_out") {
+      continue;
+    }
+    for (size_t r = 0; r < a.rows.size(); ++r) {
+      INFO(name << " row " << r);
+      CHECK(a.rows[r][c] == b.rows[r][c]);
+    }
+  }
+  CHECK(ReadText(dir / "killed/episodes.csv") == ReadText(dir / "whole/episodes.csv"));
 }

@@ -80,6 +80,7 @@ std::optional<Choice> Client::Sample(const ChatRequest& request, const std::stri
   counters_.tokens_in += response->prompt_tokens;
   counters_.tokens_out += response->completion_tokens;
   counters_.latencies_ms.push_back(response->latency_ms);
+  last_latency_ms_ += response->latency_ms;
   Choice choice = response->choices.front();
   if (choice.logprobs.empty() && request.logprobs) logprobs_unavailable_ = true;
   if (cache_) {
@@ -108,6 +109,9 @@ Screened Client::Ask(
   request.logprobs = options_.logprobs != LogprobsMode::kOff && !logprobs_unavailable_;
   Screened out;
   json log = {{"kind", online ? "online" : "offline"}, {"template", template_hash}};
+  last_latency_ms_ = 0.0;
+  const int64_t hits_before = counters_.cache_hits;
+  const int64_t completions_before = counters_.completions;
 
   std::string error;
   std::optional<Choice> first = Sample(request, template_hash, 0, &error);
@@ -172,6 +176,9 @@ Screened Client::Ask(
                      : "agreement " + std::to_string(out.confidence) + " below the threshold";
   }
   if (!out.accepted) ++counters_.screened_out;
+  log["completions"] = counters_.completions - completions_before;
+  log["cache_hits"] = counters_.cache_hits - hits_before;
+  log["latency_ms"] = last_latency_ms_;  // wall time of the provider calls (cache hits: 0)
   log["result"] = out.accepted ? "accepted" : "screened_out";
   log["confidence"] = out.confidence;
   if (!out.reason.empty()) log["reason"] = out.reason;

@@ -91,6 +91,7 @@ class Client {
   ClientOptions options_;
   ClientCounters counters_;
   bool logprobs_unavailable_ = false;  // learned from the provider's answers
+  double last_latency_ms_ = 0.0;       // provider time of the current question
   std::filesystem::path call_log_;
 };
 

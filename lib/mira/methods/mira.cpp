@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <deque>
+#include <utility>
 
 #include "mira/core/blob.h"
 #include "mira/core/error.h"
@@ -181,13 +182,11 @@ class Injection final : public rl::ActionBias {
       if (p.mask & (1u << a)) logits[a] -= static_cast<float>(p.penalty);
     }
     --p.remaining;
+    ++biased_steps_;
   }
 
-  int Active() const {
-    int n = 0;
-    for (const PerEnv& p : per_env_) n += p.remaining > 0 ? 1 : 0;
-    return n;
-  }
+  // Env steps whose logits carried an injection since the last call.
+  int64_t TakeBiasedSteps() { return std::exchange(biased_steps_, 0); }
 
   void Save(core::BlobWriter& w) const {
     w.U32(static_cast<uint32_t>(per_env_.size()));
@@ -218,6 +217,7 @@ class Injection final : public rl::ActionBias {
   };
   env::VecEnv& envs_;
   std::vector<PerEnv> per_env_;
+  int64_t biased_steps_ = 0;
 };
 
 rl::PpoOptions MiraPpoOptions(const Experiment& x) {
@@ -336,7 +336,8 @@ class MiraMethod final : public Method {
             "shaping/u_nonzero_frac", "shaping/adv_abs_mean", "memory/nodes", "memory/segments",
             "memory/added",       "memory/replaced", "memory/validated", "memory/pruned",
             "llm/queries_offline", "llm/queries_online", "llm/completions", "llm/cache_hits",
-            "llm/screened_out", "llm/errors", "llm/grafts", "llm/injections_active"};
+            "llm/screened_out", "llm/errors", "llm/grafts", "llm/injections_active",
+            "llm/tokens_in", "llm/tokens_out"};
   }
 
   int64_t Iterate(std::vector<EpisodeRecord>& finished, IterationStats& stats) override {
@@ -381,7 +382,9 @@ class MiraMethod final : public Method {
                       q.screened_out, q.errors, grafts_}) {
       stats.extra.push_back(static_cast<double>(v));
     }
-    stats.extra.push_back(injection_.Active());
+    stats.extra.push_back(static_cast<double>(injection_.TakeBiasedSteps()));
+    stats.extra.push_back(static_cast<double>(q.tokens_in));
+    stats.extra.push_back(static_cast<double>(q.tokens_out));
     return s.steps;
   }
 
