@@ -1,11 +1,15 @@
 // mira bench: throughput measurements (never a timed test).
 #include <fmt/format.h>
 
+#include <unistd.h>
+
 #include <cstdio>
+#include <filesystem>
 #include <thread>
 
 #include "cli.h"
 #include "mira/core/error.h"
+#include "mira/core/fs.h"
 #include "mira/core/rng.h"
 #include "mira/core/sys.h"
 #include "mira/env/env.h"
@@ -83,6 +87,13 @@ struct BenchTrainArgs {
 int RunBenchTrain(const BenchTrainArgs& args) {
   const methods::Experiment x = methods::LoadExperiment(args.config, args.sets);
   auto method = methods::MakeMethod(x);
+  // Methods that ask an LLM before training do it into a scratch folder, removed afterwards.
+  const std::filesystem::path scratch =
+      std::filesystem::temp_directory_path() / ("mira-bench-" + std::to_string(::getpid()));
+  for (const char* sub : {"memory", "llm"}) core::CreateDirectories(scratch / sub);
+  method->Begin(scratch, false);
+  std::error_code ec;
+  std::filesystem::remove_all(scratch, ec);
   std::vector<methods::EpisodeRecord> finished;
   for (int i = 0; i < args.warmup; ++i) {
     methods::IterationStats stats;

@@ -285,7 +285,6 @@ class MiraMethod final : public Method {
       // The offline prior is asked for in Begin, where the run folder (for the call log) is known.
       offline_prompt_ = OfflineTemplate(x);
       offline_levels_ = OfflineLevels(x);
-      return;
     }
     EnsureFinalGoal(x);
   }
@@ -296,7 +295,7 @@ class MiraMethod final : public Method {
     llm::OfflineReport report;
     graph_ = llm::BuildOfflinePrior(env_params_, offline_levels_, offline_prompt_, *client_, &report);
     spdlog::info(
-        "offline prior from the {} teacher: {} queries, {} accepted, {} segment(s) ({} dropped, {} "
+        "offline prior ({} provider): {} queries, {} accepted, {} segment(s) ({} dropped, {} "
         "step(s) cut), {} cache hit(s)",
         client_->GetProvider().Name(), report.queries, report.accepted, report.segments,
         report.segments_dropped, report.steps_cut, client_->Counters().cache_hits);
@@ -556,7 +555,7 @@ class MiraMethod final : public Method {
   MiraSettings settings_;
   std::string env_name_;
   env::EnvParams env_params_;
-  std::unique_ptr<llm::Client> client_;  // when the prior comes from the LLM
+  std::unique_ptr<llm::Client> client_;  // for an offline prior or online guidance
   llm::PromptTemplate offline_prompt_;
   std::vector<uint64_t> offline_levels_;
   llm::ClientCounters llm_counters_;  // zeros when no LLM is asked
