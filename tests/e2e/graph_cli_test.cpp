@@ -4,7 +4,6 @@
 #include <catch2/catch.hpp>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <regex>
 #include <set>
 
 #include "support/process.h"
@@ -184,11 +183,21 @@ TEST_CASE("graph dot writes a digraph with one edge per segment", "[e2e][graph]"
   CHECK_THAT(r.out, Catch::StartsWith("digraph"));
   CHECK_THAT(r.out, Catch::EndsWith("}\n"));
   // Edges into segment nodes: exactly one per segment, from the (sub)goal it serves.
-  const std::regex edge("^  (\"[^\"]*\") -> \"s([0-9]+)\";$");
+  // Lines of the form   "<zeta>" -> "s<id>";   (std::regex trips GCC 12's warnings at -O1).
   std::multiset<std::string> edges;
   for (const std::string& line : Lines(r.out)) {
-    std::smatch m;
-    if (std::regex_match(line, m, edge)) edges.insert(m[1].str() + " s" + m[2].str());
+    const size_t arrow = line.find(" -> \"s");
+    if (line.rfind("  \"", 0) != 0 || arrow == std::string::npos || line.size() < 3 ||
+        line.compare(line.size() - 2, 2, "\";") != 0) {
+      continue;
+    }
+    const std::string from = line.substr(2, arrow - 2);
+    const std::string id = line.substr(arrow + 6, line.size() - 2 - (arrow + 6));
+    if (from.size() < 2 || from.back() != '"' || id.empty() ||
+        id.find_first_not_of("0123456789") != std::string::npos) {
+      continue;
+    }
+    edges.insert(from + " s" + id);
   }
   std::multiset<std::string> expected;
   for (const json& s : g["segments"]) {

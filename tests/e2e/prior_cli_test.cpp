@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
-#include <regex>
 #include <set>
 
 #include "mira/core/csv.h"
@@ -224,11 +223,16 @@ TEST_CASE("the unreliable teacher's answers are screened out when it is unsure",
     args.insert(args.end(), extra.begin(), extra.end());
     return RunMira(args, dir.path());
   };
+  // "... N accepted, M screened out ..." (std::regex trips GCC 12's warnings at -O1).
   const auto counts = [](const std::string& err) {
-    std::smatch m;
     INFO(err);
-    REQUIRE(std::regex_search(err, m, std::regex(R"((\d+) accepted, (\d+) screened out)")));
-    return std::pair<int, int>{std::stoi(m[1]), std::stoi(m[2])};
+    const size_t acc = err.find(" accepted, ");
+    REQUIRE(acc != std::string::npos);
+    const size_t begin = err.rfind(' ', acc - 1) + 1;
+    const int accepted = std::stoi(err.substr(begin, acc - begin));
+    const size_t out_at = acc + std::string(" accepted, ").size();
+    REQUIRE(err.find(" screened out", out_at) != std::string::npos);
+    return std::pair<int, int>{accepted, std::stoi(err.substr(out_at))};
   };
   // Confident errors look sure: all 8 go in, corrupt as they are.
   const auto sure = run("sure.json", {});
