@@ -11,6 +11,7 @@
 #include <utility>
 
 #include "mira/core/blob.h"
+#include "mira/core/check.h"
 #include "mira/core/error.h"
 #include "mira/env/subgoal.h"
 #include "mira/memory/graph.h"
@@ -532,6 +533,8 @@ class MiraMethod final : public Method {
       const shaping::PhaseRun& run = runs[k];
       if (!run.completed || !run.episode_ended) continue;
       if (settings_.agent_segments == AgentSegments::kSuccessful && !run.episode_success) continue;
+      MIRA_CHECK(r.distances[run.begin] != rl::kDistanceNotComputed,
+                 "a phase run starts where the rollout did not search a distance");
       const double r_hat = memory::SegmentReward(r.distances[run.begin], 0, run.Length());
       if (r_hat < settings_.agent_min_r_hat) continue;
       memory::Segment c;

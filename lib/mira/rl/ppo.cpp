@@ -104,9 +104,14 @@ void PpoAgent::ParallelForward(std::span<const uint8_t> obs, std::span<const int
 void PpoAgent::RecordState(int i, EnvSteps& s) {
   const env::Env& e = envs_.At(i);
   const env::Subgoal subgoal = env::CurrentSubgoal(e);
+  // The distance (a shortest-path search) only where a phase run starts: the first step of the
+  // batch, of an episode, or of another subgoal phase; a run's later steps are not read.
+  const bool continues = !s.subgoals.empty() && envs_.EpisodeLengths()[i] > 0 &&
+                         s.subgoals.back().stage == subgoal.stage;
   s.states.push_back(e.Symbolic());
   s.subgoals.push_back(subgoal);
-  s.distances.push_back(env::PhaseCompletionDistance(e, subgoal));
+  s.distances.push_back(continues ? kDistanceNotComputed
+                                  : env::PhaseCompletionDistance(e, subgoal));
   s.levels.push_back(envs_.CurrentLevels()[i]);
 }
 

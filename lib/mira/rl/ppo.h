@@ -74,6 +74,9 @@ struct PpoIterationStats {
   double update_seconds = 0;
 };
 
+// Rollout::distances of a step that continues its phase run (only run starts are searched).
+inline constexpr int kDistanceNotComputed = -2;
+
 // The collected batch, flat and sample-major, as the update (and a shaper) sees it.
 struct Rollout {
   int size = 0;
@@ -92,7 +95,8 @@ struct Rollout {
   std::vector<uint8_t> ends;      // StepEnd of each step
   // With PpoOptions::record_states (else empty), per step before its action: the symbolic state,
   // the subgoal the env's plan assigns, the actions still needed to complete that subgoal
-  // (SubgoalDistance, plus one for a pickup, drop or toggle; kUnreachable = -1), the level seed.
+  // (env::PhaseCompletionDistance; kUnreachable = -1) at the first step of each run of one phase
+  // (kDistanceNotComputed on the run's later steps), the level seed.
   std::vector<env::SymbolicState> states;
   std::vector<env::Subgoal> subgoals;
   std::vector<int> distances;

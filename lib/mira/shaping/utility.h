@@ -35,7 +35,7 @@ struct AgentTrace {
   std::span<const env::SymbolicState> states;
   std::span<const int> actions;
   std::span<const env::Subgoal> subgoals;
-  std::span<const int> distances;  // PhaseCompletionDistance before each step
+  std::span<const int> distances;  // PhaseCompletionDistance at each phase run's first step
   std::span<const uint64_t> levels;
   std::span<const int> env_index;
   std::span<const int> episode_step;
