@@ -6,6 +6,7 @@
 #include <cctype>
 #include <nlohmann/json.hpp>
 
+#include "mira/core/json_depth.h"
 #include "mira/env/minigrid.h"
 #include "mira/memory/tokens.h"
 
@@ -138,6 +139,7 @@ std::optional<std::string> ExtractJsonObject(std::string_view text) {
     }
     if (end == std::string_view::npos) continue;
     const std::string candidate(text.substr(begin, end - begin + 1));
+    if (core::JsonNestingDepth(candidate) > core::kMaxJsonDepth) continue;
     if (json::accept(candidate)) return candidate;
   }
   return std::nullopt;

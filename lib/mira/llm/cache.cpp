@@ -11,6 +11,7 @@
 #include "mira/core/error.h"
 #include "mira/core/fs.h"
 #include "mira/core/hash.h"
+#include "mira/core/json_depth.h"
 #include "mira/core/rng.h"
 
 namespace mira::llm {
@@ -134,6 +135,7 @@ std::optional<CacheEntry> ParseCacheEntry(const std::string& text, std::string* 
     if (why) *why = w;
     return std::nullopt;
   };
+  if (core::JsonNestingDepth(text) > core::kMaxJsonDepth) return fail("nested too deeply");
   json doc;
   try {
     doc = json::parse(text);

@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "mira/core/error.h"
+#include "mira/core/json_depth.h"
 
 namespace mira::llm {
 namespace {
@@ -220,6 +221,10 @@ std::optional<ChatResponse> OpenAiProvider::Complete(const ChatRequest& request,
 }
 
 std::optional<ChatResponse> ParseChatResponse(const std::string& body, std::string* why) {
+  if (core::JsonNestingDepth(body) > core::kMaxJsonDepth) {
+    *why = "JSON nested too deeply";
+    return std::nullopt;
+  }
   try {
     const json doc = json::parse(body);
     ChatResponse out;

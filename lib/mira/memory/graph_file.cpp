@@ -9,6 +9,7 @@
 
 #include "mira/core/error.h"
 #include "mira/core/fs.h"
+#include "mira/core/json_depth.h"
 #include "mira/env/minigrid.h"
 
 namespace mira::memory {
@@ -90,6 +91,9 @@ std::string StringField(const json& v, const std::string& name, const std::strin
 }  // namespace
 
 GraphFile ParseGraph(std::string_view text, const std::string& name) {
+  if (core::JsonNestingDepth(text) > core::kMaxJsonDepth) {
+    Fail(name, "", "JSON nested more deeply than a graph file can be");
+  }
   json doc;
   try {
     doc = json::parse(text);
@@ -294,6 +298,9 @@ GraphFile LoadGraphFile(const std::filesystem::path& path) {
 }
 
 SnapshotInfo ParseSnapshotInfo(std::string_view text, const std::string& name) {
+  if (core::JsonNestingDepth(text) > core::kMaxJsonDepth) {
+    Fail(name, "", "JSON nested more deeply than a graph file can be");
+  }
   json doc;
   try {
     doc = json::parse(text);
