@@ -1,7 +1,8 @@
-// mira cache: the LLM response cache folder: counts (stats), integrity (verify) and clean-up of
-// temporary and corrupt files (gc).
+// mira cache: the LLM response cache folder: counts (stats), integrity (verify), clean-up of
+// temporary and corrupt files (gc), and moving entries as one file (export, import).
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -96,10 +97,65 @@ int RunGc(const std::string& dir) {
   return kExitOk;
 }
 
+// Every good entry as one JSON line (sorted by key), to move or archive a cache as one file.
+int RunExport(const std::string& dir, const std::string& out) {
+  const Scan s = ScanCache(dir);
+  std::vector<std::pair<std::string, std::string>> lines;
+  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
+    if (!entry.is_regular_file() || entry.path().extension() != ".json") continue;
+    std::string why;
+    const std::string text = core::ReadFile(entry.path());
+    const auto e = llm::ParseCacheEntry(text, &why);
+    if (!e || entry.path().stem().string() != e->key) continue;
+    lines.emplace_back(e->key, nlohmann::json::parse(text).dump());
+  }
+  std::sort(lines.begin(), lines.end());
+  std::string text;
+  for (const auto& [key, line] : lines) text += line + "\n";
+  core::WriteFileAtomic(out, text);
+  std::printf("%s: %zu entries exported to %s (%zu corrupt skipped)\n", dir.c_str(), lines.size(),
+              out.c_str(), s.bad.size());
+  return kExitOk;
+}
+
+// Adds the entries of an export file to a cache folder; each is checked (its key must be its
+// request's) and written as the cache writes, so a running sweep may share the folder.
+int RunImport(const std::string& file, const std::string& dir) {
+  const llm::ResponseCache cache(dir, llm::CacheMode::kReadWrite);
+  const std::string text = core::ReadFile(file);
+  size_t line_no = 0, added = 0, present = 0, bad = 0;
+  size_t from = 0;
+  while (from < text.size()) {
+    size_t end = text.find('\n', from);
+    if (end == std::string::npos) end = text.size();
+    const std::string line = text.substr(from, end - from);
+    from = end + 1;
+    ++line_no;
+    if (line.empty()) continue;
+    std::string why;
+    const auto e = llm::ParseCacheEntry(line, &why);
+    if (!e) {
+      std::fprintf(stderr, "%s:%zu: skipped: %s\n", file.c_str(), line_no, why.c_str());
+      ++bad;
+      continue;
+    }
+    if (cache.Get(e->key)) {
+      ++present;
+      continue;
+    }
+    cache.Put(*e);
+    ++added;
+  }
+  std::printf("%s: %zu entries added to %s, %zu already there, %zu refused\n", file.c_str(),
+              added, dir.c_str(), present, bad);
+  return bad == 0 ? kExitOk : kExitRuntime;
+}
+
 }  // namespace
 
 void RegisterCache(CLI::App& app, const GlobalOptions&, VerbRun& run) {
-  CLI::App* cmd = app.add_subcommand("cache", "The LLM response cache: stats, verify, gc");
+  CLI::App* cmd =
+      app.add_subcommand("cache", "The LLM response cache: stats, verify, gc, export, import");
   cmd->require_subcommand(1);
   auto dir = std::make_shared<std::string>();
   for (const char* verb : {"stats", "verify", "gc"}) {
@@ -117,6 +173,17 @@ void RegisterCache(CLI::App& app, const GlobalOptions&, VerbRun& run) {
       };
     });
   }
+  auto from = std::make_shared<std::string>();
+  auto to = std::make_shared<std::string>();
+  CLI::App* exp = cmd->add_subcommand("export", "Write every good entry as one JSON-lines file");
+  exp->add_option("dir", *from, "Cache folder")->required();
+  exp->add_option("file", *to, "Output file (JSON lines, sorted by key)")->required();
+  exp->callback([from, to, &run] { run = [from, to] { return RunExport(*from, *to); }; });
+  CLI::App* imp = cmd->add_subcommand(
+      "import", "Add the entries of an export file to a cache folder (each one checked)");
+  imp->add_option("file", *from, "Export file")->required()->check(CLI::ExistingFile);
+  imp->add_option("dir", *to, "Cache folder")->required();
+  imp->callback([from, to, &run] { run = [from, to] { return RunImport(*from, *to); }; });
 }
 
 }  // namespace mira::app

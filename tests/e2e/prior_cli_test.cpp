@@ -302,3 +302,51 @@ TEST_CASE("MIRA training with offline queries writes its prior, call log and llm
   }
   CHECK(ReadText(dir / "run2/memory/prior.json") == ReadText(run / "memory/prior.json"));
 }
+
+TEST_CASE("mira cache export and import move every entry, checked, and verify and gc mend",
+          "[e2e][llm][cache]") {
+  TempDir dir;
+  WriteText(dir / "mira.yaml", kPriorConfig);
+  REQUIRE(RunMira({"prior", "build", "mira.yaml", "-o", "prior.json"}, dir.path()).exit_code == 0);
+  REQUIRE(CacheFiles(dir / "cache") == 3);
+  const auto exported = RunMira({"cache", "export", "cache", "all.jsonl"}, dir.path());
+  INFO(exported.err);
+  REQUIRE(exported.exit_code == 0);
+  CHECK(Lines(ReadText(dir / "all.jsonl")).size() == 3);
+  // Into an empty folder: all three; again: none new.
+  const auto first = RunMira({"cache", "import", "all.jsonl", "copy"}, dir.path());
+  REQUIRE(first.exit_code == 0);
+  CHECK_THAT(first.out, Catch::Contains("3 entries added"));
+  CHECK_THAT(RunMira({"cache", "import", "all.jsonl", "copy"}, dir.path()).out,
+             Catch::Contains("0 entries added to copy, 3 already there"));
+  CHECK(CacheFiles(dir / "copy") == 3);
+  // The copy answers the same questions: a replay from it needs no provider.
+  const auto replay = RunMira({"prior", "build", "mira.yaml", "-o", "replayed.json", "--set",
+                               "llm.provider=replay", "--set", "llm.cache_dir=copy"},
+                              dir.path());
+  INFO(replay.err);
+  REQUIRE(replay.exit_code == 0);
+  CHECK(ReadText(dir / "replayed.json") == ReadText(dir / "prior.json"));
+  // A line whose key does not match its request is refused (exit 1), the others go in.
+  std::vector<std::string> lines = Lines(ReadText(dir / "all.jsonl"));
+  json tampered = json::parse(lines[0]);
+  tampered["request"]["model"] = "another";
+  WriteText(dir / "bad.jsonl", tampered.dump() + "\n" + lines[1] + "\n");
+  const auto refused = RunMira({"cache", "import", "bad.jsonl", "fresh"}, dir.path());
+  CHECK(refused.exit_code == 1);
+  CHECK_THAT(refused.out, Catch::Contains("1 entries added"));
+  CHECK_THAT(refused.err, Catch::Contains("bad.jsonl:1"));
+  // verify finds a truncated entry (exit 1); gc removes it; verify is clean again.
+  fs::path victim;
+  for (const auto& e : fs::recursive_directory_iterator(dir / "copy")) {
+    if (e.is_regular_file()) victim = e.path();
+  }
+  const std::string whole = ReadText(victim);
+  WriteText(victim, whole.substr(0, whole.size() / 2));
+  CHECK(RunMira({"cache", "verify", "copy"}, dir.path()).exit_code == 1);
+  CHECK_THAT(RunMira({"cache", "gc", "copy"}, dir.path()).out, Catch::Contains("removed 1"));
+  const auto clean = RunMira({"cache", "verify", "copy"}, dir.path());
+  CHECK(clean.exit_code == 0);
+  CHECK_THAT(clean.out, Catch::Contains("2 good, 0 corrupt"));
+  CHECK_THAT(RunMira({"cache", "stats", "copy"}, dir.path()).out, Catch::Contains("2 entries"));
+}
