@@ -63,9 +63,8 @@ int RunStats(const std::string& run_dir, const std::string& out) {
   for (size_t i = 0; i < columns.size(); ++i) text += (i ? "," : "") + columns[i];
   text += "\n";
   for (const fs::path& f : files) {
-    const std::string content = core::ReadFile(f);
-    const memory::SnapshotInfo info = memory::ParseSnapshotInfo(content, f.string());
-    const memory::GraphFile g = memory::ParseGraph(content, f.string());
+    const memory::GraphFile g = memory::LoadGraphFile(f);
+    const memory::SnapshotInfo& info = g.snapshot;
     int64_t by_source[3] = {0, 0, 0};
     double c = 0, r = 0;
     std::vector<uint64_t> levels;

@@ -88,9 +88,8 @@ std::string StringField(const json& v, const std::string& name, const std::strin
   return v.get<std::string>();
 }
 
-}  // namespace
-
-GraphFile ParseGraph(std::string_view text, const std::string& name) {
+// The document as a JSON object, depth-checked before parsing; throws naming `name`.
+json ParseDocument(std::string_view text, const std::string& name) {
   if (core::JsonNestingDepth(text) > core::kMaxJsonDepth) {
     Fail(name, "", "JSON nested more deeply than a graph file can be");
   }
@@ -101,6 +100,21 @@ GraphFile ParseGraph(std::string_view text, const std::string& name) {
     Fail(name, "", std::string("not valid JSON (") + e.what() + ")");
   }
   if (!doc.is_object()) Fail(name, "", "expected a JSON object");
+  return doc;
+}
+
+SnapshotInfo SnapshotOf(const json& doc, const std::string& name) {
+  SnapshotInfo info;
+  if (doc.contains("iteration")) info.iteration = IntField(doc["iteration"], name, "", "iteration");
+  if (doc.contains("total_timesteps"))
+    info.total_timesteps = IntField(doc["total_timesteps"], name, "", "total_timesteps");
+  return info;
+}
+
+}  // namespace
+
+GraphFile ParseGraph(std::string_view text, const std::string& name) {
+  const json doc = ParseDocument(text, name);
   const auto format = doc.find("format");
   if (format == doc.end() || *format != kFormat) {
     Fail(name, "", "not a mira graph file (\"format\" must be \"mira-graph\")");
@@ -112,6 +126,7 @@ GraphFile ParseGraph(std::string_view text, const std::string& name) {
                      version.dump(), kGraphFormatVersion));
   }
   GraphFile out;
+  out.snapshot = SnapshotOf(doc, name);
   out.env = StringField(Field(doc, "env", name, ""), name, "", "env");
   if (env::FindEnv(out.env) == nullptr) Fail(name, "", "unknown env '" + out.env + "'");
   const std::vector<std::string>& action_names = env::ActionNames(out.env);
@@ -298,21 +313,7 @@ GraphFile LoadGraphFile(const std::filesystem::path& path) {
 }
 
 SnapshotInfo ParseSnapshotInfo(std::string_view text, const std::string& name) {
-  if (core::JsonNestingDepth(text) > core::kMaxJsonDepth) {
-    Fail(name, "", "JSON nested more deeply than a graph file can be");
-  }
-  json doc;
-  try {
-    doc = json::parse(text);
-  } catch (const json::parse_error& e) {
-    Fail(name, "", std::string("not valid JSON (") + e.what() + ")");
-  }
-  SnapshotInfo info;
-  if (!doc.is_object()) Fail(name, "", "expected a JSON object");
-  if (doc.contains("iteration")) info.iteration = IntField(doc["iteration"], name, "", "iteration");
-  if (doc.contains("total_timesteps"))
-    info.total_timesteps = IntField(doc["total_timesteps"], name, "", "total_timesteps");
-  return info;
+  return SnapshotOf(ParseDocument(text, name), name);
 }
 
 std::string GraphToJson(const Graph& graph, const std::string& env, const SnapshotInfo& info) {

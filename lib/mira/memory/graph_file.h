@@ -32,9 +32,17 @@ inline constexpr double kRHatUnknown = -1.0;
 // SymbolicState::num_doors of a segment start whose file gave no "doors": the level's own.
 inline constexpr uint8_t kLevelDoors = 0xFF;
 
+
+// Where in training a snapshot was taken (written as "iteration" and "total_timesteps").
+struct SnapshotInfo {
+  int64_t iteration = -1;  // -1: not a snapshot
+  int64_t total_timesteps = -1;
+};
+
 struct GraphFile {
   std::string env;  // registry name of the env the graph is for
   Graph graph;
+  SnapshotInfo snapshot;  // for snapshots
 };
 
 // Parses a graph document. `name` (the file) prefixes every error, which names the node and
@@ -44,11 +52,6 @@ GraphFile ParseGraph(std::string_view text, const std::string& name);
 // Reads and parses a graph file.
 GraphFile LoadGraphFile(const std::filesystem::path& path);
 
-// Where in training a snapshot was taken (written as "iteration" and "total_timesteps").
-struct SnapshotInfo {
-  int64_t iteration = -1;  // -1: not a snapshot
-  int64_t total_timesteps = -1;
-};
 
 // The document for `graph` (stable key order, one line per node).
 std::string GraphToJson(const Graph& graph, const std::string& env, const SnapshotInfo& info = {});

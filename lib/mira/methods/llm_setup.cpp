@@ -97,25 +97,25 @@ std::unique_ptr<llm::Client> MakeLlmClient(const Experiment& x) {
   return std::make_unique<llm::Client>(std::move(provider), std::move(cache), o);
 }
 
-llm::PromptTemplate OfflineTemplate(const Experiment& x) {
-  const std::string file = x.config.Str("llm.offline_prompt");
-  if (file.empty()) return llm::BuiltinTemplate(x.env.name, "offline");
+namespace {
+
+// llm.<kind>_prompt, or the env's built-in <kind> template.
+llm::PromptTemplate TemplateFor(const Experiment& x, const std::string& kind) {
+  const std::string key = "llm." + kind + "_prompt";
+  const std::string file = x.config.Str(key);
+  if (file.empty()) return llm::BuiltinTemplate(x.env.name, kind);
   try {
     return llm::LoadTemplate(file);
   } catch (const core::RuntimeError& e) {
-    throw x.config.ErrorAt("llm.offline_prompt", e.what());
+    throw x.config.ErrorAt(key, e.what());
   }
 }
 
-llm::PromptTemplate OnlineTemplate(const Experiment& x) {
-  const std::string file = x.config.Str("llm.online_prompt");
-  if (file.empty()) return llm::BuiltinTemplate(x.env.name, "online");
-  try {
-    return llm::LoadTemplate(file);
-  } catch (const core::RuntimeError& e) {
-    throw x.config.ErrorAt("llm.online_prompt", e.what());
-  }
-}
+}  // namespace
+
+llm::PromptTemplate OfflineTemplate(const Experiment& x) { return TemplateFor(x, "offline"); }
+
+llm::PromptTemplate OnlineTemplate(const Experiment& x) { return TemplateFor(x, "online"); }
 
 std::vector<uint64_t> OfflineLevels(const Experiment& x) {
   const size_t n = std::min<size_t>(static_cast<size_t>(x.config.Int("llm.offline_queries")),
