@@ -10,7 +10,9 @@
 #include "support/process.h"
 
 namespace fs = std::filesystem;
+using mira::test::Csv;
 using mira::test::Lines;
+using mira::test::ReadCsv;
 using mira::test::ReadText;
 using mira::test::RunMira;
 using mira::test::TempDir;
@@ -55,27 +57,6 @@ size_t CacheFiles(const fs::path& dir) {
     if (e.is_regular_file() && e.path().extension() == ".json") ++n;
   }
   return n;
-}
-
-struct Csv {
-  std::vector<std::string> header;
-  std::vector<std::vector<std::string>> rows;
-  std::vector<std::string> Column(const std::string& name) const {
-    const auto it = std::find(header.begin(), header.end(), name);
-    if (it == header.end()) return {};
-    std::vector<std::string> v;
-    for (const auto& r : rows) v.push_back(r.at(static_cast<size_t>(it - header.begin())));
-    return v;
-  }
-};
-
-Csv ReadCsv(const fs::path& file) {
-  Csv csv;
-  const auto lines = Lines(ReadText(file));
-  REQUIRE_FALSE(lines.empty());
-  csv.header = mira::core::ParseCsvLine(lines[0]);
-  for (size_t i = 1; i < lines.size(); ++i) csv.rows.push_back(mira::core::ParseCsvLine(lines[i]));
-  return csv;
 }
 
 }  // namespace

@@ -1,15 +1,9 @@
 // PPO through the real binary: learning signals in the logs, evaluation, determinism, and a run
 // killed with SIGKILL and resumed that writes the same rows as one that never stopped.
-#include <fcntl.h>
-#include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <catch2/catch.hpp>
-#include <chrono>
 #include <nlohmann/json.hpp>
 #include <sstream>
-#include <thread>
 
 #include "mira/core/csv.h"
 #include "support/process.h"
@@ -105,29 +99,9 @@ TEST_CASE("a PPO run killed with SIGKILL and resumed matches an uninterrupted on
   WriteText(dir / "ppo.yaml", config);
   REQUIRE(RunMira({"train", "ppo.yaml", "--run-dir", "whole"}, dir.path()).exit_code == 0);
 
-  const pid_t child = fork();
-  REQUIRE(child >= 0);
-  if (child == 0) {
-    if (chdir(dir.path().c_str()) != 0) _exit(99);
-    const int devnull = open("/dev/null", O_WRONLY);
-    if (devnull >= 0) dup2(devnull, STDERR_FILENO);
-    execl(mira::test::MiraBinary().c_str(), "mira", "train", "ppo.yaml", "--run-dir", "killed",
-          static_cast<char*>(nullptr));
-    _exit(98);
-  }
   // Kill between checkpoints, once a few iterations are logged.
-  for (int i = 0; i < 20000; ++i) {
-    std::error_code ec;
-    if (fs::exists(dir / "killed/progress.csv", ec) &&
-        Lines(ReadText(dir / "killed/progress.csv")).size() >= 8) {
-      break;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-  kill(child, SIGKILL);
-  int status = 0;
-  waitpid(child, &status, 0);
-  REQUIRE(WIFSIGNALED(status));
+  REQUIRE(mira::test::RunMiraAndKill({"train", "ppo.yaml", "--run-dir", "killed"}, dir.path(),
+                                     "killed/progress.csv", 8));
   REQUIRE_FALSE(fs::exists(dir / "killed/summary.json"));
   const size_t rows_at_kill = Lines(ReadText(dir / "killed/progress.csv")).size();
   REQUIRE(rows_at_kill < 61);

@@ -1,27 +1,24 @@
 // method: mira through the real binary: with ξ = 0 and η = 1 it is PPO row for row; with ξ > 0 the
 // memory graph shapes the advantages within ξ ≤ δ·η; runs are deterministic, resume exactly after
 // SIGKILL, snapshot their graph, and refuse bad shaping and memory settings naming the key.
-#include <fcntl.h>
-#include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <catch2/catch.hpp>
-#include <chrono>
 #include <map>
-#include <numeric>
 #include <nlohmann/json.hpp>
-#include <thread>
+#include <numeric>
 
 #include "mira/core/csv.h"
 #include "support/process.h"
 
 namespace fs = std::filesystem;
+using mira::test::Csv;
 using mira::test::Lines;
 using mira::test::ProgressWithoutTimes;
+using mira::test::ReadCsv;
 using mira::test::ReadText;
 using mira::test::RunMira;
+using mira::test::RunMiraAndKill;
 using mira::test::TempDir;
 using mira::test::WriteText;
 using nlohmann::json;
@@ -82,33 +79,6 @@ void WriteOraclePrior(const TempDir& dir, const std::string& config) {
 
 size_t SegmentCount(const fs::path& graph_file) {
   return json::parse(ReadText(graph_file))["segments"].size();
-}
-
-// A CSV file with its header, cells as written.
-struct Csv {
-  std::vector<std::string> header;
-  std::vector<std::vector<std::string>> rows;
-
-  size_t Index(const std::string& column) const {
-    const auto it = std::find(header.begin(), header.end(), column);
-    if (it == header.end()) throw std::runtime_error("no column " + column);
-    return static_cast<size_t>(it - header.begin());
-  }
-  std::vector<double> Numbers(const std::string& column) const {
-    const size_t i = Index(column);
-    std::vector<double> v;
-    for (const auto& r : rows) v.push_back(std::stod(r.at(i)));
-    return v;
-  }
-};
-
-Csv ReadCsv(const fs::path& file) {
-  Csv csv;
-  const auto lines = Lines(ReadText(file));
-  if (lines.empty()) throw std::runtime_error(file.string() + ": empty");
-  csv.header = mira::core::ParseCsvLine(lines[0]);
-  for (size_t i = 1; i < lines.size(); ++i) csv.rows.push_back(mira::core::ParseCsvLine(lines[i]));
-  return csv;
 }
 
 // The cells of `run` under the columns of `reference`, less the wall-clock ones, header first.
@@ -310,30 +280,10 @@ TEST_CASE("a MIRA run killed with SIGKILL and resumed matches an uninterrupted o
   whole.insert(whole.end(), sets.begin(), sets.end());
   REQUIRE(RunMira(whole, dir.path()).exit_code == 0);
 
-  const pid_t child = fork();
-  REQUIRE(child >= 0);
-  if (child == 0) {
-    if (chdir(dir.path().c_str()) != 0) _exit(99);
-    const int devnull = open("/dev/null", O_WRONLY);
-    if (devnull >= 0) dup2(devnull, STDERR_FILENO);
-    execl(mira::test::MiraBinary().c_str(), "mira", "train", "mira.yaml", "--run-dir", "killed",
-          "--set", "train.total_frames=30720", "--set", "train.checkpoint_every=3",
-          static_cast<char*>(nullptr));
-    _exit(98);
-  }
   // Kill once a few iterations are logged (header + 7 rows: past the checkpoint at 6).
-  for (int i = 0; i < 20000; ++i) {
-    std::error_code ec;
-    if (fs::exists(dir / "killed/progress.csv", ec) &&
-        Lines(ReadText(dir / "killed/progress.csv")).size() >= 8) {
-      break;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-  kill(child, SIGKILL);
-  int status = 0;
-  waitpid(child, &status, 0);
-  REQUIRE(WIFSIGNALED(status));
+  std::vector<std::string> killed = {"train", "mira.yaml", "--run-dir", "killed"};
+  killed.insert(killed.end(), sets.begin(), sets.end());
+  REQUIRE(RunMiraAndKill(killed, dir.path(), "killed/progress.csv", 8));
   REQUIRE_FALSE(fs::exists(dir / "killed/summary.json"));
   const size_t rows_at_kill = Lines(ReadText(dir / "killed/progress.csv")).size();
   REQUIRE(rows_at_kill >= 8);
@@ -737,33 +687,14 @@ TEST_CASE("MIRA with online guidance resumes after SIGKILL exactly", "[methods][
   WriteText(dir / "online.yaml", OnlineConfig(12));
   const std::vector<std::string> sets = {"--set", "train.total_frames=30720", "--set",
                                          "train.checkpoint_every=3"};
-  std::vector<std::string> whole = {"train", "online.yaml", "--run-dir", "whole", "--set",
-                                    "llm.cache_dir=cache_whole"};
+  std::vector<std::string> whole = {"train", "online.yaml", "--run-dir",
+                                    "whole", "--set",       "llm.cache_dir=cache_whole"};
   whole.insert(whole.end(), sets.begin(), sets.end());
   REQUIRE(RunMira(whole, dir.path()).exit_code == 0);
-  const pid_t child = fork();
-  REQUIRE(child >= 0);
-  if (child == 0) {
-    if (chdir(dir.path().c_str()) != 0) _exit(99);
-    const int devnull = open("/dev/null", O_WRONLY);
-    if (devnull >= 0) dup2(devnull, STDERR_FILENO);
-    execl(mira::test::MiraBinary().c_str(), "mira", "train", "online.yaml", "--run-dir",
-          "killed", "--set", "train.total_frames=30720", "--set", "train.checkpoint_every=3",
-          "--set", "llm.cache_dir=cache_killed", static_cast<char*>(nullptr));
-    _exit(98);
-  }
-  for (int i = 0; i < 20000; ++i) {
-    std::error_code ec;
-    if (fs::exists(dir / "killed/progress.csv", ec) &&
-        Lines(ReadText(dir / "killed/progress.csv")).size() >= 12) {
-      break;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-  kill(child, SIGKILL);
-  int status = 0;
-  waitpid(child, &status, 0);
-  REQUIRE(WIFSIGNALED(status));
+  std::vector<std::string> killed = {"train",  "online.yaml", "--run-dir",
+                                     "killed", "--set",       "llm.cache_dir=cache_killed"};
+  killed.insert(killed.end(), sets.begin(), sets.end());
+  REQUIRE(RunMiraAndKill(killed, dir.path(), "killed/progress.csv", 12));
   REQUIRE_FALSE(fs::exists(dir / "killed/summary.json"));
   // Online questions are asked after the kill point too, so the resumed run needs the trigger,
   // budget and injection state it saved.
@@ -771,8 +702,12 @@ TEST_CASE("MIRA with online guidance resumes after SIGKILL exactly", "[methods][
   const auto online = ReadCsv(dir / "whole/progress.csv").Numbers("llm/queries_online");
   REQUIRE(rows_at_kill >= 12);
   CHECK(online.back() > online[std::min(online.size(), rows_at_kill) - 1]);
-  std::vector<std::string> resume = {"train",  "online.yaml", "--run-dir",
-                                     "killed", "--resume",    "--set",
+  std::vector<std::string> resume = {"train",
+                                     "online.yaml",
+                                     "--run-dir",
+                                     "killed",
+                                     "--resume",
+                                     "--set",
                                      "llm.cache_dir=cache_killed"};
   resume.insert(resume.end(), sets.begin(), sets.end());
   const auto resumed = RunMira(resume, dir.path());

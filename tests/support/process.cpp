@@ -6,7 +6,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <csignal>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
@@ -147,6 +149,65 @@ std::vector<std::vector<std::string>> ProgressWithoutTimes(const fs::path& file)
     rows.push_back(cells);
   }
   return rows;
+}
+
+size_t Csv::Index(const std::string& column) const {
+  const auto it = std::find(header.begin(), header.end(), column);
+  if (it == header.end()) throw std::runtime_error("no column " + column);
+  return static_cast<size_t>(it - header.begin());
+}
+
+std::vector<double> Csv::Numbers(const std::string& column) const {
+  const size_t i = Index(column);
+  std::vector<double> v;
+  for (const auto& r : rows) v.push_back(std::stod(r.at(i)));
+  return v;
+}
+
+std::vector<std::string> Csv::Column(const std::string& column) const {
+  const auto it = std::find(header.begin(), header.end(), column);
+  if (it == header.end()) return {};
+  std::vector<std::string> v;
+  for (const auto& r : rows) v.push_back(r.at(static_cast<size_t>(it - header.begin())));
+  return v;
+}
+
+Csv ReadCsv(const fs::path& file) {
+  Csv csv;
+  const auto lines = Lines(ReadText(file));
+  if (lines.empty()) throw std::runtime_error(file.string() + ": empty");
+  csv.header = core::ParseCsvLine(lines[0]);
+  for (size_t i = 1; i < lines.size(); ++i) csv.rows.push_back(core::ParseCsvLine(lines[i]));
+  return csv;
+}
+
+bool RunMiraAndKill(const std::vector<std::string>& args, const fs::path& cwd,
+                    const fs::path& watched, size_t lines) {
+  std::vector<std::string> argv = {"mira"};
+  argv.insert(argv.end(), args.begin(), args.end());
+  std::vector<char*> c_argv;
+  for (std::string& a : argv) c_argv.push_back(a.data());
+  c_argv.push_back(nullptr);
+  const std::string binary = MiraBinary().string();
+  const pid_t child = fork();
+  if (child < 0) throw std::runtime_error("fork failed");
+  if (child == 0) {
+    if (chdir(cwd.c_str()) != 0) _exit(99);
+    const int devnull = open("/dev/null", O_WRONLY);
+    if (devnull >= 0) dup2(devnull, STDERR_FILENO);
+    execv(binary.c_str(), c_argv.data());
+    _exit(98);
+  }
+  const fs::path file = watched.is_absolute() ? watched : cwd / watched;
+  for (int i = 0; i < 20000; ++i) {
+    std::error_code ec;
+    if (fs::exists(file, ec) && Lines(ReadText(file)).size() >= lines) break;
+    usleep(1000);
+  }
+  kill(child, SIGKILL);
+  int status = 0;
+  waitpid(child, &status, 0);
+  return WIFSIGNALED(status);
 }
 
 }  // namespace mira::test

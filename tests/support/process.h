@@ -53,4 +53,24 @@ std::vector<std::string> Lines(const std::string& text);
 // which are all that may differ between two runs of one config and seed.
 std::vector<std::vector<std::string>> ProgressWithoutTimes(const std::filesystem::path& file);
 
+// A CSV file with its header, cells as written.
+struct Csv {
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+
+  // The index of `column`; throws std::runtime_error when there is none.
+  size_t Index(const std::string& column) const;
+  // The cells of `column` as numbers (throws on a missing column or a non-number).
+  std::vector<double> Numbers(const std::string& column) const;
+  // The cells of `column` as written; empty when there is no such column.
+  std::vector<std::string> Column(const std::string& column) const;
+};
+// Reads a CSV file; throws std::runtime_error when it is empty.
+Csv ReadCsv(const std::filesystem::path& file);
+
+// Runs the mira binary with `args` in `cwd` (its stderr discarded) and kills it with SIGKILL
+// once `watched` has at least `lines` lines (or after 20 s). True when it died of the signal.
+bool RunMiraAndKill(const std::vector<std::string>& args, const std::filesystem::path& cwd,
+                    const std::filesystem::path& watched, size_t lines);
+
 }  // namespace mira::test
