@@ -55,10 +55,10 @@ int RunStats(const std::string& run_dir, const std::string& out) {
   }
   std::sort(files.begin(), files.end());
   if (files.empty()) throw core::RuntimeError(dir.string() + ": no graph snapshots (graph_*.json)");
-  const std::vector<std::string> columns = {
-      "iteration",  "total_timesteps", "episode_clock",   "goals",  "segments",
-      "offline_llm", "online_llm",     "agent",           "levels", "mean_confidence",
-      "mean_r_hat"};
+  const std::vector<std::string> columns = {"iteration",       "total_timesteps", "episode_clock",
+                                            "goals",           "segments",        "offline_llm",
+                                            "online_llm",      "agent",           "levels",
+                                            "mean_confidence", "mean_r_hat"};
   std::string text;
   for (size_t i = 0; i < columns.size(); ++i) text += (i ? "," : "") + columns[i];
   text += "\n";
@@ -149,14 +149,16 @@ void RegisterGraph(CLI::App& app, const GlobalOptions&, VerbRun& run) {
   oracle->add_option("--levels", oracle_args->levels, "Levels: train or unseen")
       ->check(CLI::IsMember({"train", "unseen"}))
       ->capture_default_str();
-  oracle->add_option("--from-stage", oracle_args->from_stage,
-                     "First plan stage with segments (DoorKey: 2 = from the key pickup on)")
+  oracle
+      ->add_option("--from-stage", oracle_args->from_stage,
+                   "First plan stage with segments (DoorKey: 2 = from the key pickup on)")
       ->check(CLI::Range(0, 100))
       ->capture_default_str();
   oracle->add_option("--confidence", oracle_args->confidence, "Confidence c of every segment")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
-  oracle->callback([oracle_args, &run] { run = [oracle_args] { return RunOracle(*oracle_args); }; });
+  oracle->callback(
+      [oracle_args, &run] { run = [oracle_args] { return RunOracle(*oracle_args); }; });
 }
 
 }  // namespace mira::app

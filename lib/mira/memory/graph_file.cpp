@@ -154,8 +154,8 @@ GraphFile ParseGraph(std::string_view text, const std::string& name) {
         for (const json& tok : *t) {
           const auto bit = tok.is_string() ? TokenBit(tok.get<std::string>()) : std::nullopt;
           if (!bit) {
-            Fail(name, where, "unknown token " + tok.dump() + " (known: " +
-                                  Join(TokenVocabulary()) + ")");
+            Fail(name, where,
+                 "unknown token " + tok.dump() + " (known: " + Join(TokenVocabulary()) + ")");
           }
           gn.tokens |= *bit;
         }
@@ -193,7 +193,8 @@ GraphFile ParseGraph(std::string_view text, const std::string& name) {
         if (!seen.insert(s.id).second) Fail(name, where, "duplicate id");
       }
       s.zeta = StringField(Field(node, "zeta", name, where), name, where, "zeta");
-      if (!ids.count(s.zeta)) Fail(name, where, "\"zeta\" names no goal or subgoal: '" + s.zeta + "'");
+      if (!ids.count(s.zeta))
+        Fail(name, where, "\"zeta\" names no goal or subgoal: '" + s.zeta + "'");
       const json& level = Field(node, "level", name, where);
       if (level.is_string() && level.get<std::string>() == "any") {
         s.level.reset();
@@ -205,14 +206,17 @@ GraphFile ParseGraph(std::string_view text, const std::string& name) {
       const std::string source =
           StringField(Field(node, "source", name, where), name, where, "source");
       const auto src = ParseSource(source);
-      if (!src) Fail(name, where, "unknown source '" + source + "' (expected offline_llm, online_llm or agent)");
+      if (!src)
+        Fail(name, where,
+             "unknown source '" + source + "' (expected offline_llm, online_llm or agent)");
       s.source = *src;
       s.confidence = node.contains("confidence")
                          ? UnitField(node["confidence"], name, where, "confidence")
                          : 1.0;
-      s.r_hat = node.contains("r_hat") ? UnitField(node["r_hat"], name, where, "r_hat")
-                                       : kRHatUnknown;
-      if (node.contains("accesses")) s.accesses = IntField(node["accesses"], name, where, "accesses");
+      s.r_hat =
+          node.contains("r_hat") ? UnitField(node["r_hat"], name, where, "r_hat") : kRHatUnknown;
+      if (node.contains("accesses"))
+        s.accesses = IntField(node["accesses"], name, where, "accesses");
       if (node.contains("last_access"))
         s.last_access = IntField(node["last_access"], name, where, "last_access");
       if (node.contains("created")) s.created = IntField(node["created"], name, where, "created");
@@ -220,14 +224,15 @@ GraphFile ParseGraph(std::string_view text, const std::string& name) {
       if (const auto c = node.find("carrying"); c != node.end()) {
         const std::string carry = StringField(*c, name, where, "carrying");
         if (!ParseCarrying(carry, start.carrying_type, start.carrying_colour)) {
-          Fail(name, where, "\"carrying\" must be \"<colour> <key|ball|box>\" or \"none\", got '" +
-                                carry + "'");
+          Fail(name, where,
+               "\"carrying\" must be \"<colour> <key|ball|box>\" or \"none\", got '" + carry + "'");
         }
       }
       if (const auto d = node.find("doors"); d != node.end()) {
         if (!d->is_array() || d->size() > env::kMaxSymbolicDoors) {
-          Fail(name, where, fmt::format("\"doors\" must be an array of at most {} door states",
-                                        env::kMaxSymbolicDoors));
+          Fail(name, where,
+               fmt::format("\"doors\" must be an array of at most {} door states",
+                           env::kMaxSymbolicDoors));
         }
         start.num_doors = static_cast<uint8_t>(d->size());
         for (size_t k = 0; k < d->size(); ++k) {
@@ -236,14 +241,16 @@ GraphFile ParseGraph(std::string_view text, const std::string& name) {
           for (size_t c = 0; c < kDoorStates.size(); ++c) {
             if (st == kDoorStates[c]) code = static_cast<int>(c);
           }
-          if (code < 0) Fail(name, where, "door state '" + st + "' (expected open, closed or locked)");
+          if (code < 0)
+            Fail(name, where, "door state '" + st + "' (expected open, closed or locked)");
           start.door_states[k] = static_cast<uint8_t>(code);
         }
       } else {
         start.num_doors = kLevelDoors;  // filled in when the level is known
       }
       const json& steps = Field(node, "steps", name, where);
-      if (!steps.is_array() || steps.empty()) Fail(name, where, "\"steps\" must be a non-empty array");
+      if (!steps.is_array() || steps.empty())
+        Fail(name, where, "\"steps\" must be a non-empty array");
       for (size_t k = 0; k < steps.size(); ++k) {
         const json& st = steps[k];
         const std::string sw = where + fmt::format(", step {}", k + 1);
@@ -251,7 +258,8 @@ GraphFile ParseGraph(std::string_view text, const std::string& name) {
             !st[1].is_number_integer() || !st[2].is_number_integer()) {
           Fail(name, sw, "expected [x, y, dir, action]");
         }
-        const int64_t x = st[0].get<int64_t>(), y = st[1].get<int64_t>(), dir = st[2].get<int64_t>();
+        const int64_t x = st[0].get<int64_t>(), y = st[1].get<int64_t>(),
+                      dir = st[2].get<int64_t>();
         if (x < 0 || y < 0 || x >= env::kMaxGridSide || y >= env::kMaxGridSide) {
           Fail(name, sw, fmt::format("cell ({}, {}) is outside any level", x, y));
         }
@@ -263,7 +271,8 @@ GraphFile ParseGraph(std::string_view text, const std::string& name) {
           }
         }
         if (action < 0) {
-          Fail(name, sw, "unknown action " + st[3].dump() + " (expected " + Join(action_names) + ")");
+          Fail(name, sw,
+               "unknown action " + st[3].dump() + " (expected " + Join(action_names) + ")");
         }
         Step step;
         step.state = start;
@@ -303,7 +312,8 @@ GraphFile ParseGraph(std::string_view text, const std::string& name) {
   g.SetClocks(clock, std::move(level_clocks));
   if (const auto v = doc.find("next_id"); v != doc.end()) {
     const int64_t next = IntField(*v, name, "", "next_id");
-    if (next > 0 && static_cast<uint64_t>(next) > g.NextId()) g.SetNextId(static_cast<uint64_t>(next));
+    if (next > 0 && static_cast<uint64_t>(next) > g.NextId())
+      g.SetNextId(static_cast<uint64_t>(next));
   }
   return out;
 }
@@ -343,15 +353,15 @@ std::string GraphToJson(const Graph& graph, const std::string& env, const Snapsh
   for (size_t i = 0; i < graph.Segments().size(); ++i) {
     const Segment& s = graph.Segments()[i];
     const env::SymbolicState& start = s.steps.front().state;
-    std::string line = fmt::format("{{\"id\": {}, \"zeta\": {}, \"level\": {}, \"source\": \"{}\", ",
-                                   s.id, json(s.zeta).dump(),
-                                   s.level ? std::to_string(*s.level) : "\"any\"",
-                                   SourceName(s.source));
+    std::string line = fmt::format(
+        "{{\"id\": {}, \"zeta\": {}, \"level\": {}, \"source\": \"{}\", ", s.id,
+        json(s.zeta).dump(), s.level ? std::to_string(*s.level) : "\"any\"", SourceName(s.source));
     line += fmt::format("\"confidence\": {}, \"r_hat\": {}, ", json(s.confidence).dump(),
                         json(s.r_hat).dump());
     line += fmt::format("\"accesses\": {}, \"last_access\": {}, \"created\": {}, ", s.accesses,
                         s.last_access, s.created);
-    if (start.carrying_type != 0) line += "\"carrying\": " + json(CarryingText(start)).dump() + ", ";
+    if (start.carrying_type != 0)
+      line += "\"carrying\": " + json(CarryingText(start)).dump() + ", ";
     if (start.num_doors != kLevelDoors && start.num_doors > 0) {
       json doors = json::array();
       for (int d = 0; d < start.num_doors && d < env::kMaxSymbolicDoors; ++d)
@@ -392,8 +402,8 @@ std::string GraphToDot(const Graph& graph) {
     const std::string id = fmt::format("s{}", s.id);
     const std::string label =
         fmt::format("{}\\nlevel {} | {}\\nc={:.2f} r={:.2f} len={}", id,
-                    s.level ? std::to_string(*s.level) : "any", SourceName(s.source),
-                    s.confidence, s.r_hat, s.steps.size());
+                    s.level ? std::to_string(*s.level) : "any", SourceName(s.source), s.confidence,
+                    s.r_hat, s.steps.size());
     out += fmt::format("  \"{}\" [shape=ellipse, label=\"{}\"];\n  {} -> \"{}\";\n", id, label,
                        quote(s.zeta), id);
   }
@@ -402,10 +412,10 @@ std::string GraphToDot(const Graph& graph) {
 }
 
 std::string GraphSummary(const Graph& graph, const std::string& env) {
-  std::string out = fmt::format("memory graph for {}: {} goal(s) and subgoal(s), {} segment(s), "
-                                "episode clock {}\n",
-                                env, graph.Goals().size(), graph.Segments().size(),
-                                graph.EpisodeClock());
+  std::string out = fmt::format(
+      "memory graph for {}: {} goal(s) and subgoal(s), {} segment(s), "
+      "episode clock {}\n",
+      env, graph.Goals().size(), graph.Segments().size(), graph.EpisodeClock());
   for (const GoalNode& g : graph.Goals()) {
     out += fmt::format("  {} {:<4} \"{}\" [{}]", g.final_goal ? "goal   " : "subgoal", g.id, g.text,
                        Join(TokenNames(g.tokens)));

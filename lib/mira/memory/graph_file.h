@@ -32,7 +32,6 @@ inline constexpr double kRHatUnknown = -1.0;
 // SymbolicState::num_doors of a segment start whose file gave no "doors": the level's own.
 inline constexpr uint8_t kLevelDoors = 0xFF;
 
-
 // Where in training a snapshot was taken (written as "iteration" and "total_timesteps").
 struct SnapshotInfo {
   int64_t iteration = -1;  // -1: not a snapshot
@@ -51,7 +50,6 @@ struct GraphFile {
 GraphFile ParseGraph(std::string_view text, const std::string& name);
 // Reads and parses a graph file.
 GraphFile LoadGraphFile(const std::filesystem::path& path);
-
 
 // The document for `graph` (stable key order, one line per node).
 std::string GraphToJson(const Graph& graph, const std::string& env, const SnapshotInfo& info = {});

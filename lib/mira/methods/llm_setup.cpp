@@ -78,7 +78,7 @@ std::unique_ptr<llm::Client> MakeLlmClient(const Experiment& x) {
   o.max_tokens = static_cast<int>(c.Int("llm.max_tokens"));
   o.samples = static_cast<int>(c.Int("llm.samples"));
   const std::string lp = c.Str("llm.logprobs");
-  o.logprobs = lp == "on" ? llm::LogprobsMode::kOn
+  o.logprobs = lp == "on"    ? llm::LogprobsMode::kOn
                : lp == "off" ? llm::LogprobsMode::kOff
                              : llm::LogprobsMode::kAuto;
   o.screening = c.Bool("llm.screening");
