@@ -4,8 +4,10 @@
 #include "mira/llm/prompts.h"
 
 #include <catch2/catch.hpp>
+#include <map>
 #include <set>
 #include <string>
+#include <vector>
 
 #include "mira/core/error.h"
 #include "mira/env/env.h"
@@ -17,10 +19,15 @@ namespace {
 using mira::test::TempDir;
 using mira::test::WriteText;
 
-// "offline" or "online" from a file name "<env>.<kind>.v<N>.txt"; "" when the name has no kind.
+// "offline", "online", "plan" or "teach" from a file name "<env>.<kind>.v<N>.txt"; "" when the
+// name has no kind.
 std::string KindOf(const std::string& name) {
-  if (name.find(".offline.v") != std::string::npos) return "offline";
-  if (name.find(".online.v") != std::string::npos) return "online";
+  for (const char* kind : {"offline", "online", "plan", "teach"}) {
+    std::string part = ".";
+    part += kind;
+    part += ".v";
+    if (name.find(part) != std::string::npos) return kind;
+  }
   return "";
 }
 
@@ -48,13 +55,13 @@ TEST_CASE("every embedded prompt parses and has the placeholder its kind needs",
     CHECK(t.text == p.text);
     CHECK(t.hash.size() == 64);
     CHECK(t.hash.find_first_not_of("0123456789abcdef") == std::string::npos);
-    if (kind == "offline") {
-      CHECK(Has(t, "level"));
-      CHECK_FALSE(Has(t, "views"));
-    } else {
-      CHECK(Has(t, "views"));
-      CHECK_FALSE(Has(t, "level"));
-    }
+    // What each kind is told: the level (offline, plan: with the verifier's feedback), the
+    // agent's views (online) or what it has seen and holds (teach).
+    const std::map<std::string, std::vector<std::string>> needs = {{"offline", {"level"}},
+                                                                   {"online", {"views"}},
+                                                                   {"plan", {"level", "feedback"}},
+                                                                   {"teach", {"observation"}}};
+    CHECK(t.placeholders == needs.at(kind));
     // Rendering with a value for every placeholder leaves no placeholder behind.
     std::map<std::string, std::string> values;
     for (const std::string& name : t.placeholders) values[name] = "<<" + name + " value>>";

@@ -112,7 +112,8 @@ std::optional<std::string> ExtractJsonObject(std::string_view text) {
   // times a constant, not quadratic.
   constexpr int kMaxCandidates = 16;
   int candidates = 0;
-  for (size_t begin = text.find('{'); begin != std::string_view::npos && candidates < kMaxCandidates;
+  for (size_t begin = text.find('{');
+       begin != std::string_view::npos && candidates < kMaxCandidates;
        begin = text.find('{', begin + 1), ++candidates) {
     // The matching brace, minding strings and escapes.
     int depth = 0;
@@ -228,9 +229,8 @@ std::optional<OfflineAnswer> ParseOfflineAnswer(std::string_view text, const std
         if (dir < 0) return Fail(why, where + "start needs a direction"), std::nullopt;
         seg.start.dir = dir;
         if (const auto c = s.find("carrying"); c != s.end() && !c->is_null()) {
-          if (!c->is_string() ||
-              !ParseCarried(c->get<std::string>(), seg.start.carrying_type,
-                            seg.start.carrying_colour)) {
+          if (!c->is_string() || !ParseCarried(c->get<std::string>(), seg.start.carrying_type,
+                                               seg.start.carrying_colour)) {
             return Fail(why, where + "unknown carried object " + c->dump()), std::nullopt;
           }
         }
@@ -241,10 +241,14 @@ std::optional<OfflineAnswer> ParseOfflineAnswer(std::string_view text, const std
           seg.doors_given = true;
           seg.start.num_doors = static_cast<uint8_t>(doors->size());
           for (size_t k = 0; k < doors->size(); ++k) {
-            const std::string st = (*doors)[k].is_string() ? Lower((*doors)[k].get<std::string>()) : "";
-            const int code = st == "open" ? env::kOpen : st == "closed" ? env::kClosed
-                             : st == "locked" ? env::kLocked : -1;
-            if (code < 0) return Fail(why, where + "bad door state " + (*doors)[k].dump()), std::nullopt;
+            const std::string st =
+                (*doors)[k].is_string() ? Lower((*doors)[k].get<std::string>()) : "";
+            const int code = st == "open"     ? env::kOpen
+                             : st == "closed" ? env::kClosed
+                             : st == "locked" ? env::kLocked
+                                              : -1;
+            if (code < 0)
+              return Fail(why, where + "bad door state " + (*doors)[k].dump()), std::nullopt;
             seg.start.door_states[k] = static_cast<uint8_t>(code);
           }
         }
@@ -290,6 +294,52 @@ std::optional<OnlineAnswer> ParseOnlineAnswer(std::string_view text, const std::
       a.actions.erase(std::unique(a.actions.begin(), a.actions.end()), a.actions.end());
     }
     return a;
+  } catch (const std::exception& e) {
+    Fail(why, std::string("malformed answer: ") + e.what());
+    return std::nullopt;
+  }
+}
+
+std::optional<skills::Plan> ParsePlanAnswer(std::string_view text, std::string* why) {
+  try {
+    const std::optional<json> doc = ParseObject(text, why);
+    if (!doc) return std::nullopt;
+    const auto steps = doc->find("plan");
+    if (steps == doc->end() || !steps->is_array()) {
+      return Fail(why, "no \"plan\" list"), std::nullopt;
+    }
+    if (steps->empty()) return Fail(why, "an empty plan"), std::nullopt;
+    if (steps->size() > kMaxSubgoals) {
+      return Fail(why, fmt::format("a plan of {} steps (at most {})", steps->size(), kMaxSubgoals)),
+             std::nullopt;
+    }
+    skills::Plan plan;
+    for (const json& step : *steps) {
+      if (!step.is_string()) return Fail(why, "a plan step that is not a string"), std::nullopt;
+      std::string reason;
+      const auto skill = skills::ParseSkill(step.get<std::string>(), &reason);
+      if (!skill) return Fail(why, reason), std::nullopt;
+      plan.push_back(*skill);
+    }
+    return plan;
+  } catch (const std::exception& e) {
+    Fail(why, std::string("malformed answer: ") + e.what());
+    return std::nullopt;
+  }
+}
+
+std::optional<skills::Skill> ParseNextAnswer(std::string_view text, std::string* why) {
+  try {
+    const std::optional<json> doc = ParseObject(text, why);
+    if (!doc) return std::nullopt;
+    const auto next = doc->find("next");
+    if (next == doc->end() || !next->is_string()) {
+      return Fail(why, "no \"next\" skill"), std::nullopt;
+    }
+    std::string reason;
+    auto skill = skills::ParseSkill(next->get<std::string>(), &reason);
+    if (!skill) Fail(why, reason);
+    return skill;
   } catch (const std::exception& e) {
     Fail(why, std::string("malformed answer: ") + e.what());
     return std::nullopt;

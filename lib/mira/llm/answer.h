@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "mira/env/env.h"
+#include "mira/skills/plan.h"
 
 namespace mira::llm {
 
@@ -53,6 +54,12 @@ std::optional<OfflineAnswer> ParseOfflineAnswer(std::string_view text, const std
 // Parses an online answer for `env`; on failure returns nullopt and sets `why`.
 std::optional<OnlineAnswer> ParseOnlineAnswer(std::string_view text, const std::string& env,
                                               std::string* why);
+
+// Parses a plan answer ({"plan": ["<skill>", ...]}, skills in words, at most kMaxSubgoals);
+// on failure returns nullopt and sets `why`.
+std::optional<skills::Plan> ParsePlanAnswer(std::string_view text, std::string* why);
+// Parses a next-skill answer ({"next": "<skill>"}); on failure returns nullopt and sets `why`.
+std::optional<skills::Skill> ParseNextAnswer(std::string_view text, std::string* why);
 
 // Canonical forms, equal for answers that mean the same (k-sample agreement): subgoals by their
 // token sets, segments by start and actions.

@@ -21,9 +21,8 @@ std::optional<double> TokenConfidence(const Choice& choice) {
   int n = 0;
   for (size_t i = 0; i < choice.tokens.size(); ++i) {
     const std::string& t = choice.tokens[i];
-    const bool answer_token = std::any_of(t.begin(), t.end(), [](char c) {
-      return std::isalnum(static_cast<unsigned char>(c));
-    });
+    const bool answer_token = std::any_of(
+        t.begin(), t.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)); });
     if (!answer_token || !std::isfinite(choice.logprobs[i])) continue;
     sum += std::min(0.0, choice.logprobs[i]);
     ++n;
@@ -139,10 +138,9 @@ Screened Client::Ask(
     out.text = first->text;
     out.confidence = *token_conf;
     out.accepted = first_form.has_value() && *token_conf >= options_.tau;
-    out.reason = !first_form ? why
-                 : out.accepted
-                     ? ""
-                     : "token confidence " + std::to_string(*token_conf) + " below tau";
+    out.reason = !first_form    ? why
+                 : out.accepted ? ""
+                                : "token confidence " + std::to_string(*token_conf) + " below tau";
   } else {
     // No log-probabilities: k samples and majority agreement over canonical answers.
     std::map<std::string, int> votes;
@@ -185,6 +183,66 @@ Screened Client::Ask(
   log["answer"] = out.text.size() > 4096 ? out.text.substr(0, 4096) + "..." : out.text;
   Log(log.dump());
   return out;
+}
+
+std::vector<std::string> Client::AskSamples(
+    const std::string& prompt, const std::string& template_hash, bool online, int n,
+    const std::function<std::optional<std::string>(const std::string&, std::string*)>& parse) {
+  ++(online ? counters_.queries_online : counters_.queries_offline);
+  ChatRequest request;
+  request.model = options_.model;
+  request.messages.push_back({"user", prompt});
+  request.temperature = options_.temperature;
+  request.max_tokens = options_.max_tokens;
+  request.logprobs = options_.logprobs != LogprobsMode::kOff && !logprobs_unavailable_;
+  json log = {{"kind", online ? "online" : "offline"}, {"template", template_hash}, {"samples", n}};
+  last_latency_ms_ = 0.0;
+  const int64_t hits_before = counters_.cache_hits;
+  const int64_t completions_before = counters_.completions;
+  std::vector<std::string> usable;
+  std::string first_reason;
+  int low_confidence = 0;
+  bool had_logprobs = false;
+  for (int k = 0; k < std::max(1, n); ++k) {
+    std::string error;
+    const std::optional<Choice> c = Sample(request, template_hash, k, &error);
+    if (!c) {
+      if (first_reason.empty()) first_reason = error;
+      continue;
+    }
+    std::string why;
+    if (!parse(c->text, &why)) {
+      if (first_reason.empty()) first_reason = why;
+      continue;
+    }
+    const std::optional<double> conf = TokenConfidence(*c);
+    if (conf && options_.logprobs != LogprobsMode::kOff) {
+      had_logprobs = true;
+      if (options_.screening && *conf < options_.tau) {
+        ++low_confidence;
+        continue;
+      }
+    }
+    usable.push_back(c->text);
+  }
+  const double share = static_cast<double>(usable.size()) / std::max(1, n);
+  // Token confidences screen each sample; without them, enough samples must be usable.
+  const bool accepted = !usable.empty() &&
+                        (!options_.screening || had_logprobs || share >= options_.agreement - 1e-9);
+  if (!accepted) {
+    ++counters_.screened_out;
+    if (first_reason.empty()) first_reason = "too few usable samples";
+    usable.clear();
+  }
+  log["completions"] = counters_.completions - completions_before;
+  log["cache_hits"] = counters_.cache_hits - hits_before;
+  log["latency_ms"] = last_latency_ms_;
+  log["result"] = accepted ? "accepted" : "screened_out";
+  log["usable"] = usable.size();
+  if (low_confidence) log["low_confidence"] = low_confidence;
+  if (!accepted) log["reason"] = first_reason;
+  Log(log.dump());
+  return usable;
 }
 
 }  // namespace mira::llm

@@ -41,10 +41,10 @@ struct ClientOptions {
 struct ClientCounters {
   int64_t queries_offline = 0;  // questions asked (a cache hit still counts)
   int64_t queries_online = 0;
-  int64_t completions = 0;      // completions obtained (from the provider or the cache)
-  int64_t cache_hits = 0;       // completions the cache answered
-  int64_t screened_out = 0;     // questions whose answer failed screening
-  int64_t errors = 0;           // provider failures
+  int64_t completions = 0;   // completions obtained (from the provider or the cache)
+  int64_t cache_hits = 0;    // completions the cache answered
+  int64_t screened_out = 0;  // questions whose answer failed screening
+  int64_t errors = 0;        // provider failures
   int64_t tokens_in = 0;
   int64_t tokens_out = 0;
   std::vector<double> latencies_ms;  // provider calls (not cache hits)
@@ -70,10 +70,19 @@ class Client {
   // Asks `prompt` (rendered from a template with hash `template_hash`) and screens the answer.
   // `canonical` maps an answer text to its canonical form, or nullopt when it does not parse
   // (the parser's reason in the string pointer). Never throws for provider or answer failures.
-  Screened Ask(const std::string& prompt, const std::string& template_hash, bool online,
-               const std::function<std::optional<std::string>(const std::string&, std::string*)>&
-                   canonical);
+  Screened Ask(
+      const std::string& prompt, const std::string& template_hash, bool online,
+      const std::function<std::optional<std::string>(const std::string&, std::string*)>& canonical);
 
+  // Asks `prompt` for `n` samples (one question, n completions; LLM4Teach turns their frequencies
+  // into plan probabilities) and returns the texts of the samples `parse` accepts (nullopt =
+  // unusable, the reason in the string pointer). With screening on, a sample whose token
+  // confidence is below τ is dropped; without log-probabilities, the question fails (no samples)
+  // when fewer than `llm.agreement` of the n samples are usable. Never throws for provider or
+  // answer failures.
+  std::vector<std::string> AskSamples(
+      const std::string& prompt, const std::string& template_hash, bool online, int n,
+      const std::function<std::optional<std::string>(const std::string&, std::string*)>& parse);
   const ClientCounters& Counters() const { return counters_; }
   ClientCounters& Counters() { return counters_; }
   // Appends one JSON line per request to this file (llm/calls.jsonl); "" = no log.

@@ -84,9 +84,10 @@ std::optional<env::Cell> ParseObject(const std::string& phrase) {
   }
   if (w.size() == 3 && w[2] == "door") {
     const int c = ColourCode(w[1]);
-    const int state = w[0] == "open" ? env::kOpen : w[0] == "closed" ? env::kClosed
-                      : w[0] == "locked"                           ? env::kLocked
-                                                                   : -1;
+    const int state = w[0] == "open"     ? env::kOpen
+                      : w[0] == "closed" ? env::kClosed
+                      : w[0] == "locked" ? env::kLocked
+                                         : -1;
     if (c < 0 || state < 0) return std::nullopt;
     return env::Cell{env::kDoor, static_cast<uint8_t>(c), static_cast<uint8_t>(state), 0};
   }
@@ -117,7 +118,9 @@ class AnswerWriter {
     size_t i = 0;
     while (i < s.size()) {
       size_t j = i + 1;
-      const auto word = [&](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; };
+      const auto word = [&](char c) {
+        return std::isalnum(static_cast<unsigned char>(c)) || c == '_';
+      };
       if (word(s[i])) {
         while (j < s.size() && word(s[j])) ++j;
       }
@@ -127,6 +130,14 @@ class AnswerWriter {
       logprobs.push_back(std::log(std::clamp(q, 1e-6, 1.0)));
       text += token;
       i = j;
+    }
+  }
+  // Text with confidence marks: after a "~", a part that starts with "!" is one the teacher is
+  // unsure of (low probabilities); everything else is written confidently.
+  void AddMarked(const std::string& s) {
+    for (const std::string& part : Split(s, "~")) {
+      const bool unsure = part.rfind("!", 0) == 0;
+      Add(unsure ? part.substr(1) : part, unsure ? 0.3 : 0.96);
     }
   }
   std::string text;
@@ -244,7 +255,8 @@ std::optional<ParsedLevel> ParseLevelDescription(const std::string& prompt, std:
   int ax = 0, ay = 0;
   char facing[16] = {0};
   const std::string agent = LineAfter(prompt, "The agent is at (");
-  if (agent.empty() || std::sscanf(agent.c_str(), "%d, %d), facing %15[a-z]", &ax, &ay, facing) != 3 ||
+  if (agent.empty() ||
+      std::sscanf(agent.c_str(), "%d, %d), facing %15[a-z]", &ax, &ay, facing) != 3 ||
       !inside({ax, ay})) {
     return Fail(why, "no agent pose in the prompt");
   }
@@ -308,14 +320,18 @@ std::optional<ChatResponse> SimulatedTeacher::Complete(const ChatRequest& reques
   response.served_model = Identity(request);
   response.prompt_tokens = static_cast<int64_t>(prompt.size() / 4);
   const bool online = prompt.find("\"discourage\"") != std::string::npos;
+  const bool next = !online && prompt.find("{\"next\":") != std::string::npos;
+  const bool plan = !online && !next && prompt.find("{\"plan\":") != std::string::npos;
   for (int k = 0; k < std::max(1, request.n); ++k) {
     // One stream per (prompt, profile, sample): the same question gets the same answer.
-    const uint64_t seed = core::HashName(prompt) ^
-                          core::DeriveSeed(profile_.seed, "teacher", request.seed * 64 + k);
+    const uint64_t seed =
+        core::HashName(prompt) ^ core::DeriveSeed(profile_.seed, "teacher", request.seed * 64 + k);
     core::Rng rng(seed);
     AnswerWriter out(rng);
     if (online) {
       out.Add(OnlineAnswer(prompt, seed), 0.95);
+    } else if (next) {
+      out.AddMarked(NextAnswer(prompt, seed));
     } else {
       std::string why;
       const auto level = ParseLevelDescription(prompt, &why);
@@ -323,17 +339,7 @@ std::optional<ChatResponse> SimulatedTeacher::Complete(const ChatRequest& reques
         // What a model says when it cannot follow: prose, no JSON (fails screening).
         out.Add("I could not read the level from the description (" + why + ").", 0.5);
       } else {
-        const std::string text = OfflineAnswer(*level, seed);
-        // Confidence marks: the teacher writes "~" before a corrupted segment when it is unsure.
-        const bool unsure = text.find('~') != std::string::npos;
-        if (unsure) {
-          for (const std::string& part : Split(text, "~")) {
-            const bool corrupted = part.rfind("!", 0) == 0;
-            out.Add(corrupted ? part.substr(1) : part, corrupted ? 0.3 : 0.96);
-          }
-        } else {
-          out.Add(text, 0.96);
-        }
+        out.AddMarked(plan ? PlanAnswer(*level, seed) : OfflineAnswer(*level, seed));
       }
     }
     Choice c;
@@ -396,9 +402,10 @@ std::string SimulatedTeacher::OfflineAnswer(const ParsedLevel& level, uint64_t s
     }
     std::string text = "{\"subgoals\": [\"reach the goal\"], \"segments\": [";
     for (size_t i = 0; i < paths.size(); ++i) {
-      text += fmt::format("{}{{\"subgoal\": \"reach the goal\", \"start\": {{\"x\": {}, \"y\": {}}}, "
-                          "\"actions\": [",
-                          i ? ", " : "", level.lake_state % side, level.lake_state / side);
+      text += fmt::format(
+          "{}{{\"subgoal\": \"reach the goal\", \"start\": {{\"x\": {}, \"y\": {}}}, "
+          "\"actions\": [",
+          i ? ", " : "", level.lake_state % side, level.lake_state / side);
       for (size_t k = 0; k < paths[i].size(); ++k) {
         text += fmt::format("{}\"{}\"", k ? ", " : "", kMove[paths[i][k]]);
       }
@@ -469,7 +476,7 @@ std::string SimulatedTeacher::OfflineAnswer(const ParsedLevel& level, uint64_t s
       // One cell off, to either side that stays inside the walls (never the true cell).
       const int step = rng.UniformDouble() < 0.5 ? 1 : -1;
       const int x = start.x + step >= 1 && start.x + step <= level.grid.width - 2 ? start.x + step
-                                                                                 : start.x - step;
+                                                                                  : start.x - step;
       start.x = std::clamp(x, 1, level.grid.width - 2);
       corrupted = true;
     }
@@ -479,8 +486,9 @@ std::string SimulatedTeacher::OfflineAnswer(const ParsedLevel& level, uint64_t s
         corrupted = true;
       }
     }
-    std::string seg = fmt::format("{{\"subgoal\": {}, \"start\": {{\"x\": {}, \"y\": {}, \"dir\": \"{}\"}}, ",
-                                  Quote(subgoal), start.x, start.y, kDirWord[start.dir]);
+    std::string seg =
+        fmt::format("{{\"subgoal\": {}, \"start\": {{\"x\": {}, \"y\": {}, \"dir\": \"{}\"}}, ",
+                    Quote(subgoal), start.x, start.y, kDirWord[start.dir]);
     seg += "\"carrying\": " +
            Quote(start.carrying_type == 0
                      ? std::string("none")
@@ -492,13 +500,16 @@ std::string SimulatedTeacher::OfflineAnswer(const ParsedLevel& level, uint64_t s
       for (int d = 0; d < start.num_doors && d < env::kMaxSymbolicDoors; ++d) {
         const int st = start.door_states[d];
         seg += fmt::format("{}\"{}\"", d ? ", " : "",
-                           st == env::kOpen ? "open" : st == env::kClosed ? "closed" : "locked");
+                           st == env::kOpen     ? "open"
+                           : st == env::kClosed ? "closed"
+                                                : "locked");
       }
       seg += "], ";
     }
     seg += "\"actions\": [";
     const auto& names = env::ActionNames("doorkey");
-    for (size_t k = 0; k < actions.size(); ++k) seg += fmt::format("{}\"{}\"", k ? ", " : "", names[actions[k]]);
+    for (size_t k = 0; k < actions.size(); ++k)
+      seg += fmt::format("{}\"{}\"", k ? ", " : "", names[actions[k]]);
     seg += "]}";
     text += r ? ", " : "";
     // An unsure teacher's corrupted segment gets low token probabilities ("~!" marks it).
@@ -510,10 +521,13 @@ std::string SimulatedTeacher::OfflineAnswer(const ParsedLevel& level, uint64_t s
 std::string SimulatedTeacher::OnlineAnswer(const std::string& prompt, uint64_t seed) const {
   (void)seed;
   // The latest view is the last "Directly ahead:" (MiniGrid) or neighbour list (FrozenLake).
-  if (prompt.find("FrozenLake") != std::string::npos || prompt.find("Left: ") != std::string::npos) {
+  if (prompt.find("FrozenLake") != std::string::npos ||
+      prompt.find("Left: ") != std::string::npos) {
     std::vector<std::string> avoid;
-    for (const auto& [label, move] : {std::pair{"Left: a hole", "left"}, {"Down: a hole", "down"},
-                                      {"Right: a hole", "right"}, {"Up: a hole", "up"}}) {
+    for (const auto& [label, move] : {std::pair{"Left: a hole", "left"},
+                                      {"Down: a hole", "down"},
+                                      {"Right: a hole", "right"},
+                                      {"Up: a hole", "up"}}) {
       const size_t last_view = prompt.rfind("You are at state");
       if (last_view != std::string::npos && prompt.find(label, last_view) != std::string::npos) {
         avoid.push_back(move);
@@ -529,7 +543,8 @@ std::string SimulatedTeacher::OnlineAnswer(const std::string& prompt, uint64_t s
            "], \"reason\": \"a hole is next to the agent there\"}";
   }
   const size_t last = prompt.rfind("Directly ahead: ");
-  const std::string ahead = last == std::string::npos ? "" : LineAfter(prompt.substr(last), "Directly ahead: ");
+  const std::string ahead =
+      last == std::string::npos ? "" : LineAfter(prompt.substr(last), "Directly ahead: ");
   if (ahead.find("key") != std::string::npos || ahead.find("ball") != std::string::npos) {
     return "{\"type\": \"plan\", \"subgoal\": \"pick up the key\", \"actions\": [\"pickup\"]}";
   }
@@ -542,6 +557,136 @@ std::string SimulatedTeacher::OnlineAnswer(const std::string& prompt, uint64_t s
   // Nothing useful in sight: keep moving, do not waste steps on object actions.
   return "{\"type\": \"discourage\", \"actions\": [\"pickup\", \"drop\", \"toggle\", \"done\"], "
          "\"reason\": \"nothing to interact with is in view; explore instead\"}";
+}
+
+std::string SimulatedTeacher::PlanAnswer(const ParsedLevel& level, uint64_t seed) const {
+  if (level.frozenlake) return "FrozenLake has no skills to plan with.";
+  core::Rng rng(seed ^ 0x51ed270b27f4a7c1ULL);
+  env::EnvParams params;
+  params.name = "doorkey";
+  env::MiniGridEnv e(params);
+  e.LoadState(level.grid);
+  skills::Plan plan = skills::ShortestPlan(e);
+  std::vector<bool> wrong(plan.size(), false);
+  if (profile_.wasteful) {
+    // Looks at the door again after each pickup.
+    for (size_t i = 0; i + 1 < plan.size(); ++i) {
+      if (plan[i].kind == skills::SkillKind::kPickup &&
+          plan[i + 1].kind == skills::SkillKind::kOpen) {
+        plan.insert(plan.begin() + static_cast<long>(i) + 1,
+                    skills::Skill{skills::SkillKind::kGoTo, env::kDoor, plan[i + 1].colour});
+        wrong.insert(wrong.begin() + static_cast<long>(i) + 1, false);
+        ++i;
+      }
+    }
+  }
+  if (!plan.empty() && profile_.wrong_action_rate > 0 &&
+      rng.UniformDouble() < profile_.wrong_action_rate) {
+    if (plan.size() >= 2 && rng.UniformDouble() < 0.5) {
+      std::swap(plan[0], plan[1]);  // e.g. the door before its key
+      wrong[0] = wrong[1] = true;
+    } else {
+      const size_t i = static_cast<size_t>(rng.UniformInt(0, static_cast<int64_t>(plan.size())));
+      if (plan[i].colour >= 0) {
+        plan[i].colour = static_cast<int>(
+            (plan[i].colour + 1 + rng.UniformInt(0, env::kNumColours - 1)) % env::kNumColours);
+      } else {
+        plan.erase(plan.begin() + static_cast<long>(i));  // a step left out
+        wrong.erase(wrong.begin() + static_cast<long>(i));
+        if (i < wrong.size()) wrong[i] = true;
+      }
+      if (i < wrong.size()) wrong[i] = true;
+    }
+  }
+  std::string text = "{\"plan\": [";
+  for (size_t i = 0; i < plan.size(); ++i) {
+    if (i) text += ", ";
+    const bool unsure = wrong[i] && !profile_.confident;
+    text += (unsure ? "~!" : "") + Quote(skills::SkillText(plan[i])) + (unsure ? "~" : "");
+  }
+  return text + "]}";
+}
+
+std::string SimulatedTeacher::NextAnswer(const std::string& prompt, uint64_t seed) const {
+  core::Rng rng(seed ^ 0x2545f4914f6cdd1dULL);
+  // What the agent has seen and holds, as skills::DescribeKnown writes it.
+  std::vector<env::Cell> seen;
+  bool lava = false, goal = false;
+  for (const std::string& item : Split(LineAfter(prompt, "Seen so far: "), "; ")) {
+    if (item == "lava") lava = true;
+    if (item == "the green goal") goal = true;
+    if (const auto cell = ParseObject(item)) seen.push_back(*cell);
+  }
+  (void)lava;
+  const std::string carrying_text = LineAfter(prompt, "Carrying: ");
+  // What it carries (type kEmpty: nothing).
+  const env::Cell held = carrying_text == "nothing"
+                             ? env::kEmptyCell
+                             : ParseObject(carrying_text).value_or(env::kEmptyCell);
+  const bool carrying = held.type != env::kEmpty;
+  const std::string mission = LineAfter(prompt, "Mission: ");
+  const auto find = [&](auto pred) -> const env::Cell* {
+    for (const env::Cell& c : seen) {
+      if (pred(c)) return &c;
+    }
+    return nullptr;
+  };
+  using skills::Skill;
+  using skills::SkillKind;
+  Skill next{SkillKind::kExplore, 0, -1};
+  if (mission.find("red door") != std::string::npos &&
+      mission.find("blue door") != std::string::npos) {
+    const env::Cell* red =
+        find([](const env::Cell& c) { return c.type == env::kDoor && c.colour == env::kRed; });
+    const env::Cell* blue =
+        find([](const env::Cell& c) { return c.type == env::kDoor && c.colour == env::kBlue; });
+    if (red && red->state != env::kOpen) {
+      next = {SkillKind::kOpen, env::kDoor, env::kRed};
+    } else if (red && blue) {
+      next = {SkillKind::kOpen, env::kDoor, env::kBlue};
+    }
+  } else if (mission.find("go to the red ball") != std::string::npos) {
+    if (find([](const env::Cell& c) { return c.type == env::kBall && c.colour == env::kRed; })) {
+      next = {SkillKind::kGoTo, env::kBall, env::kRed};
+    }
+  } else {
+    const env::Cell* locked =
+        find([](const env::Cell& c) { return c.type == env::kDoor && c.state != env::kOpen; });
+    if (carrying && held.type != env::kKey) {
+      next = {SkillKind::kDrop, held.type, held.colour};
+    } else if (locked) {
+      const int colour = locked->colour;
+      if (carrying && held.colour == colour) {
+        next = {SkillKind::kOpen, env::kDoor, colour};
+      } else if (find([&](const env::Cell& c) {
+                   return c.type == env::kKey && c.colour == colour;
+                 })) {
+        next = carrying ? Skill{SkillKind::kDrop, held.type, held.colour}
+                        : Skill{SkillKind::kPickup, env::kKey, colour};
+      }
+    } else if (goal) {
+      next = {SkillKind::kGoToGoal, env::kGoal, -1};
+    }
+  }
+  bool wrong = false;
+  if (profile_.wrong_action_rate > 0 && rng.UniformDouble() < profile_.wrong_action_rate) {
+    // Another plausible skill: exploring, or going for some object it has seen.
+    std::vector<Skill> others = {Skill{SkillKind::kExplore, 0, -1}};
+    for (const env::Cell& c : seen) {
+      if (c.type == env::kKey || c.type == env::kBall || c.type == env::kBox) {
+        others.push_back({SkillKind::kPickup, c.type, c.colour});
+      }
+    }
+    if (goal) others.push_back({SkillKind::kGoToGoal, env::kGoal, -1});
+    std::erase(others, next);
+    if (!others.empty()) {
+      next = others[static_cast<size_t>(rng.UniformInt(0, static_cast<int64_t>(others.size())))];
+      wrong = true;
+    }
+  }
+  const bool unsure = wrong && !profile_.confident;
+  return std::string("{\"next\": ") + (unsure ? "~!" : "") + Quote(skills::SkillText(next)) +
+         (unsure ? "~" : "") + "}";
 }
 
 }  // namespace mira::llm

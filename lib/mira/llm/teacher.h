@@ -21,6 +21,7 @@
 
 #include "mira/env/minigrid.h"
 #include "mira/llm/provider.h"
+#include "mira/skills/plan.h"
 
 namespace mira::llm {
 
@@ -28,7 +29,7 @@ struct TeacherProfile {
   std::string name = "accurate_segmented";
   bool segmented = true;
   bool wasteful = false;
-  double wrong_action_rate = 0.0;  // per action: replaced by another action
+  double wrong_action_rate = 0.0;   // per action: replaced by another action
   double hallucination_rate = 0.0;  // per segment: its start moved to a wrong cell
   bool confident = true;            // errors carry high log-probabilities (else low)
   double latency_ms = 0.0;          // simulated wait per request (the wall-clock study)
@@ -44,7 +45,7 @@ std::string TeacherProfileNames();
 // What the teacher reads from a level description (env::DescribeLevel text inside a prompt).
 struct ParsedLevel {
   bool frozenlake = false;
-  env::MiniGridState grid;  // MiniGrid levels
+  env::MiniGridState grid;            // MiniGrid levels
   std::vector<std::string> lake_map;  // FrozenLake rows
   int lake_state = 0;
 };
@@ -64,6 +65,13 @@ class SimulatedTeacher final : public Provider {
  private:
   std::string OfflineAnswer(const ParsedLevel& level, uint64_t seed) const;
   std::string OnlineAnswer(const std::string& prompt, uint64_t seed) const;
+  // Plan prompts ({"plan": [...]}, LLM-RS, Sole-LLM, HRL options): the level's shortest plan in
+  // skills (wasteful: a look at the door after each pickup; unreliable: at the wrong-action
+  // rate, two steps swapped or an object's colour wrong).
+  std::string PlanAnswer(const ParsedLevel& level, uint64_t seed) const;
+  // Next-skill prompts ({"next": ...}, LLM4Teach): the skill that follows from what the agent has
+  // seen and holds (unreliable: at the wrong-action rate, another plausible skill).
+  std::string NextAnswer(const std::string& prompt, uint64_t seed) const;
 
   TeacherProfile profile_;
 };
