@@ -78,6 +78,7 @@ void VecEnv::Step(std::span<const int> actions) {
       end.level_seed = current_levels_[i];
       env.WriteObs(mode_, final_obs_.data() + static_cast<size_t>(i) * obs_bytes_);
       final_directions_[i] = env.Direction();
+      if (end_hook_) end_hook_(i, env);
       ResetOne(i);
     } else {
       env.WriteObs(mode_, obs_.data() + static_cast<size_t>(i) * obs_bytes_);

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
@@ -85,6 +86,9 @@ class VecEnv {
   // The level seed each env is playing now.
   std::span<const uint64_t> CurrentLevels() const { return current_levels_; }
   Env& At(int i) { return *envs_[i]; }
+  // Called with each env whose episode just ended, in its last state, before it is reset
+  // (e.g. for a potential of the final state); empty = none.
+  void SetEpisodeEndHook(std::function<void(int, const Env&)> hook) { end_hook_ = std::move(hook); }
 
  private:
   void ResetOne(int i);
@@ -105,6 +109,7 @@ class VecEnv {
   std::vector<int> lengths_;
   std::vector<std::vector<uint8_t>> histories_;  // actions since each env's last reset
   std::vector<uint64_t> reset_indices_;          // each env's EpisodeIndex() at that reset
+  std::function<void(int, const Env&)> end_hook_;
 };
 
 }  // namespace mira::env

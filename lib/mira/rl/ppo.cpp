@@ -11,6 +11,7 @@
 #include "mira/core/error.h"
 #include "mira/core/sys.h"
 #include "mira/nn/distributions.h"
+#include "mira/rl/distill.h"
 #include "mira/rl/gae.h"
 
 namespace mira::rl {
@@ -73,6 +74,8 @@ PpoAgent::PpoAgent(const PpoOptions& options, const nn::ActorCriticSpec& spec, e
   mb_values_.resize(mb);
   mb_dlogits_.resize(mb * a);
   mb_dvalues_.resize(mb);
+  mb_teacher_.resize(mb * a);
+  mb_has_teacher_.resize(mb);
   envs_.ResetAll();
 }
 
@@ -115,7 +118,8 @@ void PpoAgent::RecordState(int i, EnvSteps& s) {
   s.levels.push_back(envs_.CurrentLevels()[i]);
 }
 
-void PpoAgent::Collect(std::vector<FinishedEpisode>& finished, ActionBias* bias) {
+void PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const IterationHooks& hooks) {
+  ActionBias* bias = hooks.bias;
   const int n = envs_.NumEnvs();
   const int ob = envs_.ObsBytes();
   const int a = envs_.NumActions();
@@ -128,6 +132,7 @@ void PpoAgent::Collect(std::vector<FinishedEpisode>& finished, ActionBias* bias)
     s.log_probs.clear(), s.values.clear(), s.rewards.clear(), s.next_values.clear();
     s.ends.clear(), s.bootstrap.clear(), s.bootstrap_obs.clear(), s.bootstrap_dirs.clear();
     s.states.clear(), s.subgoals.clear(), s.distances.clear(), s.levels.clear();
+    s.teacher_probs.clear(), s.has_teacher.clear();
   }
   std::vector<char> active(n, 1);
   int64_t collected = 0;
@@ -153,6 +158,14 @@ void PpoAgent::Collect(std::vector<FinishedEpisode>& finished, ActionBias* bias)
     for (int j = 0; j < k; ++j) {
       const int i = fwd_env_[j];
       if (bias) bias->Bias(i, std::span<float>(fwd_logits_).subspan(static_cast<size_t>(j) * a, a));
+      if (hooks.teacher) {
+        EnvSteps& t = steps_[i];
+        t.teacher_probs.resize(t.teacher_probs.size() + a, 0.0f);
+        const bool has = hooks.teacher->Target(
+            i, std::span<float>(t.teacher_probs).subspan(t.teacher_probs.size() - a, a));
+        if (!has) std::fill(t.teacher_probs.end() - a, t.teacher_probs.end(), 0.0f);
+        t.has_teacher.push_back(has ? 1 : 0);
+      }
       nn::LogSoftmax<float>(
           std::span<const float>(fwd_logits_).subspan(static_cast<size_t>(j) * a, a), a,
           row_log_probs_);
@@ -175,7 +188,8 @@ void PpoAgent::Collect(std::vector<FinishedEpisode>& finished, ActionBias* bias)
       const int i = fwd_env_[j];
       EnvSteps& s = steps_[i];
       const env::EpisodeEnd& e = ends[i];
-      s.rewards.push_back(static_cast<float>(rewards[i]));
+      s.rewards.push_back(hooks.rewards ? hooks.rewards->Shape(i, static_cast<float>(rewards[i]), e)
+                                        : static_cast<float>(rewards[i]));
       s.next_values.push_back(0.0f);
       ++collected;
       const int index = static_cast<int>(s.rewards.size()) - 1;
@@ -254,6 +268,9 @@ void PpoAgent::Collect(std::vector<FinishedEpisode>& finished, ActionBias* bias)
   out.subgoals.resize(record ? total : 0);
   out.distances.resize(record ? total : 0);
   out.levels.resize(record ? total : 0);
+  const bool taught = hooks.teacher != nullptr;
+  out.teacher_probs.resize(taught ? static_cast<size_t>(total) * a : 0);
+  out.has_teacher.resize(taught ? total : 0);
   const float gamma = static_cast<float>(options_.gamma);
   const float lambda = static_cast<float>(options_.gae_lambda);
   int at = 0;
@@ -281,11 +298,16 @@ void PpoAgent::Collect(std::vector<FinishedEpisode>& finished, ActionBias* bias)
       std::copy(s.distances.begin(), s.distances.end(), out.distances.begin() + at);
       std::copy(s.levels.begin(), s.levels.end(), out.levels.begin() + at);
     }
+    if (taught) {
+      std::copy(s.teacher_probs.begin(), s.teacher_probs.end(),
+                out.teacher_probs.begin() + static_cast<size_t>(at) * a);
+      std::copy(s.has_teacher.begin(), s.has_teacher.end(), out.has_teacher.begin() + at);
+    }
     at += m;
   }
 }
 
-void PpoAgent::Update(PpoIterationStats& stats) {
+void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
   const Rollout& r = rollout_;
   const int m = r.size;
   const int ob = r.obs_bytes;
@@ -297,7 +319,7 @@ void PpoAgent::Update(PpoIterationStats& stats) {
   PpoLossConfig loss_config = options_.loss;
   loss_config.kl_coef = kl_coef_;
   double sum_kl = 0, sum_clip = 0, sum_entropy = 0, sum_policy = 0, sum_value = 0, sum_loss = 0,
-         sum_norm = 0;
+         sum_norm = 0, sum_distill = 0;
   int count = 0;
   bool stop = false;
   for (int epoch = 0; epoch < options_.epochs && !stop; ++epoch) {
@@ -317,6 +339,11 @@ void PpoAgent::Update(PpoIterationStats& stats) {
         mb_old_values_[j] = r.values[src];
         mb_advantages_[j] = r.advantages[src];
         mb_returns_[j] = r.returns[src];
+        if (distill_coef > 0) {
+          mb_has_teacher_[j] = r.has_teacher[src];
+          std::memcpy(mb_teacher_.data() + static_cast<size_t>(j) * a,
+                      r.teacher_probs.data() + static_cast<size_t>(src) * a, sizeof(float) * a);
+        }
       }
       const size_t ba = static_cast<size_t>(b) * a;
       ParallelForward(std::span<const uint8_t>(mb_obs_).first(static_cast<size_t>(b) * ob),
@@ -332,9 +359,17 @@ void PpoAgent::Update(PpoIterationStats& stats) {
                                std::span<const float>(mb_old_values_).first(b),
                                std::span<const float>(mb_advantages_).first(b),
                                std::span<const float>(mb_returns_).first(b)};
-      const PpoLossStats s =
-          PpoLoss<float>(view, loss_config, std::span<float>(mb_dlogits_).first(ba),
-                         std::span<float>(mb_dvalues_).first(b));
+      PpoLossStats s = PpoLoss<float>(view, loss_config, std::span<float>(mb_dlogits_).first(ba),
+                                      std::span<float>(mb_dvalues_).first(b));
+      if (distill_coef > 0) {
+        const double d =
+            DistillationLoss<float>(b, a, std::span<const float>(mb_logits_).first(ba),
+                                    std::span<const float>(mb_teacher_).first(ba),
+                                    std::span<const uint8_t>(mb_has_teacher_).first(b),
+                                    distill_coef, std::span<float>(mb_dlogits_).first(ba));
+        s.loss += d;
+        sum_distill += d;
+      }
       const int parts = PartsFor(b, pool_.Threads());
       const auto backward = [&](int p) {
         std::fill(grads_[p].begin(), grads_[p].end(), 0.0f);
@@ -394,6 +429,7 @@ void PpoAgent::Update(PpoIterationStats& stats) {
   stats.value_loss = sum_value / c;
   stats.loss = sum_loss / c;
   stats.grad_norm = sum_norm / c;
+  stats.distill_loss = sum_distill / c;
   stats.minibatch_updates = count;
   // RLlib's adaptive KL coefficient.
   if (options_.loss.kl_coef > 0) {
@@ -406,11 +442,20 @@ void PpoAgent::Update(PpoIterationStats& stats) {
   stats.kl_coef = kl_coef_;
 }
 
+PpoIterationStats PpoAgent::Iterate(std::vector<FinishedEpisode>& finished, AdvantageShaper* shaper,
+                                    ActionBias* bias) {
+  IterationHooks hooks;
+  hooks.advantages = shaper;
+  hooks.bias = bias;
+  return Iterate(finished, hooks);
+}
+
 PpoIterationStats PpoAgent::Iterate(std::vector<FinishedEpisode>& finished,
-                                    AdvantageShaper* shaper, ActionBias* bias) {
+                                    const IterationHooks& hooks) {
+  AdvantageShaper* shaper = hooks.advantages;
   PpoIterationStats stats;
   const double t0 = core::MonotonicSeconds();
-  Collect(finished, bias);
+  Collect(finished, hooks);
   Rollout& r = rollout_;
   stats.steps = r.size;
   // Explained variance of the value predictions for the returns.
@@ -437,7 +482,12 @@ PpoIterationStats PpoAgent::Iterate(std::vector<FinishedEpisode>& finished,
   }
   if (shaper && !shaper->BeforeNormalisation()) shaper->Shape(r);
   const double t1 = core::MonotonicSeconds();
-  Update(stats);
+  if (hooks.teacher && r.size > 0) {
+    int64_t taught = 0;
+    for (uint8_t h : r.has_teacher) taught += h;
+    stats.teacher_fraction = static_cast<double>(taught) / r.size;
+  }
+  Update(stats, hooks.teacher ? hooks.distill_coef : 0.0);
   stats.rollout_seconds = t1 - t0;
   stats.update_seconds = core::MonotonicSeconds() - t1;
   return stats;

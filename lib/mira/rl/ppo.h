@@ -66,9 +66,11 @@ struct PpoIterationStats {
   double policy_gradient_loss = 0;
   double value_loss = 0;
   double loss = 0;
-  double learning_rate = 0;  // of the last update
-  double grad_norm = 0;      // mean global norm before clipping
-  double kl_coef = 0;        // the KL penalty coefficient after adaptation
+  double learning_rate = 0;     // of the last update
+  double grad_norm = 0;         // mean global norm before clipping
+  double kl_coef = 0;           // the KL penalty coefficient after adaptation
+  double distill_loss = 0;      // mean teacher cross-entropy term (times its coefficient)
+  double teacher_fraction = 0;  // share of the batch's steps with a teacher target
   int minibatch_updates = 0;
   double rollout_seconds = 0;
   double update_seconds = 0;
@@ -101,6 +103,10 @@ struct Rollout {
   std::vector<env::Subgoal> subgoals;
   std::vector<int> distances;
   std::vector<uint64_t> levels;
+  // With an ActionTeacher (else empty): per step, its target distribution (size * num_actions)
+  // and whether it gave one.
+  std::vector<float> teacher_probs;
+  std::vector<uint8_t> has_teacher;
 };
 
 // Changes the advantages of a collected batch (MIRA's Ã = ηA + ξU): after GAE and, by default,
@@ -123,6 +129,36 @@ class ActionBias {
   virtual void Bias(int env, std::span<float> logits) = 0;
 };
 
+// Changes each step's reward before GAE (LLM-RS's potential-based shaping). The episodes' returns
+// that FinishedEpisode reports stay the environment's own.
+class RewardShaper {
+ public:
+  virtual ~RewardShaper() = default;
+  // Called after each step of env `env` (the envs of one VecEnv step in index order) with the
+  // env's reward and how the step ended; returns the reward PPO learns from. When the episode
+  // ended, the env has already been reset onto its next level.
+  virtual float Shape(int env, float reward, const env::EpisodeEnd& end) = 0;
+};
+
+// A target action distribution per state (LLM4Teach's teacher), distilled into the policy:
+// the loss gains coef * mean over the minibatch of the cross-entropy H(target, policy).
+class ActionTeacher {
+ public:
+  virtual ~ActionTeacher() = default;
+  // Called once per step of env `env` before its action is sampled: writes a distribution over
+  // the actions into `probs` and returns true, or returns false when it has none for this state.
+  virtual bool Target(int env, std::span<float> probs) = 0;
+};
+
+// What a method adds to one PPO iteration (all optional).
+struct IterationHooks {
+  AdvantageShaper* advantages = nullptr;
+  ActionBias* bias = nullptr;
+  RewardShaper* rewards = nullptr;
+  ActionTeacher* teacher = nullptr;
+  double distill_coef = 0.0;  // weight of the teacher's cross-entropy (0: not distilled)
+};
+
 class PpoAgent {
  public:
   // The agent owns its network (built from `spec`, seeded from `seed`) and steps `envs`.
@@ -133,6 +169,8 @@ class PpoAgent {
   // Collects one batch, appending the episodes that ended, and updates the network.
   PpoIterationStats Iterate(std::vector<FinishedEpisode>& finished,
                             AdvantageShaper* shaper = nullptr, ActionBias* bias = nullptr);
+  // The same with every hook a method may add.
+  PpoIterationStats Iterate(std::vector<FinishedEpisode>& finished, const IterationHooks& hooks);
 
   const nn::ActorCritic& Network() const { return net_; }
   nn::ActorCritic& Network() { return net_; }
@@ -145,8 +183,8 @@ class PpoAgent {
   void LoadState(std::string_view blob);
 
  private:
-  void Collect(std::vector<FinishedEpisode>& finished, ActionBias* bias);
-  void Update(PpoIterationStats& stats);
+  void Collect(std::vector<FinishedEpisode>& finished, const IterationHooks& hooks);
+  void Update(PpoIterationStats& stats, double distill_coef);
   // Forward of `batch` rows split over the pool (rows [begin, end) per part).
   void ParallelForward(std::span<const uint8_t> obs, std::span<const int> dirs, int batch,
                        std::span<float> logits, std::span<float> values);
@@ -178,6 +216,8 @@ class PpoAgent {
     std::vector<env::Subgoal> subgoals;
     std::vector<int> distances;
     std::vector<uint64_t> levels;
+    std::vector<float> teacher_probs;
+    std::vector<uint8_t> has_teacher;
   };
   std::vector<EnvSteps> steps_;
   // Appends env i's symbolic state, subgoal, distance and level (record_states).
@@ -190,7 +230,8 @@ class PpoAgent {
   std::vector<uint8_t> mb_obs_;
   std::vector<int> mb_dirs_, mb_actions_;
   std::vector<float> mb_log_probs_, mb_old_values_, mb_advantages_, mb_returns_, mb_logits_,
-      mb_values_, mb_dlogits_, mb_dvalues_;
+      mb_values_, mb_dlogits_, mb_dvalues_, mb_teacher_;
+  std::vector<uint8_t> mb_has_teacher_;
 };
 
 }  // namespace mira::rl
