@@ -15,7 +15,8 @@ using core::Range;
 namespace {
 
 // Methods this build can run. A method joins this list when it is implemented.
-const std::vector<std::string> kMethods = {"random", "ppo", "mira"};
+const std::vector<std::string> kMethods = {"random",   "ppo",    "mira",
+                                           "sole_llm", "llm_rs", "llm4teach"};
 
 // The config sections that belong to some methods only: set for another method they are
 // refused, unset they are left out of the resolved config.
@@ -24,11 +25,15 @@ struct MethodSection {
   std::vector<std::string> methods;
 };
 const std::vector<MethodSection> kMethodSections = {
-    {"ppo.", {"ppo", "mira"}},
-    {"model.", {"ppo", "mira"}},
+    {"ppo.", {"ppo", "mira", "llm_rs", "llm4teach"}},
+    {"model.", {"ppo", "mira", "llm_rs", "llm4teach"}},
     {"memory.", {"mira"}},
     {"shaping.", {"mira"}},
-    {"llm.", {"mira"}},
+    {"llm.", {"mira", "sole_llm", "llm_rs", "llm4teach"}},
+    {"skills.", {"sole_llm", "llm_rs", "llm4teach"}},
+    {"sole_llm.", {"sole_llm"}},
+    {"llm_rs.", {"llm_rs"}},
+    {"llm4teach.", {"llm4teach"}},
 };
 
 // Which fields each schedule kind reads.
@@ -43,12 +48,13 @@ const std::vector<std::pair<std::string, std::vector<std::string>>> kScheduleFie
 const std::vector<std::string> kAllScheduleFields = {
     "start", "end", "begin_at", "end_at", "half_life", "values", "boundaries", "success_target"};
 
-void ScheduleKeys(core::Schema& s, const std::string& prefix, const std::string& what,
-                  double start, double end) {
+void ScheduleKeys(core::Schema& s, const std::string& prefix, const std::string& what, double start,
+                  double end) {
   const Range unit{0.0, 1.0};
   s.Enum(prefix + ".kind", "linear", shaping::ScheduleKindNames(),
-         what + " schedule over training progress: constant, linear, exponential, cosine, step, "
-                "adaptive (moves from start to end as the success rate rises to success_target)");
+         what +
+             " schedule over training progress: constant, linear, exponential, cosine, step, "
+             "adaptive (moves from start to end as the success rate rises to success_target)");
   s.Float(prefix + ".start", start, Range{0.0, 1.0}, what + " at the start (constant: its value)");
   s.Float(prefix + ".end", end, Range{0.0, 1.0}, what + " the schedule moves to");
   s.Float(prefix + ".begin_at", 0.0, unit, "Progress (frames / total) where the change begins");
@@ -74,8 +80,10 @@ core::Schema BuildSchema() {
   s.Int("seed", 0, Range{0.0, 9007199254740991.0},
         "Run seed: every random stream (policy, level choice) derives from it");
   s.Enum("method", std::nullopt, kMethods,
-         "Learning method: ppo, or random (uniform random actions, the floor every method must "
-         "beat)");
+         "Method: ppo; mira; the baselines sole_llm (the LLM's plans executed by skills, no "
+         "learning), llm_rs (LLM plans as potential-based reward shaping), llm4teach (the LLM as "
+         "a policy teacher, distilled); or random (uniform random actions, the floor every "
+         "method must beat)");
   s.Int("threads", 2, Range{1.0, 64.0},
         "Threads for network work; results are bit-identical for a given seed and thread count");
   // Environment.
@@ -233,8 +241,7 @@ core::Schema BuildSchema() {
   s.Float("llm.agreement", 2.0 / 3.0, Range{0.0, 1.0}, "k-sample agreement threshold");
   s.String("llm.cache_dir", "llm-cache",
            "Response cache folder (relative to the working folder), shared by runs");
-  s.Enum("llm.cache_mode", "read_write", {"read_write", "read_only", "off"},
-         "Response cache use");
+  s.Enum("llm.cache_mode", "read_write", {"read_write", "read_only", "off"}, "Response cache use");
   s.Enum("llm.on_miss", "skip", {"skip", "error"},
          "Replay provider: a request not in the cache fails screening (skip) or stops the run");
   s.Int("llm.offline_queries", 0, Range{0.0, 1e6},
@@ -258,6 +265,33 @@ core::Schema BuildSchema() {
   s.Int("llm.injection_steps", 10, Range{1.0, 1e6},
         "Steps an injection lasts in each env at most (it also ends when the env's subgoal "
         "phase changes)");
+  s.String("llm.plan_prompt", "",
+           "Plan prompt template file (sole_llm, llm_rs); \"\" = the built-in <env>.plan.v1.txt");
+  s.String("llm.teach_prompt", "",
+           "Next-skill prompt template file (llm4teach); \"\" = the built-in <env>.teach.v1.txt");
+  // The baselines.
+  s.Int("skills.step_cap", 100, Range{1.0, 1e6},
+        "Actions a skill may take before it counts as failed");
+  s.Int("sole_llm.max_replans", 3, Range{0.0, 1000.0},
+        "Sole-LLM: questions again per episode when a plan step fails or the plan ends early");
+  s.Int("llm_rs.verifier_rounds", 3, Range{0.0, 100.0},
+        "LLM-RS: rounds of verifier feedback per level after the first plan");
+  s.Float("llm_rs.coef", 1.0, non_negative,
+          "LLM-RS: scale of the shaping reward gamma * phi(s') - phi(s)");
+  s.Int("llm4teach.samples", 10, Range{1.0, 32.0},
+        "LLM4Teach: samples per new observation sentence (their frequencies are the teacher's "
+        "plan probabilities)");
+  s.Float("llm4teach.lambda_start", 10.0, non_negative,
+          "LLM4Teach: distillation weight at the first iteration");
+  s.Float("llm4teach.lambda_decay", 0.005, non_negative,
+          "LLM4Teach: decrease of the distillation weight per iteration");
+  s.Float("llm4teach.lambda_floor", 0.1, non_negative,
+          "LLM4Teach: lowest distillation weight while it is on");
+  s.Int("llm4teach.lambda_stop", 3000, Range{0.0, 1e9},
+        "LLM4Teach: iteration from which the teacher is no longer asked or distilled");
+  s.Bool("llm4teach.memory", true,
+         "LLM4Teach: the observation sentence covers everything seen this episode (false: the "
+         "current view only)");
   // Evaluation.
   s.Int("eval.episodes", 100, Range{1.0, 1e7}, "Episodes per evaluation");
   s.Bool("eval.greedy", false, "Evaluate with the most likely action instead of sampling");
@@ -322,15 +356,14 @@ void ResolveShaping(core::Config& c) {
       }
     }
   }
-  const std::string problem = shaping::CheckSchedules(ScheduleFrom(c, "shaping.xi"),
-                                                      ScheduleFrom(c, "shaping.eta"),
-                                                      c.Float("shaping.delta"));
+  const std::string problem = shaping::CheckSchedules(
+      ScheduleFrom(c, "shaping.xi"), ScheduleFrom(c, "shaping.eta"), c.Float("shaping.delta"));
   if (!problem.empty()) {
     // Point at a key the configs set (the first of these), else at the xi schedule.
     std::string key = "shaping.xi.kind";
-    for (const char* k : {"shaping.xi.start", "shaping.xi.values", "shaping.xi.kind",
-                          "shaping.eta.start", "shaping.eta.values", "shaping.eta.kind",
-                          "shaping.delta"}) {
+    for (const char* k :
+         {"shaping.xi.start", "shaping.xi.values", "shaping.xi.kind", "shaping.eta.start",
+          "shaping.eta.values", "shaping.eta.kind", "shaping.delta"}) {
       if (c.IsSet(k) && !c.Omitted(k)) {
         key = k;
         break;
@@ -519,10 +552,11 @@ Experiment ResolveExperiment(core::Config config) {
                         (c.Str("memory.init").empty() ? 0 : 1) +
                         (c.Int("llm.offline_queries") > 0 ? 1 : 0);
     if (sources > 1) {
-      const char* key = c.Int("llm.offline_queries") > 0 ? "llm.offline_queries"
-                                                         : "memory.oracle_from_stage";
-      throw c.ErrorAt(key, "a run starts from one prior: set one of memory.init, "
-                           "memory.oracle_from_stage and llm.offline_queries");
+      const char* key =
+          c.Int("llm.offline_queries") > 0 ? "llm.offline_queries" : "memory.oracle_from_stage";
+      throw c.ErrorAt(key,
+                      "a run starts from one prior: set one of memory.init, "
+                      "memory.oracle_from_stage and llm.offline_queries");
     }
   }
   const int64_t batch = c.Int("train.batch_size");

@@ -117,6 +117,10 @@ llm::PromptTemplate OfflineTemplate(const Experiment& x) { return TemplateFor(x,
 
 llm::PromptTemplate OnlineTemplate(const Experiment& x) { return TemplateFor(x, "online"); }
 
+llm::PromptTemplate PlanTemplate(const Experiment& x) { return TemplateFor(x, "plan"); }
+
+llm::PromptTemplate TeachTemplate(const Experiment& x) { return TemplateFor(x, "teach"); }
+
 std::vector<uint64_t> OfflineLevels(const Experiment& x) {
   const size_t n = std::min<size_t>(static_cast<size_t>(x.config.Int("llm.offline_queries")),
                                     x.train_levels.size());

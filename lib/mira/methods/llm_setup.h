@@ -16,6 +16,10 @@ std::unique_ptr<llm::Client> MakeLlmClient(const Experiment& x);
 llm::PromptTemplate OfflineTemplate(const Experiment& x);
 // llm.online_prompt, or the built-in online template of the env.
 llm::PromptTemplate OnlineTemplate(const Experiment& x);
+// llm.plan_prompt, or the built-in plan template of the env (LLM-RS, Sole-LLM, HRL options).
+llm::PromptTemplate PlanTemplate(const Experiment& x);
+// llm.teach_prompt, or the built-in next-skill template of the env (LLM4Teach).
+llm::PromptTemplate TeachTemplate(const Experiment& x);
 // The first llm.offline_queries training levels.
 std::vector<uint64_t> OfflineLevels(const Experiment& x);
 

@@ -205,6 +205,9 @@ std::unique_ptr<Method> MakeMethod(const Experiment& x) {
   if (x.method == "random") return std::make_unique<RandomPolicy>(x);
   if (x.method == "ppo") return std::make_unique<PpoMethod>(x);
   if (x.method == "mira") return MakeMira(x);
+  if (x.method == "sole_llm") return MakeSoleLlm(x);
+  if (x.method == "llm_rs") return MakeLlmRs(x);
+  if (x.method == "llm4teach") return MakeLlm4Teach(x);
   MIRA_CHECK(false, "method '" + x.method + "' passed the schema but has no implementation");
 }
 
