@@ -20,6 +20,7 @@
 #include "mira/llm/online.h"
 #include "mira/memory/oracle.h"
 #include "mira/memory/segments.h"
+#include "mira/methods/injection.h"
 #include "mira/methods/llm_setup.h"
 #include "mira/methods/method_parts.h"
 #include "mira/shaping/schedule.h"
@@ -152,73 +153,6 @@ class UtilityShaper final : public rl::AdvantageShaper {
   std::vector<shaping::PhaseRun> runs_;
   shaping::UtilityResult result_;
   double adv_abs_mean_ = 0.0, u_mean_ = 0.0, u_nonzero_frac_ = 0.0;
-};
-
-// Soft logit injection (paper section 3.2): a screened "discourage" answer subtracts a bounded
-// penalty from those actions' logits in every env, for at most `steps` steps or until that env's
-// subgoal phase changes. The penalty is finite, so no action's probability reaches 0.
-class Injection final : public rl::ActionBias {
- public:
-  explicit Injection(env::VecEnv& envs) : envs_(envs), per_env_(envs.NumEnvs()) {}
-
-  void Start(const std::vector<int>& actions, double penalty, int steps) {
-    for (int i = 0; i < envs_.NumEnvs(); ++i) {
-      PerEnv& p = per_env_[i];
-      p.remaining = steps;
-      p.penalty = penalty;
-      p.stage = env::CurrentSubgoal(envs_.At(i)).stage;
-      p.mask = 0;
-      for (int a : actions) p.mask |= 1u << a;
-    }
-  }
-
-  void Bias(int env, std::span<float> logits) override {
-    PerEnv& p = per_env_[env];
-    if (p.remaining <= 0) return;
-    if (env::CurrentSubgoal(envs_.At(env)).stage != p.stage) {
-      p.remaining = 0;  // the task segment it was about is over
-      return;
-    }
-    for (size_t a = 0; a < logits.size(); ++a) {
-      if (p.mask & (1u << a)) logits[a] -= static_cast<float>(p.penalty);
-    }
-    --p.remaining;
-    ++biased_steps_;
-  }
-
-  // Env steps whose logits carried an injection since the last call.
-  int64_t TakeBiasedSteps() { return std::exchange(biased_steps_, 0); }
-
-  void Save(core::BlobWriter& w) const {
-    w.U32(static_cast<uint32_t>(per_env_.size()));
-    for (const PerEnv& p : per_env_) {
-      w.I32(p.remaining);
-      w.F64(p.penalty);
-      w.I32(p.stage);
-      w.U32(p.mask);
-    }
-  }
-
-  void Load(core::BlobReader& in) {
-    if (in.U32() != per_env_.size()) in.Fail("injection state for another number of envs");
-    for (PerEnv& p : per_env_) {
-      p.remaining = in.I32();
-      p.penalty = in.F64();
-      p.stage = in.I32();
-      p.mask = in.U32();
-    }
-  }
-
- private:
-  struct PerEnv {
-    int remaining = 0;
-    double penalty = 0.0;
-    int stage = 0;
-    uint32_t mask = 0;
-  };
-  env::VecEnv& envs_;
-  std::vector<PerEnv> per_env_;
-  int64_t biased_steps_ = 0;
 };
 
 rl::PpoOptions MiraPpoOptions(const Experiment& x) {
