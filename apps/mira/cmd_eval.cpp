@@ -10,7 +10,9 @@
 #include "mira/core/csv.h"
 #include "mira/core/error.h"
 #include "mira/core/fs.h"
+#include "mira/methods/hrl.h"
 #include "mira/methods/method.h"
+#include "mira/methods/sole_llm.h"
 #include "mira/methods/train.h"
 #include "mira/rl/evaluate.h"
 
@@ -57,23 +59,35 @@ int RunEval(const EvalArgs& args) {
                            " (expected its config.yaml); give a RUN_DIR or train first");
   }
   const methods::Experiment x = methods::LoadExperiment(run / "config.yaml", {});
-  fs::path checkpoint = args.checkpoint;
-  if (args.checkpoint == "last" || args.checkpoint == "best") {
-    checkpoint = run / "checkpoints" / (args.checkpoint + ".ckpt");
-  }
-  if (!fs::exists(checkpoint)) throw core::UsageError("no checkpoint " + checkpoint.string());
-  const std::string blob = methods::LoadPolicyBlob(checkpoint, x.config.Hash());
-  const methods::CheckpointInfo info = methods::ReadCheckpointInfo(checkpoint);
-  nn::ActorCritic net(methods::ModelSpec(x), 0);
-  net.Load(blob);
-
   rl::EvalOptions options;
   options.episodes =
       args.episodes > 0 ? args.episodes : static_cast<int>(x.config.Int("eval.episodes"));
   options.greedy = args.greedy || x.config.Bool("eval.greedy");
   options.seed = x.seed;
   const std::vector<uint64_t> levels = Levels(x, args.seeds);
-  const auto episodes = rl::Evaluate(net, x.env, x.obs, levels, options);
+  fs::path checkpoint = args.checkpoint;
+  if (args.checkpoint == "last" || args.checkpoint == "best") {
+    checkpoint = run / "checkpoints" / (args.checkpoint + ".ckpt");
+  }
+  std::vector<rl::EvalEpisode> episodes;
+  methods::CheckpointInfo info;
+  if (x.method == "sole_llm") {
+    // Nothing learned: the LLM's plans are executed on the levels (answers from the cache when
+    // it holds them); the frames reported are those the run had reached.
+    if (fs::exists(checkpoint)) info = methods::ReadCheckpointInfo(checkpoint);
+    episodes = methods::EvaluateSoleLlm(x, levels, options.episodes, {});
+  } else {
+    if (!fs::exists(checkpoint)) throw core::UsageError("no checkpoint " + checkpoint.string());
+    const std::string blob = methods::LoadPolicyBlob(checkpoint, x.config.Hash());
+    info = methods::ReadCheckpointInfo(checkpoint);
+    if (x.method == "hrl") {
+      episodes = methods::EvaluateHrl(x, run, blob, levels, options);
+    } else {
+      nn::ActorCritic net(methods::ModelSpec(x), 0);
+      net.Load(blob);
+      episodes = rl::Evaluate(net, x.env, x.obs, levels, options);
+    }
+  }
 
   // One row per episode, written atomically.
   std::string csv = "episode,level,return,length,success,terminated,truncated\n";

@@ -87,6 +87,15 @@ void VecEnv::Step(std::span<const int> actions) {
   }
 }
 
+void VecEnv::LoadState(std::string_view blob) {
+  const VecEnvState state = VecEnvState::Parse(blob);
+  if (static_cast<int>(state.envs.size()) != NumEnvs()) {
+    throw core::RuntimeError("saved with " + std::to_string(state.envs.size()) +
+                             " envs, this run has " + std::to_string(NumEnvs()));
+  }
+  SetState(state);
+}
+
 std::string VecEnvState::Serialize() const {
   core::BlobWriter w("miraVEC1", 1);
   w.U32(static_cast<uint32_t>(envs.size()));

@@ -43,49 +43,82 @@ struct VecEnvState {
   static VecEnvState Parse(std::string_view blob);
 };
 
+// N environments stepped together, as PPO collects from them: a VecEnv, or a wrapper whose
+// actions are options lasting several env steps (HRL).
+class BatchEnv {
+ public:
+  virtual ~BatchEnv() = default;
+  virtual int NumEnvs() const = 0;
+  virtual int NumActions() const = 0;
+  virtual int ObsBytes() const = 0;
+  // Starts a fresh episode in every env.
+  virtual void ResetAll() = 0;
+  // One step (one decision) of every env with actions[i]; a negative action leaves that env as
+  // it is. Fills rewards, ends and observations; a finished env is reset onto its next level.
+  virtual void Step(std::span<const int> actions) = 0;
+  // Observations of all envs, NumEnvs() * ObsBytes() bytes, env-major.
+  virtual std::span<const uint8_t> Obs() const = 0;
+  virtual std::span<const int> Directions() const = 0;
+  virtual std::span<const double> Rewards() const = 0;
+  virtual std::span<const EpisodeEnd> Ends() const = 0;
+  // The last observation of the episode env `i` finished in the last Step (valid when
+  // Ends()[i].finished): what a truncated episode's value bootstraps from.
+  virtual std::span<const uint8_t> FinalObs(int i) const = 0;
+  virtual int FinalDirection(int i) const = 0;
+  // Steps (decisions) each env has taken in the episode it is playing now.
+  virtual std::span<const int> EpisodeLengths() const = 0;
+  // The level seed each env is playing now.
+  virtual std::span<const uint64_t> CurrentLevels() const = 0;
+  virtual Env& At(int i) = 0;
+  // Environment steps each env's last Step took (all 1 when empty): an option's duration k,
+  // over which PPO discounts by gamma^k (semi-MDP).
+  virtual std::span<const int> StepFrames() const { return {}; }
+  // Everything to continue exactly, as a blob, and back (throws core::RuntimeError).
+  virtual std::string SaveState() const = 0;
+  virtual void LoadState(std::string_view blob) = 0;
+};
+
 // Steps N envs; an env whose episode ends is reset onto a level drawn uniformly from `levels`
 // (its own stream), so its observation is then the new episode's first one. Env i's stochastic
 // dynamics use stream DeriveSeed(seed, "vec_env.dynamics", i). Stepping is single-threaded:
 // at ~100 ns a step, a thread hand-off would cost more than it saves; the network is what
 // runs on several threads.
-class VecEnv {
+class VecEnv final : public BatchEnv {
  public:
   // `seed` derives one level-choice stream per env index.
   VecEnv(const EnvParams& params, ObsMode mode, int num_envs, std::vector<uint64_t> levels,
          uint64_t seed);
 
-  int NumEnvs() const { return static_cast<int>(envs_.size()); }
-  int NumActions() const;
+  int NumEnvs() const override { return static_cast<int>(envs_.size()); }
+  int NumActions() const override;
   ObsMode Mode() const { return mode_; }
-  int ObsBytes() const { return obs_bytes_; }
+  int ObsBytes() const override { return obs_bytes_; }
 
   // Starts a fresh episode in every env.
-  void ResetAll();
+  void ResetAll() override;
   // One step of every env with actions[i]; fills rewards, ends and observations. An env whose
   // action is negative is left as it is this step (reward 0, no end).
-  void Step(std::span<const int> actions);
+  void Step(std::span<const int> actions) override;
 
   // The state to checkpoint, and its restoration (same params and env count, else MIRA_CHECK).
   VecEnvState GetState() const;
   void SetState(const VecEnvState& state);
+  std::string SaveState() const override { return GetState().Serialize(); }
+  // Throws core::RuntimeError for a corrupt blob or one saved with another number of envs.
+  void LoadState(std::string_view blob) override;
 
-  // Observations of all envs, NumEnvs() * ObsBytes() bytes, env-major.
-  std::span<const uint8_t> Obs() const { return obs_; }
-  std::span<const int> Directions() const { return directions_; }
-  std::span<const double> Rewards() const { return rewards_; }
-  std::span<const EpisodeEnd> Ends() const { return ends_; }
-  // The last observation of the episode env `i` finished in the last Step (valid when
-  // Ends()[i].finished): what a truncated episode's value bootstraps from.
-  std::span<const uint8_t> FinalObs(int i) const {
+  std::span<const uint8_t> Obs() const override { return obs_; }
+  std::span<const int> Directions() const override { return directions_; }
+  std::span<const double> Rewards() const override { return rewards_; }
+  std::span<const EpisodeEnd> Ends() const override { return ends_; }
+  std::span<const uint8_t> FinalObs(int i) const override {
     return std::span<const uint8_t>(final_obs_)
         .subspan(static_cast<size_t>(i) * obs_bytes_, obs_bytes_);
   }
-  int FinalDirection(int i) const { return final_directions_[i]; }
-  // Steps each env has taken in the episode it is playing now.
-  std::span<const int> EpisodeLengths() const { return lengths_; }
-  // The level seed each env is playing now.
-  std::span<const uint64_t> CurrentLevels() const { return current_levels_; }
-  Env& At(int i) { return *envs_[i]; }
+  int FinalDirection(int i) const override { return final_directions_[i]; }
+  std::span<const int> EpisodeLengths() const override { return lengths_; }
+  std::span<const uint64_t> CurrentLevels() const override { return current_levels_; }
+  Env& At(int i) override { return *envs_[i]; }
   // Called with each env whose episode just ended, in its last state, before it is reset
   // (e.g. for a potential of the final state); empty = none.
   void SetEpisodeEndHook(std::function<void(int, const Env&)> hook) { end_hook_ = std::move(hook); }

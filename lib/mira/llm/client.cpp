@@ -35,8 +35,19 @@ Client::Client(std::unique_ptr<Provider> provider, std::optional<ResponseCache> 
                ClientOptions options)
     : provider_(std::move(provider)), cache_(std::move(cache)), options_(std::move(options)) {}
 
+void Client::SetCallLog(std::filesystem::path path, bool drop_earlier) {
+  call_log_ = std::move(path);
+  std::vector<std::string> pending = std::move(pending_log_);
+  pending_log_.clear();
+  if (drop_earlier || call_log_.empty()) return;
+  for (const std::string& line : pending) Log(line);
+}
+
 void Client::Log(const std::string& line) const {
-  if (call_log_.empty()) return;
+  if (call_log_.empty()) {
+    if (pending_log_.size() < 10000) pending_log_.push_back(line);
+    return;
+  }
   // One write(2) per line, appended: a kill leaves at most a torn last line.
   const int fd = ::open(call_log_.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
   if (fd < 0) return;

@@ -85,8 +85,10 @@ class Client {
       const std::function<std::optional<std::string>(const std::string&, std::string*)>& parse);
   const ClientCounters& Counters() const { return counters_; }
   ClientCounters& Counters() { return counters_; }
-  // Appends one JSON line per request to this file (llm/calls.jsonl); "" = no log.
-  void SetCallLog(std::filesystem::path path) { call_log_ = std::move(path); }
+  // Appends one JSON line per request to this file (llm/calls.jsonl); "" = no log. Lines of
+  // requests made before any log was set are kept and written first, unless `drop_earlier`
+  // (a resumed run, whose log already holds them).
+  void SetCallLog(std::filesystem::path path, bool drop_earlier = false);
   const Provider& GetProvider() const { return *provider_; }
 
  private:
@@ -102,6 +104,7 @@ class Client {
   bool logprobs_unavailable_ = false;  // learned from the provider's answers
   double last_latency_ms_ = 0.0;       // provider time of the current question
   std::filesystem::path call_log_;
+  mutable std::vector<std::string> pending_log_;  // lines from before a log was set
 };
 
 }  // namespace mira::llm

@@ -15,7 +15,7 @@ using core::Range;
 namespace {
 
 // Methods this build can run. A method joins this list when it is implemented.
-const std::vector<std::string> kMethods = {"random",   "ppo",    "mira",
+const std::vector<std::string> kMethods = {"random",   "ppo",    "mira",     "hrl",
                                            "sole_llm", "llm_rs", "llm4teach"};
 
 // The config sections that belong to some methods only: set for another method they are
@@ -25,11 +25,12 @@ struct MethodSection {
   std::vector<std::string> methods;
 };
 const std::vector<MethodSection> kMethodSections = {
-    {"ppo.", {"ppo", "mira", "llm_rs", "llm4teach"}},
-    {"model.", {"ppo", "mira", "llm_rs", "llm4teach"}},
+    {"ppo.", {"ppo", "mira", "hrl", "llm_rs", "llm4teach"}},
+    {"model.", {"ppo", "mira", "hrl", "llm_rs", "llm4teach"}},
     {"memory.", {"mira"}},
     {"shaping.", {"mira"}},
-    {"llm.", {"mira", "sole_llm", "llm_rs", "llm4teach"}},
+    {"llm.", {"mira", "hrl", "sole_llm", "llm_rs", "llm4teach"}},
+    {"hrl.", {"hrl"}},
     {"skills.", {"sole_llm", "llm_rs", "llm4teach"}},
     {"sole_llm.", {"sole_llm"}},
     {"llm_rs.", {"llm_rs"}},
@@ -80,7 +81,8 @@ core::Schema BuildSchema() {
   s.Int("seed", 0, Range{0.0, 9007199254740991.0},
         "Run seed: every random stream (policy, level choice) derives from it");
   s.Enum("method", std::nullopt, kMethods,
-         "Method: ppo; mira; the baselines sole_llm (the LLM's plans executed by skills, no "
+         "Method: ppo; mira; the baselines hrl (PPO over LLM-named skill options), sole_llm (the "
+         "LLM's plans executed by skills, no "
          "learning), llm_rs (LLM plans as potential-based reward shaping), llm4teach (the LLM as "
          "a policy teacher, distilled); or random (uniform random actions, the floor every "
          "method must beat)");
@@ -272,6 +274,10 @@ core::Schema BuildSchema() {
   // The baselines.
   s.Int("skills.step_cap", 100, Range{1.0, 1e6},
         "Actions a skill may take before it counts as failed");
+  s.Int("hrl.option_steps", 64, Range{1.0, 1e6},
+        "HRL: steps an option may take before the high-level policy decides again");
+  s.Bool("hrl.primitive_actions", false,
+         "HRL: the primitive actions are options too (one step each)");
   s.Int("sole_llm.max_replans", 3, Range{0.0, 1000.0},
         "Sole-LLM: questions again per episode when a plan step fails or the plan ends early");
   s.Int("llm_rs.verifier_rounds", 3, Range{0.0, 100.0},

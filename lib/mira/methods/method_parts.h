@@ -24,9 +24,10 @@ void FillPpoStats(const rl::PpoIterationStats& s, IterationStats& stats);
 // checkpoint is untouched.
 void CheckFinite(const rl::PpoIterationStats& s, const nn::ActorCritic& net);
 
-// MIRA (mira.cpp) and the LLM baselines (sole_llm.cpp, llm_rs.cpp, llm4teach.cpp).
+// MIRA (mira.cpp) and the LLM baselines (hrl.cpp, sole_llm.cpp, llm_rs.cpp, llm4teach.cpp).
 std::unique_ptr<Method> MakeMira(const Experiment& x);
 std::unique_ptr<Method> MakeSoleLlm(const Experiment& x);
+std::unique_ptr<Method> MakeHrl(const Experiment& x);
 std::unique_ptr<Method> MakeLlmRs(const Experiment& x);
 std::unique_ptr<Method> MakeLlm4Teach(const Experiment& x);
 

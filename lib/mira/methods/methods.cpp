@@ -205,6 +205,7 @@ std::unique_ptr<Method> MakeMethod(const Experiment& x) {
   if (x.method == "random") return std::make_unique<RandomPolicy>(x);
   if (x.method == "ppo") return std::make_unique<PpoMethod>(x);
   if (x.method == "mira") return MakeMira(x);
+  if (x.method == "hrl") return MakeHrl(x);
   if (x.method == "sole_llm") return MakeSoleLlm(x);
   if (x.method == "llm_rs") return MakeLlmRs(x);
   if (x.method == "llm4teach") return MakeLlm4Teach(x);

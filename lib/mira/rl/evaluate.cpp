@@ -65,10 +65,16 @@ std::vector<EvalEpisode> Evaluate(const nn::ActorCritic& net, const env::EnvPara
         nn::LogSoftmax<float>(row, a, log_probs);
         action = nn::SampleCategorical<float>(log_probs, rng);
       }
-      const env::StepResult r = envs[i]->Step(action);
       EvalEpisode& e = results[slot_episode[i]];
+      Executed r;
+      if (options.execute) {
+        r = options.execute(i, *envs[i], action, e.length == 0);
+      } else {
+        const env::StepResult step = envs[i]->Step(action);
+        r = {step.reward, 1, step.terminated, step.truncated};
+      }
       e.episode_return += r.reward;
-      e.length += 1;
+      e.length += r.steps;
       if (r.terminated || r.truncated) {
         e.terminated = r.terminated;
         e.truncated = r.truncated;

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "mira/env/env.h"
@@ -19,11 +20,22 @@ struct EvalEpisode {
   bool truncated = false;
 };
 
+// What carrying out one chosen action took (an option may take several env steps).
+struct Executed {
+  double reward = 0.0;  // the env's rewards, summed
+  int steps = 0;
+  bool terminated = false;
+  bool truncated = false;
+};
+
 struct EvalOptions {
   int episodes = 100;   // episode k plays levels[k % levels.size()]
   bool greedy = false;  // most likely action instead of a sample
   int parallel = 16;    // envs stepped as one forward batch
   uint64_t seed = 0;    // the action-sampling stream
+  // Carries out the network's action `action` in env slot `slot` (default: one Step). Called
+  // with `episode_start` on the first decision of each episode.
+  std::function<Executed(int slot, env::Env& env, int action, bool episode_start)> execute;
 };
 
 // Plays `options.episodes` episodes of `params` on `levels` with `net`, in level order.

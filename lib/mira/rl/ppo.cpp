@@ -32,7 +32,7 @@ constexpr uint32_t kStateVersion = 1;
 
 }  // namespace
 
-PpoAgent::PpoAgent(const PpoOptions& options, const nn::ActorCriticSpec& spec, env::VecEnv& envs,
+PpoAgent::PpoAgent(const PpoOptions& options, const nn::ActorCriticSpec& spec, env::BatchEnv& envs,
                    uint64_t seed)
     : options_(options),
       envs_(envs),
@@ -130,6 +130,7 @@ void PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const IterationHo
   for (auto& s : steps_) {
     s.obs.clear(), s.directions.clear(), s.actions.clear(), s.episode_step.clear();
     s.log_probs.clear(), s.values.clear(), s.rewards.clear(), s.next_values.clear();
+    s.discounts.clear();
     s.ends.clear(), s.bootstrap.clear(), s.bootstrap_obs.clear(), s.bootstrap_dirs.clear();
     s.states.clear(), s.subgoals.clear(), s.distances.clear(), s.levels.clear();
     s.teacher_probs.clear(), s.has_teacher.clear();
@@ -184,6 +185,7 @@ void PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const IterationHo
     envs_.Step(actions_);
     const auto rewards = envs_.Rewards();
     const auto ends = envs_.Ends();
+    const auto frames = envs_.StepFrames();
     for (int j = 0; j < k; ++j) {
       const int i = fwd_env_[j];
       EnvSteps& s = steps_[i];
@@ -191,7 +193,12 @@ void PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const IterationHo
       s.rewards.push_back(hooks.rewards ? hooks.rewards->Shape(i, static_cast<float>(rewards[i]), e)
                                         : static_cast<float>(rewards[i]));
       s.next_values.push_back(0.0f);
-      ++collected;
+      const int took = frames.empty() ? 1 : frames[i];
+      if (!frames.empty()) {
+        s.discounts.push_back(static_cast<float>(std::pow(options_.gamma, took)));
+      }
+      collected += took;
+      frames_collected_ += took;
       const int index = static_cast<int>(s.rewards.size()) - 1;
       if (e.finished) {
         s.ends.push_back(
@@ -281,7 +288,7 @@ void PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const IterationHo
     std::span<const StepEnd> ends(reinterpret_cast<const StepEnd*>(s.ends.data()), s.ends.size());
     ComputeGae(s.rewards, s.values, s.next_values, ends, gamma, lambda,
                std::span<float>(out.advantages).subspan(at, m),
-               std::span<float>(out.returns).subspan(at, m));
+               std::span<float>(out.returns).subspan(at, m), s.discounts);
     std::copy(s.obs.begin(), s.obs.end(), out.obs.begin() + static_cast<size_t>(at) * ob);
     std::copy(s.directions.begin(), s.directions.end(), out.directions.begin() + at);
     std::copy(s.actions.begin(), s.actions.end(), out.actions.begin() + at);
@@ -455,9 +462,11 @@ PpoIterationStats PpoAgent::Iterate(std::vector<FinishedEpisode>& finished,
   AdvantageShaper* shaper = hooks.advantages;
   PpoIterationStats stats;
   const double t0 = core::MonotonicSeconds();
+  frames_collected_ = 0;
   Collect(finished, hooks);
   Rollout& r = rollout_;
   stats.steps = r.size;
+  stats.frames = frames_collected_;
   // Explained variance of the value predictions for the returns.
   double mean_ret = 0, mean_err = 0;
   for (int i = 0; i < r.size; ++i) mean_ret += r.returns[i], mean_err += r.returns[i] - r.values[i];
@@ -502,7 +511,7 @@ std::string PpoAgent::SaveState() const {
   }
   w.F64(kl_coef_);
   w.U64(static_cast<uint64_t>(updates_));
-  w.String(envs_.GetState().Serialize());
+  w.String(envs_.SaveState());
   return w.Finish();
 }
 
@@ -516,21 +525,20 @@ void PpoAgent::LoadState(std::string_view blob) {
   }
   const double kl_coef = in.F64();
   const int64_t updates = static_cast<int64_t>(in.U64());
-  const env::VecEnvState envs = env::VecEnvState::Parse(in.String());
-  const size_t count = envs.envs.size();
-  if (static_cast<int>(count) != envs_.NumEnvs()) {
-    in.Fail("saved with " + std::to_string(count) + " envs, this run has " +
-            std::to_string(envs_.NumEnvs()));
-  }
+  const std::string envs = in.String();
   in.ExpectEnd();
-  // Everything parsed: apply (network and Adam check their own sizes first).
+  // Everything parsed: apply (the envs, network and Adam check their own sizes first).
+  try {
+    envs_.LoadState(envs);
+  } catch (const core::RuntimeError& e) {
+    in.Fail(e.what());
+  }
   net_.Load(net_blob);
   adam_.Load(adam_blob);
   policy_rng_.SetState(rng_states[0]);
   shuffle_rng_.SetState(rng_states[1]);
   kl_coef_ = kl_coef;
   updates_ = updates;
-  envs_.SetState(envs);
 }
 
 }  // namespace mira::rl

@@ -58,7 +58,8 @@ struct FinishedEpisode {
 
 // What one iteration did (SB3's train/* values plus timings).
 struct PpoIterationStats {
-  int64_t steps = 0;
+  int64_t steps = 0;     // decisions collected (the batch's samples)
+  int64_t frames = 0;    // environment steps they took (= steps unless actions are options)
   double approx_kl = 0;  // mean KL(behaviour || updated) over the minibatches
   double clip_fraction = 0;
   double entropy_loss = 0;  // -mean entropy (Stable-Baselines3's sign)
@@ -162,7 +163,7 @@ struct IterationHooks {
 class PpoAgent {
  public:
   // The agent owns its network (built from `spec`, seeded from `seed`) and steps `envs`.
-  PpoAgent(const PpoOptions& options, const nn::ActorCriticSpec& spec, env::VecEnv& envs,
+  PpoAgent(const PpoOptions& options, const nn::ActorCriticSpec& spec, env::BatchEnv& envs,
            uint64_t seed);
   ~PpoAgent();
 
@@ -190,7 +191,7 @@ class PpoAgent {
                        std::span<float> logits, std::span<float> values);
 
   PpoOptions options_;
-  env::VecEnv& envs_;
+  env::BatchEnv& envs_;
   nn::ActorCritic net_;
   nn::Adam adam_;
   core::ThreadPool pool_;
@@ -198,6 +199,7 @@ class PpoAgent {
   core::Rng shuffle_rng_;
   double kl_coef_;
   int64_t updates_ = 0;
+  int64_t frames_collected_ = 0;  // env steps of the batch being collected
 
   std::vector<std::unique_ptr<nn::ActorCritic::Workspace>> workspaces_;
   std::vector<std::vector<float>> grads_;
@@ -207,7 +209,7 @@ class PpoAgent {
   struct EnvSteps {
     std::vector<uint8_t> obs;
     std::vector<int> directions, actions, episode_step;
-    std::vector<float> log_probs, values, rewards, next_values;
+    std::vector<float> log_probs, values, rewards, next_values, discounts;
     std::vector<uint8_t> ends;   // StepEnd
     std::vector<int> bootstrap;  // steps whose next value must be computed (truncations, cut end)
     std::vector<uint8_t> bootstrap_obs;
