@@ -233,7 +233,7 @@ double MeanProbability(const nn::ActorCritic& net, const Rollout& r, int action)
 
 }  // namespace
 
-TEST_CASE("a reward shaper's rewards are what PPO stores; reported returns stay the env's own",
+TEST_CASE("a reward shaper's rewards are what PPO stores, reported returns stay the env's own",
           "[rl][hooks]") {
   for (BatchMode mode : {BatchMode::kFragments, BatchMode::kCompleteEpisodes}) {
     INFO("mode " << (mode == BatchMode::kFragments ? "fragments" : "complete episodes"));
