@@ -116,7 +116,7 @@ int RunEval(const EvalArgs& args) {
   std::printf(
       "eval %s: %d episodes (%s) on %zu %s levels at %lld frames: return %.3f +- %.3f, "
       "success %.1f%% [%.1f%%, %.1f%%] (95%% intervals)\n",
-      run.string().c_str(), static_cast<int>(n), options.greedy ? "greedy" : "sampled",
+      run.string().c_str(), static_cast<int>(n), x.method == "sole_llm" ? "LLM plans" : options.greedy ? "greedy" : "sampled",
       levels.size(), args.seeds.c_str(), static_cast<long long>(info.total_timesteps), mean, half,
       100 * p, 100 * (centre - spread), 100 * (centre + spread));
   spdlog::info("wrote {}", out.string());
