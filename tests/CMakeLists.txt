@@ -11,6 +11,7 @@ file(GLOB_RECURSE MIRA_TEST_SOURCES CONFIGURE_DEPENDS
      ${CMAKE_CURRENT_SOURCE_DIR}/memory/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/shaping/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/llm/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/methods/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/skills/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/baselines/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/report/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/conformance/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/e2e/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp)
 add_executable(mira_tests ${MIRA_TEST_SOURCES} $<TARGET_OBJECTS:mira_catch_main>)

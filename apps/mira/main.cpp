@@ -73,6 +73,7 @@ int main(int argc, char** argv) {
   app::RegisterGraph(cli, global, run);
   app::RegisterPrior(cli, global, run);
   app::RegisterCache(cli, global, run);
+  app::RegisterReport(cli, global, run);
   app::RegisterVersion(cli, global, run);
 
   try {

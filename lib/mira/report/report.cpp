@@ -1,0 +1,451 @@
+#include "mira/report/report.h"
+
+#include <fmt/format.h>
+#include <glob.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+#include "mira/core/csv.h"
+#include "mira/core/error.h"
+#include "mira/core/fs.h"
+#include "mira/core/json_depth.h"
+
+namespace mira::report {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
+
+core::RuntimeError FileError(const fs::path& file, const std::string& why) {
+  return core::RuntimeError(file.string() + ": " + why);
+}
+
+double Cell(const std::string& text) {
+  if (text.empty()) return kNan;
+  try {
+    size_t used = 0;
+    const double v = std::stod(text, &used);
+    if (used == text.size()) return v;
+  } catch (const std::exception&) {
+  }
+  return kNan;
+}
+
+// The lines of a text file (a torn last line without its newline is dropped).
+std::vector<std::string> Lines(const std::string& text) {
+  std::vector<std::string> out;
+  size_t from = 0;
+  while (from < text.size()) {
+    const size_t nl = text.find('\n', from);
+    if (nl == std::string::npos) break;
+    out.push_back(text.substr(from, nl - from));
+    from = nl + 1;
+  }
+  return out;
+}
+
+// Mean return and success of the latest unseen-level evaluation, if there is one.
+void ReadEval(const fs::path& dir, RunData& run) {
+  const fs::path eval = dir / "eval";
+  if (!fs::is_directory(eval)) return;
+  long long best = -1;
+  fs::path chosen;
+  for (const auto& entry : fs::directory_iterator(eval)) {
+    const std::string name = entry.path().filename().string();
+    long long frames = 0;
+    if (name.rfind("unseen_", 0) != 0 || entry.path().extension() != ".csv") continue;
+    try {
+      frames = std::stoll(name.substr(7));
+    } catch (const std::exception&) {
+      continue;
+    }
+    if (frames > best) best = frames, chosen = entry.path();
+  }
+  if (chosen.empty()) return;
+  const std::vector<std::string> lines = Lines(core::ReadFile(chosen));
+  if (lines.empty()) throw FileError(chosen, "empty evaluation file");
+  const std::vector<std::string> header = core::ParseCsvLine(lines[0]);
+  const auto col = [&](const char* name) {
+    const auto it = std::find(header.begin(), header.end(), name);
+    if (it == header.end()) throw FileError(chosen, std::string("no column '") + name + "'");
+    return static_cast<size_t>(it - header.begin());
+  };
+  const size_t ret = col("return"), success = col("success");
+  double sum = 0, wins = 0;
+  int n = 0;
+  for (size_t i = 1; i < lines.size(); ++i) {
+    const std::vector<std::string> cells = core::ParseCsvLine(lines[i]);
+    if (cells.size() != header.size()) {
+      throw FileError(chosen, fmt::format("line {}: {} cells, the header has {}", i + 1,
+                                          cells.size(), header.size()));
+    }
+    sum += Cell(cells[ret]);
+    wins += Cell(cells[success]);
+    ++n;
+  }
+  if (n == 0) return;
+  run.eval_return = sum / n;
+  run.eval_success = wins / n;
+}
+
+bool HasGlob(const std::string& s) { return s.find_first_of("*?[") != std::string::npos; }
+
+std::string Label(const std::map<std::string, std::string>& keys,
+                  const std::vector<std::string>& by) {
+  std::string out;
+  for (const std::string& k : by) {
+    if (!out.empty()) out += '/';
+    out += keys.at(k);
+  }
+  return out;
+}
+
+std::string Number(double v, int digits = 3) {
+  if (std::isnan(v)) return "-";
+  if (std::fabs(v) >= 1e5) return fmt::format("{:.0f}", v);
+  return fmt::format("{:.{}f}", v, digits);
+}
+
+// Frames as 632k / 1.2M.
+std::string Frames(double v) {
+  if (std::isnan(v)) return "-";
+  if (v >= 1e6) return fmt::format("{:.2f}M", v / 1e6);
+  if (v >= 1e3) return fmt::format("{:.0f}k", v / 1e3);
+  return fmt::format("{:.0f}", v);
+}
+
+bool IsFrames(const std::string& metric) { return metric == "frames_to_success"; }
+
+std::string Shown(const std::string& metric, double v) {
+  if (IsFrames(metric)) return Frames(v);
+  if (metric == "queries") return std::isnan(v) ? "-" : fmt::format("{:.1f}", v);
+  if (metric == "time_to_return") return std::isnan(v) ? "-" : fmt::format("{:.1f} s", v);
+  return Number(v, metric == "return_per_query" ? 4 : 3);
+}
+
+}  // namespace
+
+int RunData::Column(const std::string& name) const {
+  const auto it = std::find(columns.begin(), columns.end(), name);
+  return it == columns.end() ? -1 : static_cast<int>(it - columns.begin());
+}
+
+RunData LoadRun(const fs::path& dir) {
+  RunData run;
+  run.dir = dir;
+  const fs::path meta_file = dir / "meta.json";
+  if (!fs::exists(meta_file)) throw FileError(dir, "not a run folder (no meta.json)");
+  const std::string meta_text = core::ReadFile(meta_file);
+  if (core::JsonNestingDepth(meta_text) > core::kMaxJsonDepth) {
+    throw FileError(meta_file, "nested too deeply");
+  }
+  json meta;
+  try {
+    meta = json::parse(meta_text);
+  } catch (const std::exception& e) {
+    throw FileError(meta_file, std::string("not JSON: ") + e.what());
+  }
+  for (const char* key : {"experiment", "variant", "method", "env", "status"}) {
+    const auto it = meta.find(key);
+    if (it == meta.end() || !it->is_string()) {
+      throw FileError(meta_file, std::string("no string \"") + key + "\"");
+    }
+    run.keys[key] = it->get<std::string>();
+  }
+  const auto seeds = meta.find("seeds");
+  if (seeds == meta.end() || !seeds->is_object() || !seeds->contains("run") ||
+      !(*seeds)["run"].is_number_unsigned()) {
+    throw FileError(meta_file, "no \"seeds\": {\"run\": <seed>}");
+  }
+  run.keys["seed"] = std::to_string((*seeds)["run"].get<uint64_t>());
+
+  const fs::path progress = dir / "progress.csv";
+  if (!fs::exists(progress)) throw FileError(dir, "no progress.csv");
+  const std::vector<std::string> lines = Lines(core::ReadFile(progress));
+  if (lines.empty()) throw FileError(progress, "empty (no header)");
+  run.columns = core::ParseCsvLine(lines[0]);
+  for (size_t i = 1; i < lines.size(); ++i) {
+    const std::vector<std::string> cells = core::ParseCsvLine(lines[i]);
+    if (cells.size() != run.columns.size()) {
+      throw FileError(progress, fmt::format("line {}: {} cells, the header has {}", i + 1,
+                                            cells.size(), run.columns.size()));
+    }
+    std::vector<double> row(cells.size());
+    for (size_t k = 0; k < cells.size(); ++k) row[k] = Cell(cells[k]);
+    run.rows.push_back(std::move(row));
+  }
+  for (const char* c : {"time/total_timesteps", "rollout/ep_rew_mean", "rollout/success_rate"}) {
+    if (run.Column(c) < 0) throw FileError(progress, std::string("no column '") + c + "'");
+  }
+  ReadEval(dir, run);
+  return run;
+}
+
+std::vector<fs::path> FindRuns(const std::vector<std::string>& patterns) {
+  std::set<fs::path> seen;
+  std::vector<fs::path> out;
+  const auto add = [&](const fs::path& p) {
+    const fs::path key = fs::weakly_canonical(p);
+    if (seen.insert(key).second) out.push_back(p);
+  };
+  const auto visit = [&](const fs::path& p) {
+    if (fs::exists(p / "meta.json")) {
+      add(p);
+      return true;
+    }
+    if (!fs::is_directory(p)) return false;
+    bool any = false;
+    for (auto it = fs::recursive_directory_iterator(p); it != fs::recursive_directory_iterator();
+         ++it) {
+      if (it->is_directory() && !it->is_symlink() && fs::exists(it->path() / "meta.json")) {
+        add(it->path());
+        it.disable_recursion_pending();  // a run folder holds no runs
+        any = true;
+      }
+    }
+    return any;
+  };
+  for (const std::string& pattern : patterns) {
+    bool found = false;
+    if (HasGlob(pattern)) {
+      glob_t g{};
+      if (::glob(pattern.c_str(), 0, nullptr, &g) == 0) {
+        for (size_t i = 0; i < g.gl_pathc; ++i) found = visit(g.gl_pathv[i]) || found;
+      }
+      ::globfree(&g);
+    } else {
+      found = visit(pattern);
+    }
+    if (!found) throw core::UsageError("'" + pattern + "' names no run folder (no meta.json)");
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+const std::vector<std::string>& MetricNames() {
+  static const std::vector<std::string> names = {
+      "final_return", "final_success",    "frames_to_success", "sr90_return", "time_to_return",
+      "queries",      "return_per_query", "eval_return",       "eval_success"};
+  return names;
+}
+
+std::string MetricTitle(const std::string& m, double threshold) {
+  const int pct = static_cast<int>(std::lround(threshold * 100));
+  if (m == "final_return") return "final return";
+  if (m == "final_success") return "final success";
+  if (m == "frames_to_success") return fmt::format("frames to {}% success", pct);
+  if (m == "sr90_return") return fmt::format("SR{}Return", pct);
+  if (m == "time_to_return") return "wall time to return";
+  if (m == "queries") return "LLM queries";
+  if (m == "return_per_query") return "return per query";
+  if (m == "eval_return") return "unseen return";
+  if (m == "eval_success") return "unseen success";
+  return m;
+}
+
+double RunMetric(const RunData& run, const std::string& m, const ReportOptions& o) {
+  if (run.rows.empty()) return kNan;
+  const auto& last = run.rows.back();
+  const int frames = run.Column("time/total_timesteps");
+  const int ret = run.Column("rollout/ep_rew_mean");
+  const int success = run.Column("rollout/success_rate");
+  const auto queries = [&]() {
+    double q = 0;
+    for (const char* c : {"llm/queries_offline", "llm/queries_online"}) {
+      const int k = run.Column(c);
+      if (k >= 0 && !std::isnan(last[static_cast<size_t>(k)])) q += last[static_cast<size_t>(k)];
+    }
+    return q;
+  };
+  if (m == "final_return") return last[static_cast<size_t>(ret)];
+  if (m == "final_success") return last[static_cast<size_t>(success)];
+  if (m == "frames_to_success" || m == "sr90_return") {
+    for (const auto& row : run.rows) {
+      if (row[static_cast<size_t>(success)] >= o.threshold) {
+        return m == "frames_to_success" ? row[static_cast<size_t>(frames)]
+                                        : row[static_cast<size_t>(ret)];
+      }
+    }
+    return kNan;
+  }
+  if (m == "time_to_return") {
+    const int t = run.Column("time/time_elapsed");
+    if (t < 0) return kNan;
+    for (const auto& row : run.rows) {
+      if (row[static_cast<size_t>(ret)] >= o.return_threshold) return row[static_cast<size_t>(t)];
+    }
+    return kNan;
+  }
+  if (m == "queries") return queries();
+  if (m == "return_per_query") {
+    const double q = queries();
+    return q > 0 ? last[static_cast<size_t>(ret)] / q : kNan;
+  }
+  if (m == "eval_return") return run.eval_return.value_or(kNan);
+  if (m == "eval_success") return run.eval_success.value_or(kNan);
+  throw core::UsageError("unknown metric '" + m + "'");
+}
+
+Report BuildReport(const std::vector<RunData>& runs, const ReportOptions& options) {
+  static const std::vector<std::string> kKeys = {"experiment", "variant", "method",
+                                                 "env",        "seed",    "status"};
+  for (const std::string& k : options.by) {
+    if (std::find(kKeys.begin(), kKeys.end(), k) == kKeys.end()) {
+      throw core::UsageError("--by " + k +
+                             ": expected experiment, variant, method, env, seed "
+                             "or status");
+    }
+  }
+  Report report;
+  report.options = options;
+  report.metrics = options.metrics.empty() ? MetricNames() : options.metrics;
+  for (const std::string& m : report.metrics) {
+    if (std::find(MetricNames().begin(), MetricNames().end(), m) == MetricNames().end()) {
+      std::string all;
+      for (const auto& n : MetricNames()) all += (all.empty() ? "" : ", ") + n;
+      throw core::UsageError("--metric " + m + ": expected one of " + all);
+    }
+  }
+  std::map<std::string, Group> groups;
+  for (const RunData& run : runs) {
+    const std::string label = Label(run.keys, options.by);
+    Group& g = groups[label];
+    g.label = label;
+    for (const std::string& k : options.by) g.keys[k] = run.keys.at(k);
+    g.runs.push_back(&run);
+  }
+  for (auto& [label, g] : groups) {
+    for (const std::string& m : report.metrics) {
+      MetricSummary s;
+      s.total = static_cast<int>(g.runs.size());
+      std::map<std::string, std::vector<double>> by_env;  // strata for the bootstrap
+      for (const RunData* run : g.runs) {
+        const double v = RunMetric(*run, m, options);
+        if (std::isnan(v)) continue;
+        s.values.push_back(v);
+        by_env[run->keys.at("env")].push_back(v);
+      }
+      s.n = static_cast<int>(s.values.size());
+      s.mean = Mean(s.values);
+      s.std = StdDev(s.values);
+      s.iqm = InterquartileMean(s.values);
+      std::vector<std::vector<double>> strata;
+      for (auto& [env, v] : by_env) strata.push_back(v);
+      s.iqm_ci = BootstrapIqmInterval(strata, options.bootstrap, 0.95, options.seed);
+      g.metrics[m] = std::move(s);
+    }
+    report.groups.push_back(std::move(g));
+  }
+  return report;
+}
+
+std::string FormatMarkdown(const Report& r) {
+  const double thr = r.options.threshold;
+  std::string out;
+  // Mean ± std over seeds.
+  std::string head = "|";
+  std::string rule = "|";
+  for (const std::string& k : r.options.by) head += fmt::format(" {} |", k), rule += " --- |";
+  head += " runs |";
+  rule += " ---: |";
+  for (const std::string& m : r.metrics) {
+    head += fmt::format(" {} |", MetricTitle(m, thr));
+    rule += " ---: |";
+  }
+  out += fmt::format("Mean ± std over runs (n/N: runs with a value, where not all):\n\n{}\n{}\n",
+                     head, rule);
+  for (const Group& g : r.groups) {
+    std::string line = "|";
+    for (const std::string& k : r.options.by) line += fmt::format(" {} |", g.keys.at(k));
+    line += fmt::format(" {} |", g.runs.size());
+    for (const std::string& m : r.metrics) {
+      const MetricSummary& s = g.metrics.at(m);
+      std::string cell = s.n == 0 ? "-" : Shown(m, s.mean);
+      if (s.n > 1) cell += fmt::format(" ± {}", Shown(m, s.std));
+      if (s.n != s.total) cell += fmt::format(" ({}/{})", s.n, s.total);
+      line += fmt::format(" {} |", cell);
+    }
+    out += line + "\n";
+  }
+  // IQM with its interval.
+  out += fmt::format("\nIQM [95% stratified-bootstrap interval]:\n\n{}\n{}\n", head, rule);
+  for (const Group& g : r.groups) {
+    std::string line = "|";
+    for (const std::string& k : r.options.by) line += fmt::format(" {} |", g.keys.at(k));
+    line += fmt::format(" {} |", g.runs.size());
+    for (const std::string& m : r.metrics) {
+      const MetricSummary& s = g.metrics.at(m);
+      line += s.n == 0 ? std::string(" - |")
+                       : fmt::format(" {} [{}, {}] |", Shown(m, s.iqm), Shown(m, s.iqm_ci.low),
+                                     Shown(m, s.iqm_ci.high));
+    }
+    out += line + "\n";
+  }
+  return out;
+}
+
+std::string FormatCsv(const Report& r) {
+  std::string out;
+  for (const std::string& k : r.options.by) out += k + ",";
+  out += "metric,n,total,mean,std,iqm,iqm_low,iqm_high\n";
+  for (const Group& g : r.groups) {
+    for (const std::string& m : r.metrics) {
+      const MetricSummary& s = g.metrics.at(m);
+      for (const std::string& k : r.options.by) out += core::CsvQuote(g.keys.at(k)) + ",";
+      out += fmt::format("{},{},{},{},{},{},{},{}\n", m, s.n, s.total, core::CsvCell(s.mean),
+                         core::CsvCell(s.std), core::CsvCell(s.iqm), core::CsvCell(s.iqm_ci.low),
+                         core::CsvCell(s.iqm_ci.high));
+    }
+  }
+  return out;
+}
+
+std::string FormatComparison(const Report& r, const std::string& a, const std::string& b) {
+  const auto find = [&](const std::string& name) -> const Group& {
+    const Group* hit = nullptr;
+    int matches = 0;
+    for (const Group& g : r.groups) {
+      if (g.label == name) return g;
+      if (g.label.rfind(name, 0) == 0) hit = &g, ++matches;
+    }
+    if (matches == 1) return *hit;
+    std::string all;
+    for (const Group& g : r.groups) all += (all.empty() ? "" : ", ") + g.label;
+    throw core::UsageError("--compare " + name + ": " +
+                           (matches > 1 ? "names several groups" : "names no group") +
+                           " (groups: " + all + ")");
+  };
+  const Group& ga = find(a);
+  const Group& gb = find(b);
+  std::string out = fmt::format("Welch's t-test, {} vs {}:\n\n", ga.label, gb.label);
+  out += fmt::format(
+      "| metric | {} | {} | t | df | p | 95% interval of the difference |\n"
+      "| --- | ---: | ---: | ---: | ---: | ---: | --- |\n",
+      ga.label, gb.label);
+  for (const std::string& m : r.metrics) {
+    const MetricSummary& sa = ga.metrics.at(m);
+    const MetricSummary& sb = gb.metrics.at(m);
+    const WelchResult w = WelchTTest(sa.values, sb.values);
+    const auto side = [&](const MetricSummary& s) {
+      return s.n == 0 ? std::string("-")
+                      : fmt::format("{} ± {} (n {})", Shown(m, s.mean), Shown(m, s.std), s.n);
+    };
+    const std::string ci = std::isnan(w.ci95.low) ? std::string("-")
+                                                  : fmt::format("[{}, {}]", Shown(m, w.ci95.low),
+                                                                Shown(m, w.ci95.high));
+    out +=
+        fmt::format("| {} | {} | {} | {} | {} | {} | {} |\n", MetricTitle(m, r.options.threshold),
+                    side(sa), side(sb), Number(w.t, 2), Number(w.df, 1), Number(w.p, 3), ci);
+  }
+  return out;
+}
+
+}  // namespace mira::report

@@ -1,0 +1,95 @@
+// `mira report`: run folders turned into tables over seeds. Each run gives one number per
+// metric (final return, frames to a success threshold, SR90Return, queries, return per query,
+// unseen-level return, ...); runs are grouped (by method and env unless told otherwise) and each
+// group reports mean ± std, the IQM with a stratified-bootstrap 95% interval, and how many runs
+// reached a threshold; two groups can be compared with Welch's t-test.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "mira/report/stats.h"
+
+namespace mira::report {
+
+// One run folder as the report reads it.
+struct RunData {
+  std::filesystem::path dir;
+  std::map<std::string, std::string> keys;  // experiment, variant, method, env, seed, status
+  std::vector<std::string> columns;         // progress.csv header
+  std::vector<std::vector<double>> rows;    // progress.csv rows (NaN for empty cells)
+  std::optional<double> eval_return;        // the latest eval/unseen_<frames>.csv, if any
+  std::optional<double> eval_success;
+  // The column's index, or -1.
+  int Column(const std::string& name) const;
+};
+
+// Reads a run folder (meta.json, progress.csv, eval/); throws core::RuntimeError naming the
+// file and what is wrong.
+RunData LoadRun(const std::filesystem::path& dir);
+
+// The run folders `patterns` name: a run folder (it holds meta.json), a folder searched for
+// run folders below it, or a glob pattern of either (`runs/doorkey/*/seed*`). Sorted, each once;
+// a pattern that names nothing is an error.
+std::vector<std::filesystem::path> FindRuns(const std::vector<std::string>& patterns);
+
+// The metrics a report knows, in their default order.
+const std::vector<std::string>& MetricNames();
+// One word or two on what a metric is, for table headers.
+std::string MetricTitle(const std::string& metric, double threshold);
+
+struct ReportOptions {
+  std::vector<std::string> by = {"method", "env"};  // grouping keys
+  std::vector<std::string> metrics;                 // empty = MetricNames()
+  double threshold = 0.9;         // success rate for frames_to_success and sr90_return
+  double return_threshold = 0.5;  // return for time_to_return
+  int bootstrap = 2000;           // bootstrap resamples for the IQM interval
+  uint64_t seed = 0;              // bootstrap stream
+};
+
+// The value of `metric` for one run; NaN when the run has none (e.g. never reached the
+// threshold, or asked no LLM queries for return per query).
+double RunMetric(const RunData& run, const std::string& metric, const ReportOptions& options);
+
+struct MetricSummary {
+  int n = 0;      // runs with a value
+  int total = 0;  // runs in the group
+  double mean = 0.0, std = 0.0, iqm = 0.0;
+  Interval iqm_ci;  // stratified over the group's envs
+  std::vector<double> values;
+};
+
+struct Group {
+  std::string label;  // key values joined by '/'
+  std::map<std::string, std::string> keys;
+  std::vector<const RunData*> runs;
+  std::map<std::string, MetricSummary> metrics;
+};
+
+struct Report {
+  ReportOptions options;
+  std::vector<std::string> metrics;
+  std::vector<Group> groups;  // in label order
+};
+
+// Groups `runs` and summarises every metric; throws core::UsageError for an unknown key or
+// metric.
+Report BuildReport(const std::vector<RunData>& runs, const ReportOptions& options);
+
+// A markdown document: one table of mean ± std (with runs reached where some did not), one of
+// IQM [95% interval].
+std::string FormatMarkdown(const Report& report);
+// One CSV row per group and metric: group keys, metric, n, total, mean, std, iqm, iqm_low,
+// iqm_high.
+std::string FormatCsv(const Report& report);
+
+// Welch's t-test of every metric between groups `a` and `b` (labels, or a unique prefix of
+// one); a markdown table as the paper's appendix prints it. Throws core::UsageError for a
+// label that names no group.
+std::string FormatComparison(const Report& report, const std::string& a, const std::string& b);
+
+}  // namespace mira::report

@@ -1,0 +1,116 @@
+#include "mira/report/stats.h"
+
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <vector>
+
+#include "mira/core/rng.h"
+
+using namespace mira::report;
+
+TEST_CASE("Student's t quantiles match the printed tables", "[report][stats]") {
+  // Two-sided 95% critical values (any statistics textbook's t table).
+  CHECK(StudentTQuantile(0.975, 1) == Approx(12.7062).epsilon(1e-5));
+  CHECK(StudentTQuantile(0.975, 2) == Approx(4.3027).epsilon(1e-4));
+  CHECK(StudentTQuantile(0.975, 5) == Approx(2.5706).epsilon(1e-4));
+  CHECK(StudentTQuantile(0.975, 10) == Approx(2.2281).epsilon(1e-4));
+  CHECK(StudentTQuantile(0.975, 30) == Approx(2.0423).epsilon(1e-4));
+  CHECK(StudentTQuantile(0.995, 10) == Approx(3.1693).epsilon(1e-4));
+  CHECK(StudentTQuantile(0.975, 1e6) == Approx(1.95996).epsilon(1e-4));
+  CHECK(StudentTQuantile(0.5, 7) == Approx(0.0).margin(1e-9));
+  // The distribution is symmetric and the quantile inverts the CDF.
+  for (double df : {0.5, 1.0, 2.5, 9.0, 100.0}) {
+    for (double t : {-7.0, -1.3, 0.0, 0.4, 2.0, 15.0}) {
+      CHECK(StudentTCdf(t, df) + StudentTCdf(-t, df) == Approx(1.0).margin(1e-12));
+      const double p = StudentTCdf(t, df);
+      if (p > 1e-9 && p < 1 - 1e-9) CHECK(StudentTQuantile(p, df) == Approx(t).margin(1e-7));
+    }
+  }
+  // df = 1 is the Cauchy distribution: P(T <= t) = 1/2 + atan(t)/pi.
+  for (double t : {-3.0, -0.5, 0.25, 1.0, 8.0}) {
+    CHECK(StudentTCdf(t, 1.0) == Approx(0.5 + std::atan(t) / M_PI).margin(1e-12));
+  }
+  // df = 2 has a closed form too: 1/2 + t / (2 sqrt(2 + t^2)).
+  for (double t : {-3.0, -0.5, 0.25, 1.0, 8.0}) {
+    CHECK(StudentTCdf(t, 2.0) == Approx(0.5 + t / (2 * std::sqrt(2 + t * t))).margin(1e-12));
+  }
+}
+
+TEST_CASE("the incomplete beta function against closed forms", "[report][stats]") {
+  for (double x : {0.0, 0.1, 0.37, 0.5, 0.9, 1.0}) {
+    CHECK(IncompleteBeta(1, 1, x) == Approx(x).margin(1e-14));                       // uniform
+    CHECK(IncompleteBeta(2, 1, x) == Approx(x * x).margin(1e-14));                   // x^2
+    CHECK(IncompleteBeta(1, 3, x) == Approx(1 - std::pow(1 - x, 3)).margin(1e-14));  // 1-(1-x)^3
+    CHECK(IncompleteBeta(2.5, 4, x) + IncompleteBeta(4, 2.5, 1 - x) == Approx(1).margin(1e-12));
+  }
+  CHECK(std::isnan(IncompleteBeta(0, 1, 0.5)));
+  CHECK(std::isnan(IncompleteBeta(1, 1, 1.5)));
+}
+
+TEST_CASE("Welch's t-test against worked examples", "[report][stats]") {
+  // Wikipedia's "Welch's t-test", example 1: t = -2.46, df = 25.0, p = 0.021; p here from
+  // Simpson integration of the t density (an independent computation): 0.0213780.
+  const std::vector<double> a1 = {27.5, 21.0, 19.0, 23.6, 17.0, 17.9, 16.9, 20.1,
+                                  21.9, 22.6, 23.1, 19.6, 19.0, 21.7, 21.4};
+  const std::vector<double> a2 = {27.1, 22.0, 20.8, 23.4, 23.4, 23.5, 25.8, 22.0,
+                                  24.8, 20.2, 21.9, 22.1, 22.9, 20.5, 24.4};
+  const WelchResult w = WelchTTest(a1, a2);
+  CHECK(w.t == Approx(-2.455356).epsilon(1e-5));
+  CHECK(w.df == Approx(24.98853).epsilon(1e-5));
+  CHECK(w.p == Approx(0.0213780).epsilon(1e-4));
+  CHECK(w.ci95.high < 0.0);  // p < 0.05: the interval leaves out 0
+  // a: mean 20, s^2 = 10; b: mean 14, s^2 = 12.5 (n 5 each), worked by hand: se = sqrt(4.5),
+  // t = 6 / se = 2.828427, df = 4.5^2 / (2^2/4 + 2.5^2/4) = 7.902439; p by integration 0.0224798.
+  const std::vector<double> a = {16, 18, 20, 22, 24};
+  const std::vector<double> b = {14 - 2 * std::sqrt(5.0), 14 - std::sqrt(5.0), 14,
+                                 14 + std::sqrt(5.0), 14 + 2 * std::sqrt(5.0)};
+  const WelchResult r = WelchTTest(a, b);
+  CHECK(r.difference == Approx(6.0));
+  CHECK(r.t == Approx(2.828427).epsilon(1e-6));
+  CHECK(r.df == Approx(7.902439).epsilon(1e-6));
+  CHECK(r.p == Approx(0.0224798).epsilon(1e-4));
+  const double q = StudentTQuantile(0.975, r.df);
+  CHECK(r.ci95.low == Approx(6.0 - q * std::sqrt(4.5)));
+  CHECK(r.ci95.high == Approx(6.0 + q * std::sqrt(4.5)));
+  // The test is antisymmetric, and one value per side is not enough.
+  const WelchResult s = WelchTTest(b, a);
+  CHECK(s.t == Approx(-r.t));
+  CHECK(s.p == Approx(r.p));
+  CHECK(std::isnan(WelchTTest({1.0}, {1.0, 2.0}).p));
+}
+
+TEST_CASE("the interquartile mean trims a quarter from each end", "[report][stats]") {
+  CHECK(InterquartileMean({1, 2, 3}) == Approx(2.0));                    // n 3: nothing cut
+  CHECK(InterquartileMean({100, 1, 2, 3}) == Approx(2.5));               // n 4: one each end
+  CHECK(InterquartileMean({9, 1, 5, 7, 3, 0, 100, 8}) == Approx(5.75));  // n 8: {3,5,7,8}
+  CHECK(std::isnan(InterquartileMean({})));
+  CHECK(Mean({1, 2, 3, 4}) == Approx(2.5));
+  CHECK(StdDev({1, 2, 3, 4}) == Approx(std::sqrt(5.0 / 3.0)));
+  CHECK(StdDev({7}) == 0.0);
+}
+
+TEST_CASE("the bootstrap interval covers the IQM and is reproducible", "[report][stats]") {
+  mira::core::Rng rng(3);
+  std::vector<std::vector<double>> strata(3);
+  for (auto& s : strata) {
+    for (int i = 0; i < 10; ++i) s.push_back(rng.UniformDouble());
+  }
+  std::vector<double> all;
+  for (const auto& s : strata) all.insert(all.end(), s.begin(), s.end());
+  const Interval ci = BootstrapIqmInterval(strata, 2000, 0.95, 7);
+  const double iqm = InterquartileMean(all);
+  CHECK(ci.low < iqm);
+  CHECK(iqm < ci.high);
+  CHECK(ci.high - ci.low < 0.5);
+  const Interval again = BootstrapIqmInterval(strata, 2000, 0.95, 7);
+  CHECK(again.low == ci.low);
+  CHECK(again.high == ci.high);
+  // Constant scores leave nothing to resample.
+  const Interval flat = BootstrapIqmInterval({{0.5, 0.5, 0.5}}, 100, 0.95, 1);
+  CHECK(flat.low == 0.5);
+  CHECK(flat.high == 0.5);
+  // A wider level gives a wider interval.
+  const Interval wide = BootstrapIqmInterval(strata, 2000, 0.99, 7);
+  CHECK(wide.low <= ci.low);
+  CHECK(wide.high >= ci.high);
+}
