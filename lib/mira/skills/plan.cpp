@@ -51,6 +51,14 @@ std::string PlanText(const Plan& plan) {
 
 Plan ShortestPlan(const env::MiniGridEnv& env) {
   const std::vector<env::PlannedStep> steps = env::PlayPlan(env, env.MaxSteps());
+  // PlayPlan stops where a subgoal cannot be reached: what it played then solves nothing.
+  std::unique_ptr<env::Env> copy = env.Clone();
+  bool solved = false;
+  for (const env::PlannedStep& step : steps) {
+    const env::StepResult r = copy->Step(step.action);
+    solved = r.terminated && r.reward > 0.0;
+  }
+  if (!solved) return {};
   Plan plan;
   for (size_t i = 0; i < steps.size(); ++i) {
     const bool last = i + 1 == steps.size();

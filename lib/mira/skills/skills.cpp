@@ -47,7 +47,7 @@ env::Pos Ahead(const GridCore& g) {
 // one; else standing on one). Done when already there.
 SkillStep Walk(const GridCore& known, const std::vector<env::Pos>& targets, bool face,
                const std::string& what) {
-  if (targets.empty()) return {SkillStatus::kFailed, -1, "no " + what + " is known"};
+  if (targets.empty()) return {SkillStatus::kFailed, -1, what + " is not known"};
   const env::DistanceField field(known, targets, face);
   const env::Pos p = known.AgentPos();
   const int d = field.At(p.x, p.y, known.dir);
@@ -84,16 +84,21 @@ std::string Lower(std::string_view text) {
   return out;
 }
 
-bool HasWord(const std::string& text, std::string_view word) {
+// Where `word` first occurs in `text` as a whole word, or npos.
+size_t FindWord(const std::string& text, std::string_view word) {
   size_t at = 0;
   while ((at = text.find(word, at)) != std::string::npos) {
     const bool left = at == 0 || !std::isalpha(static_cast<unsigned char>(text[at - 1]));
     const size_t end = at + word.size();
     const bool right = end >= text.size() || !std::isalpha(static_cast<unsigned char>(text[end]));
-    if (left && right) return true;
+    if (left && right) return at;
     at = end;
   }
-  return false;
+  return std::string::npos;
+}
+
+bool HasWord(const std::string& text, std::string_view word) {
+  return FindWord(text, word) != std::string::npos;
 }
 
 }  // namespace
@@ -198,7 +203,8 @@ std::string DescribeKnown(const WorldModel& world, const MiniGridEnv& env) {
     } else if (type == env::kGoal) {
       out += "the green goal";
     } else {
-      out += "a ";
+      const bool is_open = type == env::kDoor && kinds[i][2] == env::kOpen;
+      out += is_open ? "an " : "a ";
       if (type == env::kDoor) {
         out += kinds[i][2] == env::kLocked   ? "locked "
                : kinds[i][2] == env::kClosed ? "closed "
@@ -281,8 +287,11 @@ std::optional<Skill> ParseSkill(std::string_view text, std::string* why) {
   } kObjects[] = {{"key", env::kKey},   {"door", env::kDoor}, {"ball", env::kBall},
                   {"box", env::kBox},   {"goal", env::kGoal}, {"green square", env::kGoal},
                   {"exit", env::kGoal}, {"keys", env::kKey}};
+  // The object named first ("go to the door next to the key" goes to the door).
+  size_t first = std::string::npos;
   for (const auto& o : kObjects) {
-    if (HasWord(t, o.word) && s.type == 0) s.type = o.type;
+    const size_t at = FindWord(t, o.word);
+    if (at < first) first = at, s.type = o.type;
   }
   const auto any = [&](std::initializer_list<std::string_view> words) {
     for (std::string_view w : words) {
@@ -295,7 +304,8 @@ std::optional<Skill> ParseSkill(std::string_view text, std::string* why) {
   } else if (any({"drop", "put down", "release", "place"})) {
     s.kind = SkillKind::kDrop;
   } else if (any({"open", "unlock", "toggle"})) {
-    if (s.type != 0 && s.type != env::kDoor) {
+    // A door named anywhere is what opens ("use the key to open the door").
+    if (s.type != 0 && s.type != env::kDoor && !HasWord(t, "door")) {
       if (why) *why = Quoted(text, "opens something that is not a door");
       return std::nullopt;
     }
@@ -369,7 +379,8 @@ SkillStep SkillAction(const Skill& s, const MiniGridEnv& env, const WorldModel& 
           if (!world.Seen(x, y)) targets.push_back({x, y});
         }
       }
-      if (targets.empty()) return {SkillStatus::kFailed, -1, "the whole level is already seen"};
+      // Everything seen (full observability): nothing is left to explore, which is done.
+      if (targets.empty()) return {SkillStatus::kDone, -1, ""};
       SkillStep step = Walk(known, targets, true, "an unseen cell");
       if (step.status == SkillStatus::kFailed) step.why = "nothing reachable is left to explore";
       if (step.status == SkillStatus::kDone) step = {SkillStatus::kRunning, env::kLeft, ""};
@@ -386,13 +397,35 @@ SkillStep SkillAction(const Skill& s, const MiniGridEnv& env, const WorldModel& 
       return step;
     }
     case SkillKind::kPickup: {
-      if (g.carrying.type != env::kEmpty) {
-        // Hands full of something else: put it down first.
-        return SkillAction(Skill{SkillKind::kDrop, 0, -1}, env, world);
-      }
-      if (Matches(front, s.type, s.colour)) return {SkillStatus::kRunning, env::kPickup, ""};
       const auto targets = KnownCells(
           known, world, [&](const Cell& c, int, int) { return Matches(c, s.type, s.colour); });
+      if (g.carrying.type != env::kEmpty) {
+        // Hands full of something else: put it down first, on a cell that does not wall the
+        // target off (a corridor's next cell would), else anywhere.
+        const auto keeps_way = [&](int x, int y) {
+          GridCore after = known;
+          after.At(x, y) = g.carrying;
+          const env::DistanceField field(after, targets, true);
+          return field.At(me.x, me.y, g.dir) != env::DistanceField::kUnreachable;
+        };
+        if (front.type == env::kEmpty && (targets.empty() || keeps_way(ahead.x, ahead.y))) {
+          return {SkillStatus::kRunning, env::kDrop, ""};
+        }
+        auto empty = KnownCells(known, world, [&](const Cell& c, int x, int y) {
+          return c.type == env::kEmpty && !(x == me.x && y == me.y);
+        });
+        if (!targets.empty()) {
+          std::vector<env::Pos> safe;
+          for (const env::Pos& p : empty) {
+            if (keeps_way(p.x, p.y)) safe.push_back(p);
+          }
+          if (!safe.empty()) empty = std::move(safe);
+        }
+        SkillStep step = Walk(known, empty, true, "an empty cell to drop onto");
+        if (step.status == SkillStatus::kDone) step = {SkillStatus::kRunning, env::kDrop, ""};
+        return step;
+      }
+      if (Matches(front, s.type, s.colour)) return {SkillStatus::kRunning, env::kPickup, ""};
       SkillStep step = Walk(known, targets, true, ObjectWords(s.type, s.colour));
       if (step.status == SkillStatus::kDone) step = {SkillStatus::kRunning, env::kPickup, ""};
       return step;
@@ -413,7 +446,7 @@ SkillStep SkillAction(const Skill& s, const MiniGridEnv& env, const WorldModel& 
         }
         return {SkillStatus::kRunning, env::kToggle, ""};
       }
-      return Walk(known, closed, true, ObjectWords(env::kDoor, s.colour) + " (closed)");
+      return Walk(known, closed, true, ObjectWords(env::kDoor, s.colour));
     }
     case SkillKind::kGoTo: {
       const auto targets = KnownCells(

@@ -63,8 +63,8 @@ struct Skill {
   int colour = -1;   // env::Colour, or -1
   bool operator==(const Skill&) const = default;
   // True when the skill can start for the agent of `env` knowing `world`: its object is known
-  // (explore: always), a locked door's key is carried or can still be fetched (open), something is
-  // carried (drop).
+  // (explore: always), a matching known door is unlocked or its key is carried (open), something
+  // is carried (drop).
   bool CanStart(const env::MiniGridEnv& env, const WorldModel& world) const;
 };
 
