@@ -74,6 +74,7 @@ int main(int argc, char** argv) {
   app::RegisterPrior(cli, global, run);
   app::RegisterCache(cli, global, run);
   app::RegisterReport(cli, global, run);
+  app::RegisterSweep(cli, global, run);
   app::RegisterVersion(cli, global, run);
 
   try {

@@ -13,9 +13,12 @@
 
 #include "mira/core/blob.h"
 #include "mira/env/vec_env.h"
+#include "mira/llm/answer.h"
 #include "mira/llm/client.h"
 #include "mira/llm/prompts.h"
+#include "mira/methods/baseline_parts.h"
 #include "mira/rl/ppo.h"
+#include "mira/skills/plan.h"
 #include "mira/skills/skills.h"
 
 namespace mira::methods {
