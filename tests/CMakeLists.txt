@@ -27,3 +27,13 @@ add_dependencies(mira_tests mira)
 catch_discover_tests(mira_tests
   WORKING_DIRECTORY ${CMAKE_BINARY_DIR}
   PROPERTIES ENVIRONMENT "NO_COLOR=1")
+
+# Sweeps on GNU parallel and on a single-node Slurm cluster started for the test (shell
+# scripts; scripts/test installs parallel, slurmctld, slurmd, slurm-client and munge).
+add_test(NAME sweep_local_parallel
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/sweep_local_test.sh $<TARGET_FILE:mira>
+                 ${CMAKE_SOURCE_DIR})
+add_test(NAME slurm_array_sweep
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_test.sh $<TARGET_FILE:mira>
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(sweep_local_parallel slurm_array_sweep PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
