@@ -552,6 +552,11 @@ Experiment ResolveExperiment(core::Config config) {
                    set_keys);
     }
   }
+  if (x.method == "hrl" && c.Int("llm.offline_queries") == 0 && !c.Bool("hrl.primitive_actions")) {
+    throw c.ErrorAt("llm.offline_queries",
+                    "0: hrl's options come from the offline answers (ask for some levels, e.g. "
+                    "7, or set hrl.primitive_actions: true)");
+  }
   if (x.method == "mira") {
     ResolveShaping(c);
     const int sources = (c.Int("memory.oracle_from_stage") >= 0 ? 1 : 0) +

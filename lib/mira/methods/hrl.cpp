@@ -36,7 +36,10 @@ int OptionRunner::Next(const env::MiniGridEnv& env, const skills::WorldModel& wo
   if (action_ >= num_options) {  // a primitive: one step
     return taken_++ == 0 ? action_ - num_options : -1;
   }
-  if (taken_ >= step_cap_) return -1;
+  if (taken_ >= step_cap_) {
+    failed_ = true;  // cut at hrl.option_steps: the skill did not finish
+    return -1;
+  }
   const skills::SkillStep step = runner_.Step(env, world);
   if (step.status == skills::SkillStatus::kRunning) {
     ++taken_;
@@ -62,7 +65,9 @@ OptionEnv::OptionEnv(env::VecEnv& inner, std::vector<skills::Skill> options, boo
       ends_(inner.NumEnvs()),
       decisions_(inner.NumEnvs()),
       frames_(inner.NumEnvs()),
-      primitive_(inner.NumEnvs()) {
+      primitive_(inner.NumEnvs()),
+      discount_(inner.NumEnvs()),
+      running_(inner.NumEnvs()) {
   for (int i = 0; i < inner.NumEnvs(); ++i) runners_.emplace_back(&options_, step_cap_);
 }
 
@@ -77,8 +82,10 @@ void OptionEnv::ResetAll() {
 
 void OptionEnv::Step(std::span<const int> actions) {
   const int n = NumEnvs();
-  std::vector<double> discount(n, 1.0);
-  std::vector<char> running(n, 0);
+  std::vector<double>& discount = discount_;
+  std::vector<char>& running = running_;
+  std::fill(discount.begin(), discount.end(), 1.0);
+  std::fill(running.begin(), running.end(), 0);
   for (int i = 0; i < n; ++i) {
     rewards_[i] = 0.0;
     ends_[i] = env::EpisodeEnd{};

@@ -29,7 +29,8 @@ class OptionRunner {
       : options_(options), step_cap_(step_cap) {}
   void Start(int action, const skills::WorldModel& world);
   // The next primitive action, or -1 when the option is over. An option that cannot act at
-  // all (done or failed at once) takes one "done" step, so every decision lasts a step.
+  // all (done or failed at once) takes one "done" step, so every decision lasts a step. An
+  // option cut at the step cap counts as failed.
   int Next(const env::MiniGridEnv& env, const skills::WorldModel& world);
   bool Failed() const { return failed_; }
 
@@ -83,6 +84,8 @@ class OptionEnv final : public env::BatchEnv {
   std::vector<double> rewards_;
   std::vector<env::EpisodeEnd> ends_;
   std::vector<int> decisions_, frames_, primitive_;
+  std::vector<double> discount_;  // per env, within the running option (scratch)
+  std::vector<char> running_;
   Counts counts_;
 };
 

@@ -131,6 +131,7 @@ void PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const IterationHo
     s.obs.clear(), s.directions.clear(), s.actions.clear(), s.episode_step.clear();
     s.log_probs.clear(), s.values.clear(), s.rewards.clear(), s.next_values.clear();
     s.discounts.clear();
+    s.frames = 0;
     s.ends.clear(), s.bootstrap.clear(), s.bootstrap_obs.clear(), s.bootstrap_dirs.clear();
     s.states.clear(), s.subgoals.clear(), s.distances.clear(), s.levels.clear();
     s.teacher_probs.clear(), s.has_teacher.clear();
@@ -215,7 +216,8 @@ void PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const IterationHo
       } else {
         s.ends.push_back(static_cast<uint8_t>(StepEnd::kNone));
       }
-      if (fragments && static_cast<int64_t>(s.rewards.size()) == per_env) {
+      s.frames += took;
+      if (fragments && s.frames >= per_env) {
         active[i] = 0;
         if (!e.finished) {
           // The fragment stops mid-episode: bootstrap from where it stopped.

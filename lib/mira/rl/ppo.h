@@ -23,7 +23,7 @@ namespace mira::rl {
 // How a batch is collected.
 enum class BatchMode {
   kCompleteEpisodes,  // every env runs whole episodes until the batch holds batch_size steps
-  kFragments,         // every env runs exactly batch_size / num_envs steps
+  kFragments,         // every env runs batch_size / num_envs env steps (options: at least)
 };
 
 struct PpoOptions {
@@ -220,6 +220,7 @@ class PpoAgent {
     std::vector<uint64_t> levels;
     std::vector<float> teacher_probs;
     std::vector<uint8_t> has_teacher;
+    int64_t frames = 0;  // env steps collected (fragments end at batch_size / num_envs)
   };
   std::vector<EnvSteps> steps_;
   // Appends env i's symbolic state, subgoal, distance and level (record_states).
