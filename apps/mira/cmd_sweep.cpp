@@ -24,6 +24,9 @@ struct SweepArgs {
   std::vector<std::string> sbatch;
   std::string log_dir = "slurm-logs";
   int cpus = 2;
+  int seeds = 0;
+  std::vector<std::string> sets;
+  std::string runs_root;
 };
 
 // This executable's own path, for the job lines.
@@ -34,7 +37,7 @@ std::string SelfPath() {
 }
 
 int RunSweep(const SweepArgs& a) {
-  const methods::Sweep sweep = methods::LoadSweep(a.file);
+  const methods::Sweep sweep = methods::LoadSweep(a.file, {a.seeds, a.sets, a.runs_root});
   const std::vector<std::string> lines =
       methods::JobCommands(sweep, a.mira.empty() ? SelfPath() : a.mira);
   std::string text;
@@ -67,6 +70,12 @@ void RegisterSweep(CLI::App& app, const GlobalOptions&, VerbRun& run) {
   cmd->add_option("--emit", args->emit, "jobs: one command per line; slurm: an sbatch script")
       ->check(CLI::IsMember({"jobs", "slurm"}))
       ->capture_default_str();
+  cmd->add_option("--seeds", args->seeds, "Seeds 0..N-1 instead of the sweep file's")
+      ->check(CLI::Range(1, 100000));
+  cmd->add_option("--set", args->sets,
+                  "An override for every run, after the sweep's own (repeatable), e.g. "
+                  "--set train.total_frames=300000");
+  cmd->add_option("--runs-root", args->runs_root, "Instead of the sweep file's runs_root");
   cmd->add_option("--mira", args->mira, "The mira command the jobs run (default: this binary)");
   cmd->add_option("-o,--output", args->out, "Write here (atomically) instead of stdout");
   cmd->add_option("--sbatch", args->sbatch,

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
+#include <functional>
 #include <set>
 
 #include "mira/core/error.h"
@@ -36,19 +37,29 @@ std::vector<std::pair<std::string, std::string>> Overrides(const fs::path& file,
   std::vector<std::pair<std::string, std::string>> out;
   if (!map) return out;
   if (!map.IsMap()) throw At(file, map, where + ": expected a mapping of key.path: value");
-  for (const auto& item : map) {
-    const std::string key = item.first.as<std::string>();
-    if (key == "seed" || key == "variant") {
-      throw At(file, item.first, where + ": '" + key + "' is set by the sweep itself");
-    }
-    out.emplace_back(key, FlowYaml(item.second));
-  }
+  // Nested mappings are sections: {shaping: {xi: {start: 0.1}}} sets shaping.xi.start.
+  const std::function<void(const YAML::Node&, const std::string&)> flatten =
+      [&](const YAML::Node& m, const std::string& prefix) {
+        for (const auto& item : m) {
+          const std::string key = prefix + item.first.as<std::string>();
+          if (key == "seed" || key == "variant") {
+            throw At(file, item.first, where + ": '" + key + "' is set by the sweep itself");
+          }
+          if (item.second.IsMap()) {
+            flatten(item.second, key + ".");
+          } else {
+            out.emplace_back(key, FlowYaml(item.second));
+          }
+        }
+      };
+  flatten(map, "");
   return out;
 }
 
-// The last part of a dotted key ("llm.online_budget" -> "online_budget").
+// A dotted key without its section ("llm.online_budget" -> "online_budget",
+// "shaping.xi.start" -> "xi.start").
 std::string Short(const std::string& key) {
-  const size_t dot = key.rfind('.');
+  const size_t dot = key.find('.');
   return dot == std::string::npos ? key : key.substr(dot + 1);
 }
 
@@ -81,7 +92,7 @@ std::string ShellQuote(const std::string& word) {
   return out + "'";
 }
 
-Sweep LoadSweep(const fs::path& file) {
+Sweep LoadSweep(const fs::path& file, const SweepOverrides& overrides) {
   YAML::Node root;
   try {
     root = YAML::Load(core::ReadFile(file));
@@ -108,6 +119,7 @@ Sweep LoadSweep(const fs::path& file) {
     if (!root["base"]) throw core::ConfigError(file.string() + ": no 'base' config");
     s.base = file.parent_path() / root["base"].as<std::string>();
     if (root["runs_root"]) s.runs_root = root["runs_root"].as<std::string>();
+    if (!overrides.runs_root.empty()) s.runs_root = overrides.runs_root;
     std::vector<unsigned long long> seeds = {0};
     if (const YAML::Node n = root["seeds"]) {
       seeds.clear();
@@ -121,7 +133,18 @@ Sweep LoadSweep(const fs::path& file) {
         throw At(file, n, "seeds: a list of seeds or a count");
       }
     }
-    const auto common = Overrides(file, root["set"], "set");
+    if (overrides.seeds > 0) {
+      seeds.clear();
+      for (int k = 0; k < overrides.seeds; ++k) seeds.push_back(static_cast<unsigned long long>(k));
+    }
+    auto common = Overrides(file, root["set"], "set");
+    for (const std::string& set : overrides.sets) {
+      const size_t eq = set.find('=');
+      if (eq == std::string::npos || eq == 0) {
+        throw core::ConfigError("--set " + set + ": expected key.path=value");
+      }
+      common.emplace_back(set.substr(0, eq), set.substr(eq + 1));
+    }
     // Runs go to <runs_root>/<sweep name>/<variant>/seed<k> unless `set` names the experiment.
     bool names_experiment = false;
     for (const auto& [k, value] : common) names_experiment = names_experiment || k == "experiment";

@@ -24,7 +24,8 @@ namespace mira::methods {
 
 struct SweepJob {
   // The run folder's variant: the variant's name, then <key>-<value> for each grid key (the
-  // key's last part: "ppo_online_budget-10"); characters a name cannot hold become '_'.
+  // key without its section: "ppo_online_budget-10", "xi.start-0.1"); characters a name cannot
+  // hold become '_'.
   std::string variant;
   unsigned long long seed = 0;
   std::vector<std::string> sets;  // --set key=value, in order (variant and seed last)
@@ -37,9 +38,17 @@ struct Sweep {
   std::vector<SweepJob> jobs;  // variants in order, seeds within each
 };
 
+// Changes to a sweep from the command line (`mira sweep --seeds N --set k=v`), e.g. a smaller
+// budget for a laptop.
+struct SweepOverrides {
+  int seeds = 0;                  // > 0: seeds 0..seeds-1 instead of the file's
+  std::vector<std::string> sets;  // key=value for every run, after the file's own
+  std::string runs_root;          // not empty: instead of the file's runs_root
+};
+
 // Reads and checks a sweep file; every job's config is loaded once to catch a bad key or value
 // before anything runs. Throws core::ConfigError naming the file, line and key.
-Sweep LoadSweep(const std::filesystem::path& file);
+Sweep LoadSweep(const std::filesystem::path& file, const SweepOverrides& overrides = {});
 
 // One shell command line per job: `<mira> train <base> --set ... --runs-root <root> --resume
 // --progress none`, every word shell-quoted where needed.
