@@ -5,6 +5,8 @@
 // sentence, and cached on disk like every answer). The skills turn them into a distribution over
 // actions, and the student's loss adds λ_t times the cross-entropy to it, with
 // λ_t = max(floor, start − decay·t) for iterations t < stop, then 0.
+#include "mira/methods/llm4teach.h"
+
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -14,7 +16,6 @@
 #include "mira/llm/answer.h"
 #include "mira/methods/baseline_parts.h"
 #include "mira/methods/llm_setup.h"
-#include "mira/methods/llm4teach.h"
 #include "mira/methods/method_parts.h"
 
 namespace mira::methods {

@@ -3,6 +3,8 @@
 // failure back, up to llm_rs.verifier_rounds times. Φ(s) is the share of the verified plan's
 // steps already done (in order), Φ = 0 at terminal states, and PPO learns from
 // r + llm_rs.coef · (γ Φ(s') − Φ(s)) while rollout/ep_rew_mean stays the env's own return.
+#include "mira/methods/llm_rs.h"
+
 #include <spdlog/spdlog.h>
 
 #include <functional>
@@ -11,7 +13,6 @@
 #include "mira/core/blob.h"
 #include "mira/methods/baseline_parts.h"
 #include "mira/methods/llm_setup.h"
-#include "mira/methods/llm_rs.h"
 #include "mira/methods/method_parts.h"
 
 namespace mira::methods {
