@@ -1,8 +1,10 @@
 #include "mira/methods/sweep.h"
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <functional>
 #include <set>
 
@@ -223,7 +225,14 @@ Sweep LoadSweep(const fs::path& file, const SweepOverrides& overrides) {
   } catch (const YAML::Exception& e) {
     throw core::ConfigError(file.string() + ": " + e.what());
   }
-  // Every run's config must load: a typo fails here, not hours into a cluster job.
+  // Every run's config must load: a typo fails here, not hours into a cluster job. (Quietly:
+  // the runs themselves warn about what they ignore.)
+  const spdlog::level::level_enum level = spdlog::get_level();
+  spdlog::set_level(std::max(level, spdlog::level::err));
+  struct Restore {
+    spdlog::level::level_enum level;
+    ~Restore() { spdlog::set_level(level); }
+  } restore{level};
   std::set<std::string> checked;
   for (const SweepJob& job : s.jobs) {
     std::string key;
