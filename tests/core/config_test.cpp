@@ -132,6 +132,26 @@ TEST_CASE("the resolved YAML reads back to the same config and hash", "[config]"
         std::string::npos);
 }
 
+TEST_CASE("the hash covers what differs from the defaults, not keys added later",
+          "[config]") {
+  TempDir dir;
+  WriteText(dir / "a.yaml", "method: mira\nppo:\n  epochs: 3\n");
+  const Config a = Load(dir / "a.yaml");
+  // Writing a default out changes nothing; changing a value does.
+  WriteText(dir / "b.yaml", "method: mira\nppo:\n  epochs: 3\n  learning_rate: 0.00025\n");
+  CHECK(Load(dir / "b.yaml").Hash() == a.Hash());
+  CHECK(Load(dir / "a.yaml", {"ppo.epochs=4"}).Hash() != a.Hash());
+  CHECK(Load(dir / "a.yaml", {"seed=1"}).Hash() != a.Hash());
+  // A newer schema with one more key (its default keeps the old behaviour) gives the same hash
+  // for the same file, so runs written before the key existed still load their checkpoints.
+  Schema wider = TestSchema();
+  wider.Float("ppo.new_knob", 0.0, Range{0.0, 1.0}, "added later");
+  const auto raw = LoadConfigFile(dir / "a.yaml", wider);
+  const Config newer = Config::Resolve(raw, wider);
+  CHECK(newer.Hash() == a.Hash());
+  CHECK(newer.ToYaml() != a.ToYaml());
+}
+
 TEST_CASE("an unknown key names file, line, column and the closest valid key", "[config]") {
   TempDir dir;
   WriteText(dir / "a.yaml", "method: ppo\nppo:\n  learning_rat: 0.1\n");

@@ -775,6 +775,18 @@ std::string Config::ToYaml() const {
   return out;
 }
 
-std::string Config::Hash() const { return Sha256Hex(ToYaml()); }
+std::string Config::Hash() const {
+  // Only what differs from the schema's defaults: a key added to the schema later (with a
+  // default that keeps the old behaviour) leaves the hashes of existing runs as they were.
+  MIRA_CHECK(schema_ != nullptr, "config not resolved");
+  std::string text;
+  for (const auto& spec : schema_->Keys()) {
+    if (Omitted(spec.key)) continue;
+    const std::string value = ValueText(values_.at(spec.key));
+    if (spec.value && ValueText(*spec.value) == value) continue;
+    text += spec.key + ": " + value + "\n";
+  }
+  return Sha256Hex(text);
+}
 
 }  // namespace mira::core

@@ -128,7 +128,9 @@ class Config {
 
   // The resolved config as YAML, nested by section, in schema order; reads back to the same config.
   std::string ToYaml() const;
-  // SHA-256 of ToYaml().
+  // SHA-256 of the keys whose values differ from the schema's defaults ("key: value" lines in
+  // schema order): equal for configs that behave alike, and unchanged for existing runs when the
+  // schema gains a key whose default keeps the old behaviour.
   std::string Hash() const;
   const std::filesystem::path& File() const { return file_; }
 
