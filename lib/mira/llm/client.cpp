@@ -107,16 +107,21 @@ std::optional<Choice> Client::Sample(const ChatRequest& request, const std::stri
   return choice;
 }
 
-Screened Client::Ask(
-    const std::string& prompt, const std::string& template_hash, bool online,
-    const std::function<std::optional<std::string>(const std::string&, std::string*)>& canonical) {
-  ++(online ? counters_.queries_online : counters_.queries_offline);
+ChatRequest Client::Request(const std::string& prompt) const {
   ChatRequest request;
   request.model = options_.model;
   request.messages.push_back({"user", prompt});
   request.temperature = options_.temperature;
   request.max_tokens = options_.max_tokens;
   request.logprobs = options_.logprobs != LogprobsMode::kOff && !logprobs_unavailable_;
+  return request;
+}
+
+Screened Client::Ask(
+    const std::string& prompt, const std::string& template_hash, bool online,
+    const std::function<std::optional<std::string>(const std::string&, std::string*)>& canonical) {
+  ++(online ? counters_.queries_online : counters_.queries_offline);
+  const ChatRequest request = Request(prompt);
   Screened out;
   json log = {{"kind", online ? "online" : "offline"}, {"template", template_hash}};
   last_latency_ms_ = 0.0;
@@ -200,12 +205,7 @@ std::vector<std::string> Client::AskSamples(
     const std::string& prompt, const std::string& template_hash, bool online, int n,
     const std::function<std::optional<std::string>(const std::string&, std::string*)>& parse) {
   ++(online ? counters_.queries_online : counters_.queries_offline);
-  ChatRequest request;
-  request.model = options_.model;
-  request.messages.push_back({"user", prompt});
-  request.temperature = options_.temperature;
-  request.max_tokens = options_.max_tokens;
-  request.logprobs = options_.logprobs != LogprobsMode::kOff && !logprobs_unavailable_;
+  const ChatRequest request = Request(prompt);
   json log = {{"kind", online ? "online" : "offline"}, {"template", template_hash}, {"samples", n}};
   last_latency_ms_ = 0.0;
   const int64_t hits_before = counters_.cache_hits;

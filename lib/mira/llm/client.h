@@ -92,6 +92,8 @@ class Client {
   const Provider& GetProvider() const { return *provider_; }
 
  private:
+  // The request for `prompt` with the client's sampling settings.
+  ChatRequest Request(const std::string& prompt) const;
   // Completion `sample` of the request: from the cache, else from the provider (stored).
   std::optional<Choice> Sample(const ChatRequest& request, const std::string& template_hash,
                                int sample, std::string* error);

@@ -360,35 +360,31 @@ std::string FormatMarkdown(const Report& r) {
     head += fmt::format(" {} |", MetricTitle(m, thr));
     rule += " ---: |";
   }
-  out += fmt::format("Mean ± std over runs (n/N: runs with a value, where not all):\n\n{}\n{}\n",
-                     head, rule);
-  for (const Group& g : r.groups) {
-    std::string line = "|";
-    for (const std::string& k : r.options.by) line += fmt::format(" {} |", g.keys.at(k));
-    line += fmt::format(" {} |", g.runs.size());
-    for (const std::string& m : r.metrics) {
-      const MetricSummary& s = g.metrics.at(m);
-      std::string cell = s.n == 0 ? "-" : Shown(m, s.mean);
-      if (s.n > 1) cell += fmt::format(" ± {}", Shown(m, s.std));
-      if (s.n != s.total) cell += fmt::format(" ({}/{})", s.n, s.total);
-      line += fmt::format(" {} |", cell);
+  // One table: a row per group, a cell per metric.
+  const auto table = [&](const std::string& title, const auto& cell) {
+    out += fmt::format("{}\n\n{}\n{}\n", title, head, rule);
+    for (const Group& g : r.groups) {
+      std::string line = "|";
+      for (const std::string& k : r.options.by) line += fmt::format(" {} |", g.keys.at(k));
+      line += fmt::format(" {} |", g.runs.size());
+      for (const std::string& m : r.metrics) line += fmt::format(" {} |", cell(m, g.metrics.at(m)));
+      out += line + "\n";
     }
-    out += line + "\n";
-  }
-  // IQM with its interval.
-  out += fmt::format("\nIQM [95% stratified-bootstrap interval]:\n\n{}\n{}\n", head, rule);
-  for (const Group& g : r.groups) {
-    std::string line = "|";
-    for (const std::string& k : r.options.by) line += fmt::format(" {} |", g.keys.at(k));
-    line += fmt::format(" {} |", g.runs.size());
-    for (const std::string& m : r.metrics) {
-      const MetricSummary& s = g.metrics.at(m);
-      line += s.n == 0 ? std::string(" - |")
-                       : fmt::format(" {} [{}, {}] |", Shown(m, s.iqm), Shown(m, s.iqm_ci.low),
-                                     Shown(m, s.iqm_ci.high));
-    }
-    out += line + "\n";
-  }
+  };
+  table("Mean ± std over runs (n/N: runs with a value, where not all):",
+        [](const std::string& m, const MetricSummary& s) {
+          std::string cell = s.n == 0 ? "-" : Shown(m, s.mean);
+          if (s.n > 1) cell += fmt::format(" ± {}", Shown(m, s.std));
+          if (s.n != s.total) cell += fmt::format(" ({}/{})", s.n, s.total);
+          return cell;
+        });
+  out += "\n";
+  table("IQM [95% stratified-bootstrap interval]:",
+        [](const std::string& m, const MetricSummary& s) {
+          return s.n == 0 ? std::string("-")
+                          : fmt::format("{} [{}, {}]", Shown(m, s.iqm), Shown(m, s.iqm_ci.low),
+                                        Shown(m, s.iqm_ci.high));
+        });
   return out;
 }
 

@@ -1,0 +1,147 @@
+// mira report's reading of run folders and its metrics, on hand-written runs.
+#include "mira/report/report.h"
+
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <string>
+
+#include "mira/core/error.h"
+#include "support/process.h"
+
+using namespace mira::report;
+using mira::test::TempDir;
+using mira::test::WriteText;
+
+namespace {
+
+// A run folder with meta.json and a progress.csv of (frames, return, success[, seconds,
+// offline queries, online queries]) rows.
+void WriteRun(const std::filesystem::path& dir, const std::string& method, int seed,
+              const std::vector<std::vector<std::string>>& rows, bool llm = false) {
+  WriteText(dir / "meta.json",
+            "{\"format\": \"mira-meta-v1\", \"experiment\": \"x\", \"variant\": \"" + method +
+                "\", \"method\": \"" + method +
+                "\", \"env\": \"doorkey\", \"status\": \"done\", "
+                "\"seeds\": {\"run\": " +
+                std::to_string(seed) + "}}\n");
+  std::string csv =
+      "time/total_timesteps,rollout/ep_rew_mean,rollout/success_rate,time/time_elapsed";
+  if (llm) csv += ",llm/queries_offline,llm/queries_online";
+  csv += "\n";
+  for (const auto& r : rows) {
+    for (size_t i = 0; i < r.size(); ++i) csv += (i ? "," : "") + r[i];
+    csv += "\n";
+  }
+  WriteText(dir / "progress.csv", csv);
+}
+
+const MetricSummary& Metric(const Report& r, const std::string& label, const std::string& m) {
+  for (const Group& g : r.groups) {
+    if (g.label == label) return g.metrics.at(m);
+  }
+  FAIL("no group " << label);
+  throw std::logic_error("unreachable");
+}
+
+}  // namespace
+
+TEST_CASE("report metrics read the rows the way the paper defines them", "[report]") {
+  TempDir dir;
+  // Seed 0 reaches 90% success at 2000 frames (return 0.8 then) and ends at 0.9 return.
+  WriteRun(dir / "a0", "mira", 0,
+           {{"1000", "0.1", "0.2", "1.5", "7", "0"},
+            {"2000", "0.8", "0.95", "3.0", "7", "2"},
+            {"3000", "0.9", "1", "4.5", "7", "3"}},
+           true);
+  // Seed 1 never reaches 90% (empty cells before its first episode).
+  WriteRun(dir / "a1", "mira", 1,
+           {{"1000", "", "", "1", "7", "0"}, {"3000", "0.3", "0.5", "2", "7", "3"}}, true);
+  WriteRun(dir / "b0", "ppo", 0, {{"1000", "0.0", "0.0", "1"}, {"3000", "0.1", "0.2", "2"}});
+  WriteText(dir / "a0" / "eval" / "unseen_2000.csv",
+            "episode,level,return,length,success,terminated,truncated\n1,5,0.5,9,1,1,0\n");
+  WriteText(dir / "a0" / "eval" / "unseen_3000.csv",
+            "episode,level,return,length,success,terminated,truncated\n1,5,0.9,9,1,1,0\n"
+            "2,6,0,300,0,0,1\n");
+  std::vector<RunData> runs;
+  for (const auto& d : FindRuns({dir.path().string()})) runs.push_back(LoadRun(d));
+  REQUIRE(runs.size() == 3);
+  ReportOptions o;
+  o.by = {"method"};
+  const Report r = BuildReport(runs, o);
+  REQUIRE(r.groups.size() == 2);
+  CHECK(Metric(r, "mira", "final_return").mean == Approx(0.6));
+  CHECK(Metric(r, "mira", "final_return").std == Approx(std::sqrt(0.18)));
+  const MetricSummary& frames = Metric(r, "mira", "frames_to_success");
+  CHECK(frames.n == 1);
+  CHECK(frames.total == 2);
+  CHECK(frames.mean == 2000);
+  CHECK(Metric(r, "mira", "sr90_return").mean == Approx(0.8));
+  o.return_threshold = 0.25;
+  CHECK(RunMetric(runs[0], "time_to_return", o) == Approx(3.0));
+  CHECK(RunMetric(runs[1], "time_to_return", o) == Approx(2.0));
+  CHECK(Metric(r, "mira", "queries").mean == Approx(10.0));
+  CHECK(RunMetric(runs[0], "return_per_query", o) == Approx(0.09));
+  CHECK(std::isnan(RunMetric(runs[2], "return_per_query", o)));  // PPO asks nothing
+  CHECK(Metric(r, "ppo", "queries").mean == 0.0);
+  // The latest unseen evaluation counts.
+  CHECK(runs[0].eval_return.value() == Approx(0.45));
+  CHECK(runs[0].eval_success.value() == Approx(0.5));
+  CHECK_FALSE(runs[1].eval_return.has_value());
+  // Markdown shows reached counts; CSV one row per group and metric.
+  const std::string md = FormatMarkdown(r);
+  CHECK(md.find("| mira | 2 |") != std::string::npos);
+  CHECK(md.find("2k (1/2)") != std::string::npos);  // frames in thousands
+  CHECK(md.find("frames to 90% success") != std::string::npos);
+  const std::string csv = FormatCsv(r);
+  CHECK(csv.find("mira,final_return,2,2,0.6,") != std::string::npos);
+  const auto lines = mira::test::Lines(csv);
+  CHECK(lines.size() == 1 + 2 * MetricNames().size());
+  // Welch's t-test between the groups.
+  const std::string cmp = FormatComparison(r, "mira", "ppo");
+  CHECK(cmp.find("Welch's t-test, mira vs ppo") != std::string::npos);
+  CHECK(cmp.find("| final return | 0.600 ± 0.424 (n 2) | 0.100 ± 0.000 (n 1) |") !=
+        std::string::npos);
+  CHECK_THROWS_AS(FormatComparison(r, "mira", "sac"), mira::core::UsageError);
+}
+
+TEST_CASE("report refuses what is not a run, naming the file", "[report]") {
+  TempDir dir;
+  const auto error = [&](const std::filesystem::path& run) {
+    try {
+      LoadRun(run);
+    } catch (const mira::core::RuntimeError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  WriteText(dir / "empty" / "x.txt", "");
+  CHECK(error(dir / "empty").find("no meta.json") != std::string::npos);
+  WriteRun(dir / "bad", "ppo", 0, {{"1000", "0.0", "0.0", "1"}});
+  WriteText(dir / "bad" / "progress.csv",
+            "time/total_timesteps,rollout/ep_rew_mean,rollout/success_rate\n1,2\n");
+  CHECK(error(dir / "bad").find("progress.csv: line 2: 2 cells, the header has 3") !=
+        std::string::npos);
+  WriteText(dir / "bad" / "meta.json", "{\"method\": 3}");
+  CHECK(error(dir / "bad").find("meta.json: no string \"experiment\"") != std::string::npos);
+  WriteText(dir / "bad" / "meta.json", std::string(100, '['));
+  CHECK(error(dir / "bad").find("nested too deeply") != std::string::npos);
+  CHECK_THROWS_AS(FindRuns({(dir / "nowhere").string()}), mira::core::UsageError);
+  CHECK_THROWS_AS(FindRuns({(dir / "nothing*").string()}), mira::core::UsageError);
+  ReportOptions o;
+  o.by = {"colour"};
+  CHECK_THROWS_AS(BuildReport({}, o), mira::core::UsageError);
+  o.by = {"method"};
+  o.metrics = {"final_reward"};
+  CHECK_THROWS_AS(BuildReport({}, o), mira::core::UsageError);
+}
+
+TEST_CASE("runs found through globs and folders are each counted once", "[report]") {
+  TempDir dir;
+  WriteRun(dir / "runs" / "x" / "ppo" / "seed0", "ppo", 0, {{"1", "0", "0", "1"}});
+  WriteRun(dir / "runs" / "x" / "ppo" / "seed1", "ppo", 1, {{"1", "0", "0", "1"}});
+  std::filesystem::create_directory_symlink(dir / "runs" / "x" / "ppo" / "seed1",
+                                            dir / "runs" / "latest");
+  const auto runs = FindRuns({(dir / "runs").string(), (dir / "runs/x/*/seed*").string(),
+                              (dir / "runs" / "latest").string()});
+  CHECK(runs.size() == 2);
+}
