@@ -670,6 +670,36 @@ TEST_CASE("MIRA asks online after zero-utility episodes and never beyond its bud
   for (double b : biased) CHECK(b <= 8 * 10);  // 8 envs, at most 10 steps each per answer
 }
 
+TEST_CASE("MIRA's late teacher switch sends later online questions to the other teacher",
+          "[methods][mira][online]") {
+  TempDir dir;
+  WriteText(dir / "online.yaml", OnlineConfig(12));
+  const auto r = RunMira({"train", "online.yaml", "--run-dir", "run", "--set",
+                          "train.total_frames=30720", "--set", "llm.switch_at=0.1"},
+                         dir.path());
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  // Progress at each question, from the iteration that asked it: the log lines are in order, so
+  // the first teacher's questions all come before the switched one's.
+  int before = 0, after = 0;
+  bool switched = false;
+  for (const std::string& line : Lines(ReadText(dir / "run/llm/calls.jsonl"))) {
+    const json entry = json::parse(line);
+    if (entry["kind"] != "online") continue;
+    const std::string provider = entry["provider"];
+    const bool late = provider.find("simulated:unreliable") == 0;
+    if (late) switched = true;
+    CHECK(late == switched);  // never back to the first teacher
+    ++(late ? after : before);
+  }
+  CHECK(before > 0);
+  CHECK(after > 0);
+  // One budget for both teachers, and the columns count both.
+  const Csv p = ReadCsv(dir / "run/progress.csv");
+  CHECK(p.Numbers("llm/queries_online").back() == before + after);
+  CHECK(before + after <= 12);
+}
+
 TEST_CASE("MIRA without an online budget asks nothing online", "[methods][mira][online]") {
   TempDir dir;
   WriteText(dir / "offline.yaml", OnlineConfig(0));

@@ -123,7 +123,9 @@ Screened Client::Ask(
   ++(online ? counters_.queries_online : counters_.queries_offline);
   const ChatRequest request = Request(prompt);
   Screened out;
-  json log = {{"kind", online ? "online" : "offline"}, {"template", template_hash}};
+  json log = {{"kind", online ? "online" : "offline"},
+              {"template", template_hash},
+              {"provider", provider_->Identity(request)}};
   last_latency_ms_ = 0.0;
   const int64_t hits_before = counters_.cache_hits;
   const int64_t completions_before = counters_.completions;

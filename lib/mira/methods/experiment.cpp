@@ -261,6 +261,13 @@ core::Schema BuildSchema() {
         "Partial views (the triggering episode's last steps) an online prompt carries");
   s.String("llm.online_prompt", "",
            "Online prompt template file; \"\" = the built-in <env>.online.v1.txt");
+  s.Float("llm.switch_at", 1.0, Range{0.0, 1.0},
+          "Training progress from which online questions go to another teacher (the paper's "
+          "late switch, Q5): llm.switch_profile, screened as llm.switch_screening; 1 = never");
+  s.Enum("llm.switch_profile", "unreliable",
+         {"accurate_segmented", "full", "wasteful", "unreliable"},
+         "Simulated teacher profile asked after llm.switch_at");
+  s.Bool("llm.switch_screening", false, "Screening of the answers asked after llm.switch_at");
   s.Float("llm.injection_penalty", 2.0, non_negative,
           "Soft logit injection: penalty on discouraged actions' logits, times xi_t / xi_0");
   s.Float("llm.injection_cap", 3.0, non_negative, "Largest injection penalty");

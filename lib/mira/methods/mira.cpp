@@ -20,6 +20,7 @@
 #include "mira/llm/online.h"
 #include "mira/memory/oracle.h"
 #include "mira/memory/segments.h"
+#include "mira/methods/baseline_parts.h"
 #include "mira/methods/injection.h"
 #include "mira/methods/llm_setup.h"
 #include "mira/methods/method_parts.h"
@@ -32,7 +33,7 @@ namespace {
 namespace fs = std::filesystem;
 
 constexpr std::string_view kStateMagic = "miraMIR1";
-constexpr uint32_t kStateVersion = 1;
+constexpr uint32_t kStateVersion = 2;  // 2: the switched teacher's counters
 
 enum class AgentSegments { kSuccessful, kCompleted, kOff };
 
@@ -51,6 +52,7 @@ struct MiraSettings {
   size_t success_window = 100;
   // Online guidance.
   int64_t online_budget = 0;
+  double switch_at = 1.0;  // progress from which online questions go to the switched teacher
   int64_t online_trigger = 5;
   int64_t online_cooldown = 20;
   double online_min_xi = 0.05;
@@ -85,6 +87,7 @@ MiraSettings SettingsFrom(const Experiment& x) {
   s.total_frames = c.Int("train.total_frames");
   s.success_window = static_cast<size_t>(c.Int("train.stats_window"));
   s.online_budget = c.Int("llm.online_budget");
+  s.switch_at = c.Float("llm.switch_at");
   s.online_trigger = c.Int("llm.online_trigger");
   s.online_cooldown = c.Int("llm.online_cooldown");
   s.online_min_xi = c.Float("llm.online_min_xi");
@@ -185,6 +188,13 @@ class MiraMethod final : public Method {
       client_ = MakeLlmClient(x);
     }
     if (settings_.online_budget > 0) online_prompt_ = OnlineTemplate(x);
+    if (settings_.online_budget > 0 && settings_.switch_at < 1.0) {
+      // The paper's Q5: later online questions go to another teacher, screened or not.
+      Experiment late = x;
+      late.config.Replace("llm.profile", x.config.Str("llm.switch_profile"));
+      late.config.Replace("llm.screening", x.config.Bool("llm.switch_screening"));
+      late_client_ = MakeLlmClient(late);
+    }
     if (!x.config.Str("memory.init").empty()) {
       const fs::path path = InitPath(x.config);
       memory::GraphFile file = memory::LoadGraphFile(path);
@@ -226,6 +236,7 @@ class MiraMethod final : public Method {
 
   void Begin(const fs::path& run_dir, bool resumed) override {
     if (client_) client_->SetCallLog(run_dir / "llm" / "calls.jsonl");
+    if (late_client_) late_client_->SetCallLog(run_dir / "llm" / "calls.jsonl");
     if (!client_ || resumed || offline_levels_.empty()) return;
     llm::OfflineReport report;
     graph_ = llm::BuildOfflinePrior(env_params_, offline_levels_, offline_prompt_, *client_, &report);
@@ -295,7 +306,7 @@ class MiraMethod final : public Method {
       if (successes_.size() > settings_.success_window) successes_.pop_front();
     }
     graph_.Prune(settings_.maintenance);
-    if (settings_.online_budget > 0) OnlineGuidance(w);
+    if (settings_.online_budget > 0) OnlineGuidance(w, progress);
     frames_ += s.steps;
 
     const memory::GraphCounters& after = graph_.Counters();
@@ -311,7 +322,7 @@ class MiraMethod final : public Method {
                    static_cast<double>(after.replaced - before.replaced),
                    static_cast<double>(after.validated - before.validated),
                    static_cast<double>(after.pruned - before.pruned)};
-    const llm::ClientCounters q = client_ ? client_->Counters() : llm_counters_;
+    const llm::ClientCounters q = AllCounters();
     for (int64_t v : {q.queries_offline, q.queries_online, q.completions, q.cache_hits,
                       q.screened_out, q.errors, grafts_}) {
       stats.extra.push_back(static_cast<double>(v));
@@ -338,7 +349,7 @@ class MiraMethod final : public Method {
     w.U64(static_cast<uint64_t>(frames_));
     w.U64(successes_.size());
     for (bool b : successes_) w.U8(b ? 1 : 0);
-    const llm::ClientCounters q = client_ ? client_->Counters() : llm_counters_;
+    const llm::ClientCounters q = AllCounters();
     for (int64_t v : {q.queries_offline, q.queries_online, q.completions, q.cache_hits,
                       q.screened_out, q.errors, q.tokens_in, q.tokens_out}) {
       w.U64(static_cast<uint64_t>(v));
@@ -348,6 +359,7 @@ class MiraMethod final : public Method {
     w.U64(static_cast<uint64_t>(since_query_));
     w.U64(static_cast<uint64_t>(grafts_));
     injection_.Save(w);
+    SaveCounters(late_client_ ? late_client_->Counters() : llm::ClientCounters{}, w);
     return w.Finish();
   }
 
@@ -375,7 +387,9 @@ class MiraMethod final : public Method {
     const int64_t since_query = static_cast<int64_t>(in.U64());
     const int64_t grafts = static_cast<int64_t>(in.U64());
     injection_.Load(in);
+    const llm::ClientCounters late = in.version() >= 2 ? LoadCounters(in) : llm::ClientCounters{};
     in.ExpectEnd();
+    if (late_client_) late_client_->Counters() = late;
     zero_streak_ = zero_streak;
     since_query_ = since_query;
     grafts_ = grafts;
@@ -407,7 +421,7 @@ class MiraMethod final : public Method {
   // budget left, `online_cooldown` episodes after the last query and xi still >= online_min_xi,
   // the online prompt is asked with the last episode's final views. A screened plan is grafted
   // where it was asked from; a screened "discourage" answer starts a soft logit injection.
-  void OnlineGuidance(const shaping::ShapingWeights& w) {
+  void OnlineGuidance(const shaping::ShapingWeights& w, double progress) {
     const rl::Rollout& r = agent_.LastRollout();
     const auto& runs = shaper_.Runs();
     const auto& u = shaper_.Result().u;
@@ -424,7 +438,9 @@ class MiraMethod final : public Method {
       for (int t = begin; t < end && zero; ++t) zero = u[t] == 0.0f;
       zero_streak_ = zero ? zero_streak_ + 1 : 0;
       ++since_query_;
-      const bool allowed = client_->Counters().queries_online < settings_.online_budget &&
+      const int64_t asked = client_->Counters().queries_online +
+                            (late_client_ ? late_client_->Counters().queries_online : 0);
+      const bool allowed = asked < settings_.online_budget &&
                            since_query_ >= settings_.online_cooldown &&
                            w.xi >= settings_.online_min_xi;
       if (zero_streak_ < settings_.online_trigger || !allowed) continue;
@@ -435,8 +451,10 @@ class MiraMethod final : public Method {
       const std::span<const env::SymbolicState> states(r.states.data() + from, end - from);
       const std::string prompt =
           llm::Render(online_prompt_, {{"views", llm::DescribeViews(env_params_, level, states)}});
+      llm::Client& teacher =
+          late_client_ && progress >= settings_.switch_at ? *late_client_ : *client_;
       const llm::Screened answer =
-          client_->Ask(prompt, online_prompt_.hash, true, [&](const std::string& t, std::string* why) {
+          teacher.Ask(prompt, online_prompt_.hash, true, [&](const std::string& t, std::string* why) {
             const auto a = llm::ParseOnlineAnswer(t, env_name_, why);
             return a ? std::optional<std::string>(llm::Canonical(*a)) : std::nullopt;
           });
@@ -496,6 +514,26 @@ class MiraMethod final : public Method {
   llm::PromptTemplate offline_prompt_;
   std::vector<uint64_t> offline_levels_;
   llm::ClientCounters llm_counters_;  // zeros when no LLM is asked
+  std::unique_ptr<llm::Client> late_client_;  // llm.switch_at: the teacher asked later
+
+  // Both teachers' counters, summed (the llm/* columns).
+  llm::ClientCounters AllCounters() const {
+    llm::ClientCounters q = client_ ? client_->Counters() : llm_counters_;
+    if (late_client_) {
+      const llm::ClientCounters& l = late_client_->Counters();
+      for (auto [to, from] : {std::pair{&q.queries_offline, &l.queries_offline},
+                              {&q.queries_online, &l.queries_online},
+                              {&q.completions, &l.completions},
+                              {&q.cache_hits, &l.cache_hits},
+                              {&q.screened_out, &l.screened_out},
+                              {&q.errors, &l.errors},
+                              {&q.tokens_in, &l.tokens_in},
+                              {&q.tokens_out, &l.tokens_out}}) {
+        *to += *from;
+      }
+    }
+    return q;
+  }
   llm::PromptTemplate online_prompt_;
   double xi0_ = 0.0;
   int64_t zero_streak_ = 0;  // consecutive finished episodes with zero utility everywhere
