@@ -715,8 +715,11 @@ TEST_CASE("MIRA without an online budget asks nothing online", "[methods][mira][
 TEST_CASE("MIRA with online guidance resumes after SIGKILL exactly", "[methods][mira][online]") {
   TempDir dir;
   WriteText(dir / "online.yaml", OnlineConfig(12));
-  const std::vector<std::string> sets = {"--set", "train.total_frames=30720", "--set",
-                                         "train.checkpoint_every=3"};
+  // Also with a late teacher switch, whose questions and counters the checkpoint carries too.
+  const std::string late = GENERATE(std::string(), std::string("llm.switch_at=0.1"));
+  std::vector<std::string> sets = {"--set", "train.total_frames=30720", "--set",
+                                   "train.checkpoint_every=3"};
+  if (!late.empty()) sets.insert(sets.end(), {"--set", late});
   std::vector<std::string> whole = {"train", "online.yaml", "--run-dir",
                                     "whole", "--set",       "llm.cache_dir=cache_whole"};
   whole.insert(whole.end(), sets.begin(), sets.end());

@@ -349,7 +349,8 @@ class MiraMethod final : public Method {
     w.U64(static_cast<uint64_t>(frames_));
     w.U64(successes_.size());
     for (bool b : successes_) w.U8(b ? 1 : 0);
-    const llm::ClientCounters q = AllCounters();
+    // The first teacher's counters here, the switched one's at the end (version 2).
+    const llm::ClientCounters q = client_ ? client_->Counters() : llm_counters_;
     for (int64_t v : {q.queries_offline, q.queries_online, q.completions, q.cache_hits,
                       q.screened_out, q.errors, q.tokens_in, q.tokens_out}) {
       w.U64(static_cast<uint64_t>(v));
