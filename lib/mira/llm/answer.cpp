@@ -115,32 +115,24 @@ std::optional<std::string> ExtractJsonObject(std::string_view text) {
   for (size_t begin = text.find('{');
        begin != std::string_view::npos && candidates < kMaxCandidates;
        begin = text.find('{', begin + 1), ++candidates) {
-    // The matching brace, minding strings and escapes.
-    int depth = 0;
-    bool in_string = false, escaped = false;
+    // The matching brace, minding strings and escapes; the nesting depth on the way (JSON
+    // deeper than core::kMaxJsonDepth is not parsed: the parser recurses per level).
+    int braces = 0, depth = 0, deepest = 0;
+    core::JsonStringTracker strings;
     size_t end = std::string_view::npos;
     for (size_t i = begin; i < text.size(); ++i) {
       const char c = text[i];
-      if (in_string) {
-        if (escaped) {
-          escaped = false;
-        } else if (c == '\\') {
-          escaped = true;
-        } else if (c == '"') {
-          in_string = false;
-        }
-        continue;
-      }
-      if (c == '"') in_string = true;
-      if (c == '{') ++depth;
-      if (c == '}' && --depth == 0) {
+      if (!strings.Outside(c)) continue;
+      if (c == '[' || c == '{') deepest = std::max(deepest, ++depth);
+      if ((c == ']' || c == '}') && depth > 0) --depth;
+      if (c == '{') ++braces;
+      if (c == '}' && --braces == 0) {
         end = i;
         break;
       }
     }
-    if (end == std::string_view::npos) continue;
+    if (end == std::string_view::npos || deepest > core::kMaxJsonDepth) continue;
     const std::string candidate(text.substr(begin, end - begin + 1));
-    if (core::JsonNestingDepth(candidate) > core::kMaxJsonDepth) continue;
     if (json::accept(candidate)) return candidate;
   }
   return std::nullopt;
