@@ -137,6 +137,24 @@ void AddAnswerToGraph(const OfflineAnswer& answer, const env::EnvParams& params,
   }
 }
 
+std::optional<OfflineReply> AskOffline(const env::Env& env, uint64_t level,
+                                       const PromptTemplate& prompt, Client& client) {
+  const std::string env_name = env.Params().name;
+  const std::string text = Render(prompt, {{"level", env::DescribeLevel(env)}});
+  const Screened answer =
+      client.Ask(text, prompt.hash, false, [&](const std::string& t, std::string* why) {
+        const auto a = ParseOfflineAnswer(t, env_name, why);
+        return a ? std::optional<std::string>(Canonical(*a)) : std::nullopt;
+      });
+  if (!answer.accepted) {
+    spdlog::info("offline query for level {}: screened out ({})", level, answer.reason);
+    return std::nullopt;
+  }
+  auto parsed = ParseOfflineAnswer(answer.text, env_name, nullptr);
+  if (!parsed) return std::nullopt;  // cannot happen: screening parsed it
+  return OfflineReply{std::move(*parsed), std::clamp(answer.confidence, 0.0, 1.0)};
+}
+
 memory::Graph BuildOfflinePrior(const env::EnvParams& params, const std::vector<uint64_t>& levels,
                                 const PromptTemplate& prompt, Client& client,
                                 OfflineReport* report) {
@@ -144,25 +162,13 @@ memory::Graph BuildOfflinePrior(const env::EnvParams& params, const std::vector<
   OfflineReport& rep = report ? *report : local;
   memory::Graph graph;
   const auto e = env::MakeEnv(params);
-  const std::string env_name = params.name;
   for (uint64_t level : levels) {
     e->Reset(level);
-    const std::string text = Render(prompt, {{"level", env::DescribeLevel(*e)}});
     ++rep.queries;
-    const Screened answer =
-        client.Ask(text, prompt.hash, false, [&](const std::string& t, std::string* why) {
-          const auto a = ParseOfflineAnswer(t, env_name, why);
-          return a ? std::optional<std::string>(Canonical(*a)) : std::nullopt;
-        });
-    if (!answer.accepted) {
-      spdlog::info("offline query for level {}: screened out ({})", level, answer.reason);
-      continue;
-    }
-    std::string why;
-    const auto parsed = ParseOfflineAnswer(answer.text, env_name, &why);
-    if (!parsed) continue;  // cannot happen: screening parsed it
+    const std::optional<OfflineReply> reply = AskOffline(*e, level, prompt, client);
+    if (!reply) continue;
     ++rep.accepted;
-    AddAnswerToGraph(*parsed, params, level, std::clamp(answer.confidence, 0.0, 1.0), graph, rep);
+    AddAnswerToGraph(reply->answer, params, level, reply->confidence, graph, rep);
   }
   if (graph.Goals().empty()) {
     e->Reset(levels.empty() ? 0 : levels.front());

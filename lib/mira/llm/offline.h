@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,16 @@ std::vector<memory::Step> ReplaySuggestion(const env::EnvParams& params, uint64_
 // counts into `report`.
 void AddAnswerToGraph(const OfflineAnswer& answer, const env::EnvParams& params, uint64_t level,
                       double confidence, memory::Graph& graph, OfflineReport& report);
+
+// The offline prompt asked for the level `env` is on (rendered from its current state, the
+// level in words) and the answer screened: the parsed answer and its confidence in [0, 1], or
+// nullopt when it was screened out (logged with `level`).
+struct OfflineReply {
+  OfflineAnswer answer;
+  double confidence = 0.0;
+};
+std::optional<OfflineReply> AskOffline(const env::Env& env, uint64_t level,
+                                       const PromptTemplate& prompt, Client& client);
 
 // Asks the offline prompt for each of `levels` and builds the prior graph (ready for training:
 // phases split, r̂ estimated).

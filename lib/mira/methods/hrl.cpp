@@ -11,8 +11,8 @@
 #include "mira/core/error.h"
 #include "mira/core/fs.h"
 #include "mira/core/json_depth.h"
-#include "mira/env/text.h"
 #include "mira/llm/answer.h"
+#include "mira/llm/offline.h"
 #include "mira/methods/baseline_parts.h"
 #include "mira/methods/llm_setup.h"
 #include "mira/methods/method_parts.h"
@@ -169,16 +169,9 @@ std::vector<skills::Skill> OptionsFromLlm(const Experiment& x, llm::Client& clie
   int unusable = 0;
   for (uint64_t level : levels) {
     probe->Reset(level);
-    const std::string text = llm::Render(prompt, {{"level", env::DescribeLevel(*probe)}});
-    const llm::Screened answer =
-        client.Ask(text, prompt.hash, false, [&](const std::string& t, std::string* why) {
-          const auto a = llm::ParseOfflineAnswer(t, x.env.name, why);
-          return a ? std::optional<std::string>(llm::Canonical(*a)) : std::nullopt;
-        });
-    if (!answer.accepted) continue;
-    const auto parsed = llm::ParseOfflineAnswer(answer.text, x.env.name, nullptr);
-    if (!parsed) continue;
-    for (const std::string& subgoal : parsed->subgoals) {
+    const std::optional<llm::OfflineReply> reply = llm::AskOffline(*probe, level, prompt, client);
+    if (!reply) continue;
+    for (const std::string& subgoal : reply->answer.subgoals) {
       const auto skill = skills::ParseSkill(subgoal, nullptr);
       if (!skill) {
         ++unusable;
