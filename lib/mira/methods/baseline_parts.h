@@ -25,6 +25,9 @@ namespace mira::methods {
 const std::vector<std::string>& LlmColumns();
 // Appends the values of LlmColumns() to `extra`.
 void AppendLlmColumns(const llm::ClientCounters& c, std::vector<double>& extra);
+// Adds every counter of `from` to `to` (the latencies aside).
+void AddCounters(llm::ClientCounters& to, const llm::ClientCounters& from);
+// The counters in a checkpoint blob (LlmColumns() order), and back.
 void SaveCounters(const llm::ClientCounters& c, core::BlobWriter& w);
 llm::ClientCounters LoadCounters(core::BlobReader& in);
 

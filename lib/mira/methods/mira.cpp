@@ -350,11 +350,7 @@ class MiraMethod final : public Method {
     w.U64(successes_.size());
     for (bool b : successes_) w.U8(b ? 1 : 0);
     // The first teacher's counters here, the switched one's at the end (version 2).
-    const llm::ClientCounters q = client_ ? client_->Counters() : llm_counters_;
-    for (int64_t v : {q.queries_offline, q.queries_online, q.completions, q.cache_hits,
-                      q.screened_out, q.errors, q.tokens_in, q.tokens_out}) {
-      w.U64(static_cast<uint64_t>(v));
-    }
+    SaveCounters(client_ ? client_->Counters() : llm_counters_, w);
     w.String(final_goal_);
     w.U64(static_cast<uint64_t>(zero_streak_));
     w.U64(static_cast<uint64_t>(since_query_));
@@ -378,11 +374,7 @@ class MiraMethod final : public Method {
     if (count > 10'000'000) in.Fail("implausible success window");
     std::deque<bool> successes;
     for (uint64_t i = 0; i < count; ++i) successes.push_back(in.U8() != 0);
-    llm::ClientCounters q;
-    for (int64_t* v : {&q.queries_offline, &q.queries_online, &q.completions, &q.cache_hits,
-                       &q.screened_out, &q.errors, &q.tokens_in, &q.tokens_out}) {
-      *v = static_cast<int64_t>(in.U64());
-    }
+    const llm::ClientCounters q = LoadCounters(in);
     const std::string final_goal = in.String();
     const int64_t zero_streak = static_cast<int64_t>(in.U64());
     const int64_t since_query = static_cast<int64_t>(in.U64());
@@ -520,19 +512,7 @@ class MiraMethod final : public Method {
   // Both teachers' counters, summed (the llm/* columns).
   llm::ClientCounters AllCounters() const {
     llm::ClientCounters q = client_ ? client_->Counters() : llm_counters_;
-    if (late_client_) {
-      const llm::ClientCounters& l = late_client_->Counters();
-      for (auto [to, from] : {std::pair{&q.queries_offline, &l.queries_offline},
-                              {&q.queries_online, &l.queries_online},
-                              {&q.completions, &l.completions},
-                              {&q.cache_hits, &l.cache_hits},
-                              {&q.screened_out, &l.screened_out},
-                              {&q.errors, &l.errors},
-                              {&q.tokens_in, &l.tokens_in},
-                              {&q.tokens_out, &l.tokens_out}}) {
-        *to += *from;
-      }
-    }
+    if (late_client_) AddCounters(q, late_client_->Counters());
     return q;
   }
   llm::PromptTemplate online_prompt_;
