@@ -611,13 +611,11 @@ std::string SimulatedTeacher::NextAnswer(const std::string& prompt, uint64_t see
   core::Rng rng(seed ^ 0x2545f4914f6cdd1dULL);
   // What the agent has seen and holds, as skills::DescribeKnown writes it.
   std::vector<env::Cell> seen;
-  bool lava = false, goal = false;
+  bool goal = false;
   for (const std::string& item : Split(LineAfter(prompt, "Seen so far: "), "; ")) {
-    if (item == "lava") lava = true;
     if (item == "the green goal") goal = true;
     if (const auto cell = ParseObject(item)) seen.push_back(*cell);
   }
-  (void)lava;
   const std::string carrying_text = LineAfter(prompt, "Carrying: ");
   // What it carries (type kEmpty: nothing).
   const env::Cell held = carrying_text == "nothing"

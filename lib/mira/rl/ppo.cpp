@@ -118,7 +118,7 @@ void PpoAgent::RecordState(int i, EnvSteps& s) {
   s.levels.push_back(envs_.CurrentLevels()[i]);
 }
 
-void PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const IterationHooks& hooks) {
+int64_t PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const IterationHooks& hooks) {
   ActionBias* bias = hooks.bias;
   const int n = envs_.NumEnvs();
   const int ob = envs_.ObsBytes();
@@ -199,7 +199,6 @@ void PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const IterationHo
         s.discounts.push_back(static_cast<float>(std::pow(options_.gamma, took)));
       }
       collected += took;
-      frames_collected_ += took;
       const int index = static_cast<int>(s.rewards.size()) - 1;
       if (e.finished) {
         s.ends.push_back(
@@ -314,6 +313,7 @@ void PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const IterationHo
     }
     at += m;
   }
+  return collected;
 }
 
 void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
@@ -464,11 +464,10 @@ PpoIterationStats PpoAgent::Iterate(std::vector<FinishedEpisode>& finished,
   AdvantageShaper* shaper = hooks.advantages;
   PpoIterationStats stats;
   const double t0 = core::MonotonicSeconds();
-  frames_collected_ = 0;
-  Collect(finished, hooks);
+  const int64_t frames = Collect(finished, hooks);
   Rollout& r = rollout_;
   stats.steps = r.size;
-  stats.frames = frames_collected_;
+  stats.frames = frames;
   // Explained variance of the value predictions for the returns.
   double mean_ret = 0, mean_err = 0;
   for (int i = 0; i < r.size; ++i) mean_ret += r.returns[i], mean_err += r.returns[i] - r.values[i];

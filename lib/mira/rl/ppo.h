@@ -184,7 +184,8 @@ class PpoAgent {
   void LoadState(std::string_view blob);
 
  private:
-  void Collect(std::vector<FinishedEpisode>& finished, const IterationHooks& hooks);
+  // Collects one batch into rollout_; returns the env steps it took.
+  int64_t Collect(std::vector<FinishedEpisode>& finished, const IterationHooks& hooks);
   void Update(PpoIterationStats& stats, double distill_coef);
   // Forward of `batch` rows split over the pool (rows [begin, end) per part).
   void ParallelForward(std::span<const uint8_t> obs, std::span<const int> dirs, int batch,
@@ -199,7 +200,6 @@ class PpoAgent {
   core::Rng shuffle_rng_;
   double kl_coef_;
   int64_t updates_ = 0;
-  int64_t frames_collected_ = 0;  // env steps of the batch being collected
 
   std::vector<std::unique_ptr<nn::ActorCritic::Workspace>> workspaces_;
   std::vector<std::vector<float>> grads_;
