@@ -79,6 +79,8 @@ TEST_CASE("report metrics read the rows the way the paper defines them", "[repor
   o.return_threshold = 0.25;
   CHECK(RunMetric(runs[0], "time_to_return", o) == Approx(3.0));
   CHECK(RunMetric(runs[1], "time_to_return", o) == Approx(2.0));
+  CHECK(RunMetric(runs[0], "iteration_time", o) == Approx(1.5));  // 4.5 s over 3 rows
+  CHECK(RunMetric(runs[1], "iteration_time", o) == Approx(1.0));
   CHECK(Metric(r, "mira", "queries").mean == Approx(10.0));
   CHECK(RunMetric(runs[0], "return_per_query", o) == Approx(0.09));
   CHECK(std::isnan(RunMetric(runs[2], "return_per_query", o)));  // PPO asks nothing

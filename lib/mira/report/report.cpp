@@ -128,6 +128,7 @@ std::string Shown(const std::string& metric, double v) {
   if (IsFrames(metric)) return Frames(v);
   if (metric == "queries") return std::isnan(v) ? "-" : fmt::format("{:.1f}", v);
   if (metric == "time_to_return") return std::isnan(v) ? "-" : fmt::format("{:.1f} s", v);
+  if (metric == "iteration_time") return std::isnan(v) ? "-" : fmt::format("{:.3f} s", v);
   return Number(v, metric == "return_per_query" ? 4 : 3);
 }
 
@@ -232,8 +233,9 @@ std::vector<fs::path> FindRuns(const std::vector<std::string>& patterns) {
 
 const std::vector<std::string>& MetricNames() {
   static const std::vector<std::string> names = {
-      "final_return", "final_success",    "frames_to_success", "sr90_return", "time_to_return",
-      "queries",      "return_per_query", "eval_return",       "eval_success"};
+      "final_return",   "final_success", "frames_to_success", "sr90_return",
+      "time_to_return", "iteration_time", "queries",           "return_per_query",
+      "eval_return",    "eval_success"};
   return names;
 }
 
@@ -244,6 +246,7 @@ std::string MetricTitle(const std::string& m, double threshold) {
   if (m == "frames_to_success") return fmt::format("frames to {}% success", pct);
   if (m == "sr90_return") return fmt::format("SR{}Return", pct);
   if (m == "time_to_return") return "wall time to return";
+  if (m == "iteration_time") return "wall time per iteration";
   if (m == "queries") return "LLM queries";
   if (m == "return_per_query") return "return per query";
   if (m == "eval_return") return "unseen return";
@@ -283,6 +286,12 @@ double RunMetric(const RunData& run, const std::string& m, const ReportOptions& 
       if (row[static_cast<size_t>(ret)] >= o.return_threshold) return row[static_cast<size_t>(t)];
     }
     return kNan;
+  }
+  if (m == "iteration_time") {
+    // Everything the run spent, LLM questions included, over the iterations it ran.
+    const int t = run.Column("time/time_elapsed");
+    if (t < 0) return kNan;
+    return last[static_cast<size_t>(t)] / static_cast<double>(run.rows.size());
   }
   if (m == "queries") return queries();
   if (m == "return_per_query") {

@@ -1,0 +1,12 @@
+# Appendix "wall-clock runtimes": PPO, MIRA offline and MIRA online on DoorKey with a teacher
+# that takes 1.5 s per answer (a hosted model's typical latency), so the online questions' cost
+# shows in `mira report`'s time_to_return and iteration_time and in scripts/plot's bars.
+sweep: a_wall_clock
+base: ../doorkey.yaml
+runs_root: runs/paper
+seeds: 3
+set: {llm.latency_ms: 1500}
+variants:
+  - {name: ppo, set: {method: ppo}}
+  - {name: mira_offline}
+  - {name: mira_online, set: {llm.online_budget: 20}}
