@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -87,13 +88,18 @@ int RunGc(const std::string& dir) {
     std::error_code ec;
     if (fs::remove(path, ec)) ++removed;
   }
+  // A writer holds its temporary file for milliseconds; one older than a minute was left by a
+  // killed process. Younger ones may belong to a run writing now (sweeps share a cache).
+  size_t temporary = 0;
+  const auto now = fs::file_time_type::clock::now();
   for (const fs::path& p : s.temporary) {
     std::error_code ec;
-    if (fs::remove(p, ec)) ++removed;
+    const auto written = fs::last_write_time(p, ec);
+    if (ec || now - written < std::chrono::minutes(1)) continue;
+    if (fs::remove(p, ec)) ++removed, ++temporary;
   }
   std::printf("%s: removed %zu file(s) (%zu corrupt, %zu temporary); %lld entries kept\n",
-              dir.c_str(), removed, s.bad.size(), s.temporary.size(),
-              static_cast<long long>(s.entries));
+              dir.c_str(), removed, s.bad.size(), temporary, static_cast<long long>(s.entries));
   return kExitOk;
 }
 

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "mira/core/crash_point.h"
 #include "mira/core/error.h"
 
 namespace mira::core {
@@ -42,9 +43,12 @@ void WriteFileAtomic(const fs::path& path, std::string_view content) {
   const fs::path tmp = TemporaryName(path);
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) Fail(path, "cannot create " + tmp.filename().string(), errno);
+  // In two halves, so that a test can kill the process between them (core/crash_point.h).
+  const size_t half = content.size() / 2;
   size_t done = 0;
   while (done < content.size()) {
-    const ssize_t n = ::write(fd, content.data() + done, content.size() - done);
+    const size_t until = done < half ? half : content.size();
+    const ssize_t n = ::write(fd, content.data() + done, until - done);
     if (n < 0) {
       if (errno == EINTR) continue;
       const int err = errno;
@@ -53,6 +57,7 @@ void WriteFileAtomic(const fs::path& path, std::string_view content) {
       Fail(path, "write failed", err);
     }
     done += static_cast<size_t>(n);
+    if (done == half) CrashPoint("write", path.filename().native());
   }
   if (::fsync(fd) != 0) {
     const int err = errno;

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <vector>
 
 #include "mira/core/error.h"
 #include "mira/core/fs.h"
@@ -83,6 +84,20 @@ RunDir RunDir::Open(const fs::path& path, RunOpenMode mode) {
       if (ec) throw RuntimeError("cannot remove " + entry.path().string() + ": " + ec.message());
     }
     dir.found_ = RunState::kAbsent;
+  }
+  if (dir.found_ == RunState::kUnfinished) {
+    std::error_code ec;
+    std::vector<fs::path> leftovers;
+    for (auto it = fs::recursive_directory_iterator(path, ec);
+         !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
+      const std::string name = it->path().filename().string();
+      if (it->is_regular_file(ec) && name.find(".tmp.") != std::string::npos) {
+        leftovers.push_back(it->path());
+      }
+    }
+    for (const fs::path& p : leftovers) {
+      if (fs::remove(p, ec)) ++dir.temporaries_removed_;
+    }
   }
   return dir;
 }

@@ -30,6 +30,9 @@ class RunDir {
   //   unfinished -> kResume continues it, kOverwrite empties it, kNew is a UsageError;
   //   finished -> kOverwrite empties it, kResume opens it with Finished() true (nothing to do),
   //               kNew is a UsageError.
+  // An unfinished run being continued loses the temporary files ("<name>.tmp.<pid>.<n>") of
+  // atomic writes its killed process left half-written: no other process writes there (the
+  // lock), so they can only be leftovers.
   // Throws RuntimeError when the folder cannot be created or another process holds it.
   static RunDir Open(const std::filesystem::path& path, RunOpenMode mode);
 
@@ -45,6 +48,8 @@ class RunDir {
   bool Resuming() const { return found_ == RunState::kUnfinished; }
   // True when the run was already finished (kResume on a finished run).
   bool Finished() const { return found_ == RunState::kFinished; }
+  // The half-written temporary files removed when an unfinished run was opened.
+  int TemporariesRemoved() const { return temporaries_removed_; }
 
   std::filesystem::path File(const std::string& name) const { return path_ / name; }
 
@@ -53,6 +58,7 @@ class RunDir {
   std::filesystem::path path_;
   RunState found_;
   int lock_fd_ = -1;
+  int temporaries_removed_ = 0;
 };
 
 }  // namespace mira::core

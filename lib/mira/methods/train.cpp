@@ -250,6 +250,10 @@ TrainOutcome Train(const Experiment& x, core::RunDir& dir, const TrainOptions& o
     outcome.status = TrainOutcome::Status::kAlreadyDone;
     return outcome;
   }
+  if (dir.TemporariesRemoved() > 0) {
+    spdlog::info("removed {} half-written temporary file(s) the killed run left in {}",
+                 dir.TemporariesRemoved(), dir.Path().string());
+  }
   if (dir.Resuming()) {
     const fs::path old_config = dir.File("config.yaml");
     if (fs::exists(old_config)) {

@@ -8,6 +8,7 @@
 
 #include "mira/core/blob.h"
 #include "mira/core/check.h"
+#include "mira/core/crash_point.h"
 #include "mira/core/error.h"
 #include "mira/core/sys.h"
 #include "mira/nn/distributions.h"
@@ -152,6 +153,7 @@ int64_t PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const Iteratio
       ++k;
     }
     if (k == 0) break;
+    core::CrashPoint("rollout");
     ParallelForward(std::span<const uint8_t>(fwd_obs_).first(static_cast<size_t>(k) * ob),
                     std::span<const int>(fwd_dirs_).first(k), k,
                     std::span<float>(fwd_logits_).first(static_cast<size_t>(k) * a),
@@ -336,6 +338,7 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
       std::swap(order_[i], order_[static_cast<int>(shuffle_rng_.UniformInt(0, i + 1))]);
     }
     for (int start = 0; start < m && !stop; start += mb) {
+      core::CrashPoint("update");
       const int b = std::min(mb, m - start);
       for (int j = 0; j < b; ++j) {
         const int src = order_[start + j];
