@@ -312,6 +312,7 @@ TrainOutcome Train(const Experiment& x, core::RunDir& dir, const TrainOptions& o
       episodes.emplace(core::CsvWriter::Create(dir.File("episodes.csv"), EpisodeColumns()));
     }
     method->Begin(dir.Path(), stats.iterations > 0);
+    int64_t checkpointed_at = stats.iterations;  // the iteration last.ckpt holds
     const auto write_checkpoint = [&] {
       Checkpoint c;
       c.config_hash = config_hash;
@@ -323,8 +324,20 @@ TrainOutcome Train(const Experiment& x, core::RunDir& dir, const TrainOptions& o
       if (best) best_return = stats.ep_rew_mean;
       c.best_return = best_return;
       const std::string blob = SerializeCheckpoint(c);
-      core::WriteFileAtomic(last_path, blob);
-      if (best) core::WriteFileAtomic(best_path, blob);
+      try {
+        core::WriteFileAtomic(last_path, blob);
+        if (best) core::WriteFileAtomic(best_path, blob);
+      } catch (const core::RuntimeError& e) {
+        // Atomic writes leave the previous checkpoint as it was: say so, and how to go on.
+        throw core::RuntimeError(
+            checkpointed_at > 0
+                ? fmt::format("{} (iteration {}; the checkpoint of iteration {} is intact: make "
+                              "room and run again with --resume)",
+                              e.what(), stats.iterations, checkpointed_at)
+                : fmt::format("{} (iteration {}; no checkpoint was written yet)", e.what(),
+                              stats.iterations));
+      }
+      checkpointed_at = stats.iterations;
     };
 
     const int64_t total_frames = x.config.Int("train.total_frames");
