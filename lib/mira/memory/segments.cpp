@@ -106,7 +106,7 @@ std::vector<PhasePiece> ReplaySegment(const Segment& s, const env::EnvParams& pa
   env->Reset(*s.level);
   const bool has_dir = params.name != "frozenlake";
   if (std::string err = PlaceState(*env, s.steps.front().state); !err.empty()) {
-    throw core::RuntimeError(where + ", step 1: " + err);
+    throw core::RuntimeError(where + ", step 1: " + err + " (a graph of another level or grid size?)");
   }
   std::vector<PhasePiece> pieces;
   int d_start = 0;
