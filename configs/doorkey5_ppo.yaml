@@ -2,8 +2,9 @@
 # like-for-like check of learning speed: 16 envs x 128-step fragments, 4 epochs, minibatch 256,
 # Adam lr 1e-3 (eps 1e-8), gamma 0.99, lambda 0.95, entropy 0.01, value coefficient 0.5, clip 0.2
 # (surrogate and value), grad-norm 0.5, no KL penalty, no advantage normalisation, the 3-layer
-# 2x2 CNN with 64-unit tanh heads and no direction input. The reference reaches mean return 0.9
-# at a median of 49,000 frames.
+# 2x2 CNN with 64-unit tanh heads and no direction input, and torch-ac's initialisation. The
+# reference reaches mean return 0.9 at a median of 49,000 frames (README, "PPO: what we
+# measured", for ours).
 extends: base/common.yaml
 experiment: doorkey5
 method: ppo
@@ -35,3 +36,4 @@ model:
   conv_channels: [16, 32, 64]
   use_direction: false
   head_hidden: 64
+  init: torch_ac

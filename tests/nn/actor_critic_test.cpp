@@ -392,6 +392,53 @@ TEST_CASE(
   }
 }
 
+TEST_CASE(
+    "torch-ac's init: unit-norm Gaussian Linear rows with zero biases, PyTorch's uniform conv "
+    "init, and networks that load either way",
+    "[nn]") {
+  for (const ActorCriticSpec& base : {ActorCriticSpec{}, RgbSpec(), FrozenLakeSpec()}) {
+    ActorCriticSpec spec = base;
+    spec.init = ActorCriticSpec::Init::kTorchAc;
+    INFO(mira::nn::DescribeSpec(spec));
+    const ActorCriticT<double> net(spec, 5);
+    for (const ParamTensor& t : net.ParamTensors()) {
+      INFO(t.name);
+      const double* p = net.Params().data() + t.offset;
+      const bool conv = t.name.rfind("conv", 0) == 0 || t.name.rfind("rgb_tile", 0) == 0;
+      CHECK((t.conv_fan_in > 0) == conv);
+      if (conv) {
+        // U(-b, b), b = 1/sqrt(fan_in): inside the bound, spread over it, biases included.
+        const double bound = 1.0 / std::sqrt(static_cast<double>(t.conv_fan_in));
+        double lo = 1, hi = -1, sum_sq = 0;
+        for (int i = 0; i < t.Size(); ++i) {
+          lo = std::min(lo, p[i]), hi = std::max(hi, p[i]);
+          sum_sq += p[i] * p[i];
+        }
+        CHECK(lo >= -bound);
+        CHECK(hi <= bound);
+        if (t.Size() >= 200) {
+          CHECK(lo < -0.9 * bound);
+          CHECK(hi > 0.9 * bound);
+          CHECK(sum_sq / t.Size() == Approx(bound * bound / 3).epsilon(0.15));
+        }
+      } else if (t.is_bias) {
+        for (int i = 0; i < t.Size(); ++i) CHECK(p[i] == 0.0);
+      } else {
+        // Entry (r, c) is p[c * rows + r]; every row (output unit) has length 1.
+        for (int r = 0; r < t.rows; ++r) {
+          double norm = 0;
+          for (int c = 0; c < t.cols; ++c) norm += p[c * t.rows + r] * p[c * t.rows + r];
+          CHECK(norm == Approx(1.0).epsilon(1e-12));
+        }
+      }
+    }
+    // The init is not part of what a saved network is: either spec loads the other's blob.
+    ActorCriticT<double> other(base, 9);
+    other.Load(net.Save());
+    CHECK(std::equal(other.Params().begin(), other.Params().end(), net.Params().begin()));
+  }
+}
+
 TEST_CASE("The same seed gives the same parameters and another seed other ones", "[nn]") {
   const ActorCritic a(ActorCriticSpec{}, 1), b(ActorCriticSpec{}, 1), c(ActorCriticSpec{}, 2);
   CHECK(std::equal(a.Params().begin(), a.Params().end(), b.Params().begin()));

@@ -167,6 +167,9 @@ core::Schema BuildSchema() {
   s.Bool("model.use_direction", true, "Join the agent's direction (one-hot) to the features");
   s.Int("model.head_hidden", 64, Range{1.0, 4096.0}, "Width of the tanh actor and critic layers");
   s.Bool("model.shared_trunk", false, "One hidden layer shared by actor and critic");
+  s.Enum("model.init", "orthogonal", {"orthogonal", "torch_ac"},
+         "Parameter init: orthogonal with PPO gains, or the Python MiniGrid reference's "
+         "(torch-ac: unit-norm Gaussian Linear rows, PyTorch's default conv init)");
   // MIRA: the memory graph.
   s.String("memory.init", "",
            "Graph file the memory starts from (offline prior; relative to the config file); \"\" "

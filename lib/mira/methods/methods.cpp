@@ -195,6 +195,8 @@ nn::ActorCriticSpec ModelSpec(const Experiment& x) {
   spec.use_direction = c.Bool("model.use_direction") && x.obs != env::ObsMode::kIndex;
   spec.head_hidden = static_cast<int>(c.Int("model.head_hidden"));
   spec.shared_trunk = c.Bool("model.shared_trunk");
+  spec.init = c.Str("model.init") == "torch_ac" ? nn::ActorCriticSpec::Init::kTorchAc
+                                                : nn::ActorCriticSpec::Init::kOrthogonal;
   const env::EnvDescription* desc = env::FindEnv(x.env.name);
   MIRA_CHECK(desc != nullptr, "unknown env");
   spec.num_actions = desc->num_actions;

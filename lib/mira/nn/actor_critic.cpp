@@ -161,10 +161,15 @@ void ActorCriticT<T>::AddTensor(const std::string& name, int rows, int cols, boo
 }
 
 template <typename T>
-int ActorCriticT<T>::AddTensors(const std::string& name, int rows, int cols, double gain) {
+int ActorCriticT<T>::AddTensors(const std::string& name, int rows, int cols, double gain,
+                                bool conv) {
   AddTensor(name + ".weight", rows, cols, false, gain);
   const int weight = tensors_.back().offset;
   AddTensor(name + ".bias", rows, 1, true, 0.0);
+  if (conv) {
+    tensors_.end()[-1].conv_fan_in = cols;
+    tensors_.end()[-2].conv_fan_in = cols;
+  }
   return weight;
 }
 
@@ -183,7 +188,7 @@ ActorCriticT<T>::ActorCriticT(const ActorCriticSpec& spec, uint64_t seed)
       image = conv.conv.Out();
       conv.out_size = image.Size();
       conv.weight = AddTensors(fmt::format("conv{}", j + 1), conv.conv.out_channels,
-                               conv.conv.PatchSize(), kHiddenGain);
+                               conv.conv.PatchSize(), kHiddenGain, true);
       conv.bias = conv.weight + conv.conv.WeightSize();
       encoder_.push_back(conv);
       if (j == 0) {
@@ -211,8 +216,8 @@ ActorCriticT<T>::ActorCriticT(const ActorCriticSpec& spec, uint64_t seed)
       tile.relu = true;
       tile.in_size = input_size_;
       tile.out_size = tile.conv.Out().Size();
-      tile.weight =
-          AddTensors("rgb_tile", tile.conv.out_channels, tile.conv.PatchSize(), kHiddenGain);
+      tile.weight = AddTensors("rgb_tile", tile.conv.out_channels, tile.conv.PatchSize(),
+                               kHiddenGain, true);
       tile.bias = tile.weight + tile.conv.WeightSize();
       encoder_.push_back(tile);
       add_cnn(tile.conv.Out());
@@ -272,14 +277,17 @@ ActorCriticT<T>::ActorCriticT(const ActorCriticSpec& spec, uint64_t seed)
 template <typename T>
 void ActorCriticT<T>::InitParams(uint64_t seed) {
   std::vector<double> values;
+  const bool torch_ac = spec_.init == ActorCriticSpec::Init::kTorchAc;
   for (const ParamTensor& t : tensors_) {
-    if (t.is_bias) {
-      std::fill_n(params_.begin() + t.offset, t.Size(), T(0));
-      continue;
-    }
-    values.resize(t.Size());
+    values.assign(t.Size(), 0.0);
     core::Rng rng(core::DeriveSeed(seed, t.name));
-    OrthogonalInit(t.rows, t.cols, t.init_gain, rng, values);
+    if (torch_ac && t.conv_fan_in > 0) {
+      PyTorchConvInit(t.conv_fan_in, rng, values);
+    } else if (torch_ac && !t.is_bias) {
+      NormalisedRowsInit(t.rows, t.cols, rng, values);
+    } else if (!t.is_bias) {
+      OrthogonalInit(t.rows, t.cols, t.init_gain, rng, values);
+    }
     for (int i = 0; i < t.Size(); ++i) params_[t.offset + i] = static_cast<T>(values[i]);
   }
 }
@@ -573,7 +581,8 @@ template <typename T>
 void ActorCriticT<T>::Load(std::string_view blob) {
   BlobReader in(blob, kNetMagic, kNetVersion, "network parameters");
   const uint32_t scalar_bytes = in.U32();
-  const ActorCriticSpec saved = ReadSpec(in);
+  ActorCriticSpec saved = ReadSpec(in);
+  saved.init = spec_.init;  // how the saved values once started does not matter now
   if (saved != spec_) {
     in.Fail(fmt::format("saved for the network \"{}\", but this network is \"{}\"",
                         DescribeSpec(saved), DescribeSpec(spec_)));

@@ -60,6 +60,13 @@ struct ActorCriticSpec {
   int head_hidden = 64;                           // actor and critic hidden width (tanh)
   bool shared_trunk = false;                      // true: one hidden layer shared by both outputs
   int num_actions = 7;
+  // How the parameters start (only construction reads it; saved networks load whatever it is):
+  // kOrthogonal: orthogonal weights with PPO practice's gains, zero biases (init.h);
+  // kTorchAc: the Python MiniGrid reference's (torch-ac): Linear weights with rows of N(0, 1)
+  // normalised to unit length and zero biases, convolutions with PyTorch's default
+  // U(-1/sqrt(fan_in), 1/sqrt(fan_in)) for weights and biases.
+  enum class Init { kOrthogonal, kTorchAc };
+  Init init = Init::kOrthogonal;
 
   bool operator==(const ActorCriticSpec&) const = default;
 };
@@ -89,6 +96,7 @@ struct ParamTensor {
   int cols = 0;      // weights: inputs per unit (kernel*kernel*in_channels for convs); biases: 1
   bool is_bias = false;
   double init_gain = 0.0;  // orthogonal gain (0 for biases, which start at zero)
+  int conv_fan_in = 0;     // a convolution's weight or bias: inputs per output (else 0)
 
   // Values in the tensor.
   int Size() const { return rows * cols; }
@@ -188,7 +196,7 @@ class ActorCriticT {
   };
 
   // Appends a weight tensor and its bias to the layout; returns the weight's offset.
-  int AddTensors(const std::string& name, int rows, int cols, double gain);
+  int AddTensors(const std::string& name, int rows, int cols, double gain, bool conv = false);
   void AddTensor(const std::string& name, int rows, int cols, bool is_bias, double gain);
   void InitParams(uint64_t seed);
   void CheckWorkspace(const Workspace& ws) const;

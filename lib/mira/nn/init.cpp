@@ -39,4 +39,25 @@ void OrthogonalInit(int rows, int cols, double gain, core::Rng& rng, std::span<d
   }
 }
 
+void NormalisedRowsInit(int rows, int cols, core::Rng& rng, std::span<double> out) {
+  MIRA_CHECK(rows > 0 && cols > 0, "normalised-rows init of an empty matrix");
+  MIRA_CHECK(out.size() == static_cast<size_t>(rows) * cols, "normalised-rows init output size");
+  for (double& v : out) v = StandardNormal(rng);
+  for (int r = 0; r < rows; ++r) {
+    double sum = 0;
+    for (int c = 0; c < cols; ++c) {
+      const double v = out[static_cast<size_t>(c) * rows + r];
+      sum += v * v;
+    }
+    const double scale = sum > 0 ? 1.0 / std::sqrt(sum) : 0.0;
+    for (int c = 0; c < cols; ++c) out[static_cast<size_t>(c) * rows + r] *= scale;
+  }
+}
+
+void PyTorchConvInit(int fan_in, core::Rng& rng, std::span<double> out) {
+  MIRA_CHECK(fan_in > 0, "conv init needs a positive fan-in");
+  const double bound = 1.0 / std::sqrt(static_cast<double>(fan_in));
+  for (double& v : out) v = bound * (2.0 * rng.UniformDouble() - 1.0);
+}
+
 }  // namespace mira::nn

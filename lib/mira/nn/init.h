@@ -24,4 +24,12 @@ double StandardNormal(core::Rng& rng);
 // otherwise. Computed in double, so float and double networks start from the same values.
 void OrthogonalInit(int rows, int cols, double gain, core::Rng& rng, std::span<double> out);
 
+// torch-ac's Linear init (the Python MiniGrid reference): N(0, 1) values with each row (output
+// unit) scaled to unit length. `out` is rows x cols, column-major, as above.
+void NormalisedRowsInit(int rows, int cols, core::Rng& rng, std::span<double> out);
+
+// PyTorch's default Conv2d init (kaiming_uniform with a = sqrt(5) for weights, and the same
+// bound for biases): U(-1/sqrt(fan_in), 1/sqrt(fan_in)) for every value of `out`.
+void PyTorchConvInit(int fan_in, core::Rng& rng, std::span<double> out);
+
 }  // namespace mira::nn
