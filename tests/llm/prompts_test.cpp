@@ -19,14 +19,16 @@ namespace {
 using mira::test::TempDir;
 using mira::test::WriteText;
 
-// "offline", "online", "plan" or "teach" from a file name "<env>.<kind>.v<N>.txt"; "" when the
-// name has no kind.
+// "offline", "online", "plan" or "teach" from a file name "<env>.<kind>[.<variant>].v<N>.txt"
+// (a variant such as "simple" is another wording of the same kind); "" when the name has none.
 std::string KindOf(const std::string& name) {
-  for (const char* kind : {"offline", "online", "plan", "teach"}) {
-    std::string part = ".";
-    part += kind;
-    part += ".v";
-    if (name.find(part) != std::string::npos) return kind;
+  const size_t env_end = name.find('.');
+  if (env_end == std::string::npos) return "";
+  const size_t kind_end = name.find('.', env_end + 1);
+  if (kind_end == std::string::npos) return "";
+  const std::string kind = name.substr(env_end + 1, kind_end - env_end - 1);
+  for (const char* known : {"offline", "online", "plan", "teach"}) {
+    if (kind == known) return kind;
   }
   return "";
 }
