@@ -12,6 +12,7 @@ endif()
 option(MIRA_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(MIRA_WERROR "Treat warnings in mira's own code as errors" OFF)
 option(MIRA_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(MIRA_FUZZ "Instrument for libFuzzer (clang, with MIRA_SANITIZE) and fuzz in the tests" OFF)
 option(MIRA_NATIVE "Optimise for the build machine's CPU (-march=native); off for portable binaries" ON)
 set(MIRA_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH
     "Folder with the shared reference material (golden traces) the tests read")
@@ -39,6 +40,14 @@ if(MIRA_SANITIZE)
   target_compile_options(mira_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
                                               -fno-sanitize-recover=undefined)
   target_link_options(mira_flags INTERFACE -fsanitize=address,undefined)
+endif()
+if(MIRA_FUZZ)
+  # Coverage for libFuzzer in every target; only the fuzz targets (tests/fuzz) link its main.
+  # The sanitizer runtime provides the coverage hooks the other executables need.
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang" OR NOT MIRA_SANITIZE)
+    message(FATAL_ERROR "MIRA_FUZZ needs clang++ (-DCMAKE_CXX_COMPILER=clang++) and MIRA_SANITIZE")
+  endif()
+  target_compile_options(mira_flags INTERFACE -fsanitize=fuzzer-no-link)
 endif()
 if(MIRA_NATIVE)
   target_compile_options(mira_flags INTERFACE -march=native)

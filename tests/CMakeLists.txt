@@ -28,6 +28,9 @@ catch_discover_tests(mira_tests
   WORKING_DIRECTORY ${CMAKE_BINARY_DIR}
   PROPERTIES ENVIRONMENT "NO_COLOR=1")
 
+# Fuzz targets for the parsers of outside input, and their tests.
+add_subdirectory(fuzz)
+
 # Sweeps on GNU parallel and on a single-node Slurm cluster started for the test (shell
 # scripts; scripts/test installs parallel, slurmctld, slurmd, slurm-client and munge).
 add_test(NAME sweep_local_parallel

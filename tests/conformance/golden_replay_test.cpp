@@ -2,6 +2,7 @@
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "mira/core/error.h"
@@ -102,6 +103,45 @@ TEST_CASE("a malformed golden line is a runtime error naming file and line",
   }
   REQUIRE_THROWS_WITH(ReplayGoldenFile(path.string()),
                       Catch::Contains("broken.jsonl:1") && Catch::Contains("make_kwargs"));
+}
+
+TEST_CASE("a golden record the simulators refuse is a runtime error naming file and line",
+          "[conformance][golden]") {
+  // Each of these once escaped as another exception (env::ParamError, found by fuzzing; an
+  // internal error for an action out of range) or was undefined behaviour (1e300 read as int).
+  std::ifstream in(kGoldenDir + "/FrozenLake-v1-8x8.jsonl");
+  std::string line;
+  REQUIRE(std::getline(in, line));
+  const nlohmann::json record = nlohmann::json::parse(line);
+  REQUIRE(record.at("steps").size() > 0);
+  const auto path = ScratchDir() / "refused.jsonl";
+  const auto expect_refused = [&](const std::string& what, const nlohmann::json& bad) {
+    INFO(what);
+    {
+      std::ofstream out(path);
+      out << record.dump() << "\n" << bad.dump() << "\n";
+    }
+    REQUIRE_THROWS_AS(ReplayGoldenFile(path.string()), core::RuntimeError);
+    REQUIRE_THROWS_WITH(ReplayGoldenFile(path.string()), Catch::Contains("refused.jsonl:2"));
+  };
+  nlohmann::json bad = record;
+  bad["nrow"] = 7;
+  expect_refused("a map size FrozenLake does not have", bad);
+  bad = record;
+  bad["steps"][0]["action"] = 9;
+  expect_refused("an action out of range", bad);
+  bad = record;
+  bad["steps"][0]["t"] = 1e300;
+  expect_refused("a step number no int holds", bad);
+
+  // A manifest names files beside it, never a path elsewhere.
+  const auto manifest = ScratchDir() / "MANIFEST.json";
+  {
+    std::ofstream out(manifest);
+    out << R"({"format": "minigrid-golden-v1",)"
+        << R"( "files": {"/dev/zero": {"bytes": 1, "sha256": ""}}})";
+  }
+  REQUIRE_THROWS_WITH(ReplayGoldenFile(manifest.string()), Catch::Contains("/dev/zero"));
 }
 
 TEST_CASE("a tampered golden episode is reported as a mismatch, not a pass",

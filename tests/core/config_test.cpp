@@ -287,6 +287,28 @@ TEST_CASE("malformed level sets explain the accepted forms", "[config]") {
                                        "(expected count and start)");
 }
 
+TEST_CASE("a level set beyond a million seeds or the largest seed is refused, not allocated",
+          "[config]") {
+  // Each of these once ran out of memory or overflowed int64_t (found writing the fuzz targets).
+  TempDir dir;
+  WriteText(dir / "a.yaml", "method: ppo\n");
+  for (const char* set :
+       {"env.train_levels={count: 1000000000000, start: 0}", "env.train_levels=0-99999999999"}) {
+    INFO(set);
+    CHECK_THAT(ErrorOf(dir / "a.yaml", {set}), Catch::Contains("at most 1000000"));
+  }
+  CHECK_THAT(ErrorOf(dir / "a.yaml", {"env.train_levels={count: 2, start: 9223372036854775807}"}),
+             Catch::Contains("beyond the largest seed"));
+  // Up to the limits, both forms still work, also at the largest seed.
+  const Config c =
+      Load(dir / "a.yaml", {"env.train_levels=9223372036854775806-9223372036854775807"});
+  CHECK(c.Levels("env.train_levels").seeds ==
+        std::vector<uint64_t>{9223372036854775806u, 9223372036854775807u});
+  CHECK(Load(dir / "a.yaml", {"env.train_levels={count: 1000000, start: 5}"})
+            .Levels("env.train_levels")
+            .seeds.size() == 1000000);
+}
+
 TEST_CASE("the schema description lists every key with type, default and range", "[config]") {
   const std::string text = TestSchema().Describe();
   CHECK_THAT(text, Catch::Contains("ppo.learning_rate") && Catch::Contains("float") &&

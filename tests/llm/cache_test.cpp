@@ -240,6 +240,8 @@ TEST_CASE("a truncated or corrupt entry file is a miss, not an error", "[llm][ca
   };
   corrupt("not JSON", "garbage \x01 {");
   corrupt("an array", "[1, 2]");
+  // nlohmann reports this as out_of_range, not parse_error: it escaped (found fuzzing graphs).
+  corrupt("a number no double holds", R"({"format": "mira-llm-cache-v1", "latency_ms": 5e5555})");
   json d = doc;
   d["format"] = "something-else";
   corrupt("wrong format", d.dump());
@@ -258,6 +260,15 @@ TEST_CASE("a truncated or corrupt entry file is a miss, not an error", "[llm][ca
   d = doc;
   d.erase("key");
   corrupt("no key", d.dump());
+  // Token counts no integer can hold (reading them was undefined behaviour).
+  for (const double count : {1e300, -1e300}) {
+    d = doc;
+    d["prompt_tokens"] = count;
+    corrupt("prompt_tokens " + std::to_string(count), d.dump());
+  }
+  d = doc;
+  d["completion_tokens"] = "many";
+  corrupt("completion_tokens a string", d.dump());
   // A directory where the entry should be.
   fs::remove(where);
   fs::create_directories(where);

@@ -162,6 +162,25 @@ TEST_CASE("openai provider does not retry an exhausted quota or a malformed body
   }
 }
 
+TEST_CASE("a response body whose token counts no integer can hold is malformed", "[llm][openai]") {
+  // Reading 1e300 as an int64_t was undefined behaviour.
+  std::string why;
+  const auto ok = mira::llm::ParseChatResponse(
+      R"({"choices": [{"message": {"content": "hi"}}], "usage": {"prompt_tokens": 12}})", &why);
+  REQUIRE(ok);
+  CHECK(ok->prompt_tokens == 12);
+  for (const char* usage : {R"({"prompt_tokens": 1e300})", R"({"completion_tokens": -1e300})",
+                            R"({"prompt_tokens": "12"})"}) {
+    INFO(usage);
+    why.clear();
+    std::string body = R"({"choices": [{"message": {"content": "hi"}}], "usage": )";
+    body += usage;
+    body += "}";
+    CHECK_FALSE(mira::llm::ParseChatResponse(body, &why));
+    CHECK_THAT(why, Catch::Contains("tokens"));
+  }
+}
+
 TEST_CASE("openai provider falls back when the model refuses logprobs", "[llm][openai]") {
   HttpServer server({{400, {}, R"({"error":{"message":"logprobs is not supported"}})"},
                      {200, {}, ChatBody("fine", false)},

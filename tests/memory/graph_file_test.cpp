@@ -250,6 +250,22 @@ TEST_CASE("a file's defaults fill what it leaves out", "[memory][graph_file]") {
   CHECK(g.NextId() == 3);
 }
 
+TEST_CASE("a segment whose file left r_hat out writes back without it and reads again",
+          "[memory][graph_file]") {
+  // GraphToJson wrote "r_hat": -1 (the still-unknown marker), which ParseGraph refuses; found
+  // by fuzzing.
+  const std::string text = R"({"format": "mira-graph", "version": 1, "env": "doorkey",
+    "goals": [{"id": "g0", "text": "reach the goal", "final": true}],
+    "segments": [{"zeta": "g0", "level": 3, "source": "offline_llm",
+                  "steps": [[2, 2, 1, "forward"]]}]})";
+  const GraphFile f = ParseGraph(text, "unknown.json");
+  const std::string written = GraphToJson(f.graph, f.env);
+  CHECK_FALSE(json::parse(written)["segments"][0].contains("r_hat"));
+  const GraphFile again = ParseGraph(written, "written.json");
+  REQUIRE(again.graph.Segments().size() == 1);
+  CHECK(again.graph.Segments()[0].r_hat == kRHatUnknown);
+}
+
 // A valid document to break one field at a time.
 json BaseDocument() {
   return json::parse(R"({"format": "mira-graph", "version": 1, "env": "doorkey",
@@ -305,7 +321,10 @@ TEST_CASE("files of another format or version are refused", "[memory][graph_file
 }
 
 TEST_CASE("text that is not JSON is refused", "[memory][graph_file]") {
-  for (const char* text : {"", "{", "{\"format\": \"mira-graph\",}", "not json"}) {
+  // 5e5555: a number no double holds, which nlohmann reports as out_of_range, not parse_error
+  // (it escaped ParseGraph as a JSON exception; found by fuzzing).
+  for (const char* text :
+       {"", "{", "{\"format\": \"mira-graph\",}", "not json", "5e5555", "{\"next_id\": -1e999}"}) {
     const std::string error = ErrorOf(text);
     INFO("text: " << text << " error: " << error);
     CHECK(error.rfind("prior.json: ", 0) == 0);

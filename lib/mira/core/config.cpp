@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <limits>
 #include <set>
 
 #include "mira/core/check.h"
@@ -13,6 +14,14 @@
 
 namespace mira::core {
 namespace fs = std::filesystem;
+
+namespace {
+
+// At most this many seeds in one level set: a million levels is far beyond any experiment, and
+// a larger count would only exhaust memory.
+constexpr int64_t kMaxLevelSeeds = 1'000'000;
+
+}  // namespace
 
 // ---------------------------------------------------------------------------------------------
 // Types and ranges
@@ -570,6 +579,10 @@ class Typer {
     return out;
   }
 
+  static std::string TooMany() {
+    return fmt::format("level seeds, at most {} of them", kMaxLevelSeeds);
+  }
+
   LevelSet Levels(const YAML::Node& node) const {
     static const char* kForms =
         "level seeds as {count: N, start: S}, a list of seeds, or a range \"A-B\"";
@@ -591,12 +604,18 @@ class Typer {
         }
       }
       if (!count) Fail(std::string(kForms) + " (count is missing)", node);
+      if (*count > kMaxLevelSeeds) Fail(TooMany(), node);
+      // The last seed, start + count - 1, must be an integer too.
+      if (start.value_or(0) > std::numeric_limits<int64_t>::max() - *count + 1) {
+        Fail(std::string(kForms) + " (start + count - 1 is beyond the largest seed)", node);
+      }
       for (int64_t i = 0; i < *count; ++i)
         set.seeds.push_back(static_cast<uint64_t>(start.value_or(0) + i));
       set.as_range = true;
       return set;
     }
     if (node && node.IsSequence() && node.size() > 0) {
+      if (node.size() > static_cast<size_t>(kMaxLevelSeeds)) Fail(TooMany(), node);
       std::set<uint64_t> seen;
       for (const auto& item : node) {
         const auto v = IsPlainScalar(item) ? ParseInt(item.Scalar()) : std::nullopt;
@@ -616,7 +635,10 @@ class Typer {
         const auto a = ParseInt(s.substr(0, dash));
         const auto b = ParseInt(s.substr(dash + 1));
         if (a && b && *a >= 0 && *a <= *b) {
-          for (int64_t i = *a; i <= *b; ++i) set.seeds.push_back(static_cast<uint64_t>(i));
+          if (*b - *a >= kMaxLevelSeeds) Fail(TooMany(), node);
+          for (int64_t i = 0; i <= *b - *a; ++i) {
+            set.seeds.push_back(static_cast<uint64_t>(*a + i));
+          }
           set.as_range = true;
           return set;
         }

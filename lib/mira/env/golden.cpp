@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <array>
+#include <climits>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -13,6 +14,7 @@
 #include "mira/core/base64.h"
 #include "mira/core/error.h"
 #include "mira/core/hash.h"
+#include "mira/core/json_depth.h"
 #include "mira/env/frozenlake.h"
 #include "mira/env/minigrid.h"
 #include "mira/env/render.h"
@@ -52,6 +54,13 @@ class EpisodeCheck {
   int mismatches_ = 0;
 };
 
+// An integer field in [lo, hi] (nlohmann's get<int>() of 1e300 is undefined behaviour).
+int Int(const json& j, int lo = INT_MIN, int hi = INT_MAX) {
+  const std::optional<int64_t> v = core::JsonInteger(j, lo, hi);
+  if (!v) throw BadRecord(fmt::format("expected an integer in [{}, {}], got {}", lo, hi, j.dump()));
+  return static_cast<int>(*v);
+}
+
 const json& Field(const json& j, const char* key) {
   if (!j.is_object() || !j.contains(key))
     throw BadRecord(std::string("missing field '") + key + "'");
@@ -69,7 +78,8 @@ std::string CellText(const Cell& c) { return fmt::format("[{},{},{}]", c.type, c
 
 Cell CellFrom(const json& j) {
   if (!j.is_array() || j.size() != 3) throw BadRecord("a cell must be [type, colour, state]");
-  return Cell{j[0].get<uint8_t>(), j[1].get<uint8_t>(), j[2].get<uint8_t>(), 0};
+  const auto byte = [&](int i) { return static_cast<uint8_t>(Int(j[i], 0, 255)); };
+  return Cell{byte(0), byte(1), byte(2), 0};
 }
 
 // MiniGrid's carrying record: null or {"type", "color", "encoding"}.
@@ -109,7 +119,7 @@ void ParamsFor(const std::string& env_id, EnvParams& params, Task& task) {
 
 Pos PosFrom(const json& j) {
   if (!j.is_array() || j.size() != 2) throw BadRecord("a position must be [x, y]");
-  return {j[0].get<int>(), j[1].get<int>()};
+  return {Int(j[0]), Int(j[1])};
 }
 
 void CompareImage(EpisodeCheck& check, int step, const json& expected, const uint8_t* obs) {
@@ -190,13 +200,13 @@ void ReplayMiniGridEpisode(const json& r, int index, ReplayReport& report) {
   Task task = Task::kDoorKey;
   ParamsFor(Field(r, "env_id").get<std::string>(), params, task);
   const json& kwargs = Field(r, "make_kwargs");
-  if (kwargs.contains("max_steps")) params.max_steps = kwargs.at("max_steps").get<int>();
+  if (kwargs.contains("max_steps")) params.max_steps = Int(kwargs.at("max_steps"));
   MiniGridEnv env(params);
 
   MiniGridState state;
   state.task = task;
-  state.width = Field(r, "width").get<int>();
-  state.height = Field(r, "height").get<int>();
+  state.width = Int(Field(r, "width"), 1, kMaxGridSide);
+  state.height = Int(Field(r, "height"), 1, kMaxGridSide);
   const json& grid = Field(r, "grid");
   if (!grid.is_array() || static_cast<int>(grid.size()) != state.width) {
     throw BadRecord("grid must have width columns");
@@ -207,12 +217,12 @@ void ReplayMiniGridEpisode(const json& r, int index, ReplayReport& report) {
     for (int y = 0; y < state.height; ++y) state.At(x, y) = CellFrom(grid[x][y]);
   }
   state.agent_pos = PosFrom(Field(r, "agent_pos"));
-  state.agent_dir = Field(r, "agent_dir").get<int>();
+  state.agent_dir = Int(Field(r, "agent_dir"));
   const json& carrying = Field(r, "carrying");
   if (!carrying.is_null()) state.carrying = CellFrom(Field(carrying, "encoding"));
   state.mission = Field(r, "mission").get<std::string>();
-  state.max_steps = Field(r, "max_steps").get<int>();
-  state.step_count = Field(r, "step_count").get<int>();
+  state.max_steps = Int(Field(r, "max_steps"));
+  state.step_count = Int(Field(r, "step_count"));
   const json& extra = Field(r, "extra");
   if (task == Task::kRedBlueDoors) {
     state.red_door_pos = PosFrom(Field(extra, "red_door_pos"));
@@ -238,7 +248,7 @@ void ReplayMiniGridEpisode(const json& r, int index, ReplayReport& report) {
   const json& initial = Field(r, "initial_obs");
   env.WriteSymbolicObs(obs.data());
   CompareImage(check, 0, Field(initial, "image"), obs.data());
-  check.Expect(Field(initial, "direction").get<int>() == env.Direction(), 0, "direction",
+  check.Expect(Int(Field(initial, "direction")) == env.Direction(), 0, "direction",
                Field(initial, "direction").dump(), std::to_string(env.Direction()));
   check.Expect(Field(initial, "mission").get<std::string>() == env.Mission(), 0, "mission",
                Field(initial, "mission").get<std::string>(), env.Mission());
@@ -248,13 +258,13 @@ void ReplayMiniGridEpisode(const json& r, int index, ReplayReport& report) {
   int num_steps = 0;
   for (const json& s : Field(r, "steps")) {
     if (!check.Ok()) break;  // after a mismatch the states diverge: report the first step only
-    const int t = Field(s, "t").get<int>();
+    const int t = Int(Field(s, "t"));
     if (env.Done()) {
       check.Expect(false, t, "steps", "another step", "episode already ended");
       break;
     }
     const GridCore before = env.Core();
-    const StepResult result = env.Step(Field(s, "action").get<int>());
+    const StepResult result = env.Step(Int(Field(s, "action"), 0, kNumMiniGridActions - 1));
     ++report.steps;
     ++num_steps;
     total += result.reward;
@@ -268,18 +278,18 @@ void ReplayMiniGridEpisode(const json& r, int index, ReplayReport& report) {
                  Str(result.truncated));
     env.WriteSymbolicObs(obs.data());
     CompareImage(check, t, Field(s, "image"), obs.data());
-    check.Expect(Field(s, "direction").get<int>() == env.Direction(), t, "direction",
+    check.Expect(Int(Field(s, "direction")) == env.Direction(), t, "direction",
                  Field(s, "direction").dump(), std::to_string(env.Direction()));
     const Pos pos = env.AgentPos();
     const json got_pos = {pos.x, pos.y};
     check.Expect(Field(s, "agent_pos") == got_pos, t, "agent_pos", Field(s, "agent_pos").dump(),
                  got_pos.dump());
-    check.Expect(Field(s, "agent_dir").get<int>() == env.Core().dir, t, "agent_dir",
+    check.Expect(Int(Field(s, "agent_dir")) == env.Core().dir, t, "agent_dir",
                  Field(s, "agent_dir").dump(), std::to_string(env.Core().dir));
     const json got_carrying = CarryingJson(env.Carrying());
     check.Expect(Field(s, "carrying") == got_carrying, t, "carrying", Field(s, "carrying").dump(),
                  got_carrying.dump());
-    check.Expect(Field(s, "step_count").get<int>() == env.StepCount(), t, "step_count",
+    check.Expect(Int(Field(s, "step_count")) == env.StepCount(), t, "step_count",
                  Field(s, "step_count").dump(), std::to_string(env.StepCount()));
     const json changes = GridChanges(before, env.Core());
     check.Expect(Field(s, "grid_changes") == changes, t, "grid_changes",
@@ -290,7 +300,7 @@ void ReplayMiniGridEpisode(const json& r, int index, ReplayReport& report) {
     const json final_grid = GridJson(env.Core());
     check.Expect(Field(r, "final_grid") == final_grid, num_steps, "final_grid",
                  Field(r, "final_grid").dump(), final_grid.dump());
-    check.Expect(Field(r, "num_steps").get<int>() == num_steps, num_steps, "num_steps",
+    check.Expect(Int(Field(r, "num_steps")) == num_steps, num_steps, "num_steps",
                  Field(r, "num_steps").dump(), std::to_string(num_steps));
     check.Expect(Field(r, "return").get<double>() == total, num_steps, "return",
                  Str(Field(r, "return").get<double>()), Str(total));
@@ -309,7 +319,7 @@ LakeTable LakeTableFrom(const json& variant) {
       auto& list = actions.emplace_back();
       for (const json& o : outcomes) {
         if (!o.is_array() || o.size() != 4) throw BadRecord("P entries are [p, next, r, done]");
-        list.push_back({o[0].get<double>(), o[1].get<int>(), o[2].get<double>(), o[3].get<bool>()});
+        list.push_back({o[0].get<double>(), Int(o[1]), o[2].get<double>(), o[3].get<bool>()});
       }
     }
   }
@@ -346,7 +356,7 @@ void CheckLakeTables(const json& doc, ReplayReport& report) {
   for (const char* variant : {"slippery", "deterministic"}) {
     EpisodeCheck check(report, index++, variant);
     const json& v = Field(doc, variant);
-    const int side = Field(v, "nrow").get<int>();
+    const int side = Int(Field(v, "nrow"));
     const FrozenLakeEnv env = MakeLake(side, std::string_view(variant) == "slippery", 0);
     const LakeTable want = LakeTableFrom(v);
     const LakeTable got = LakeTableOf(env);
@@ -373,8 +383,8 @@ void ReplayLakeEpisode(const json& r, int index, ReplayReport& report,
                        const std::filesystem::path& folder) {
   EpisodeCheck check(report, index, Field(r, "episode_id").get<std::string>());
   const bool slippery = Field(r, "is_slippery").get<bool>();
-  const int max_steps = Field(r, "max_episode_steps").get<int>();
-  const int side = Field(r, "nrow").get<int>();
+  const int max_steps = Int(Field(r, "max_episode_steps"));
+  const int side = Int(Field(r, "nrow"));
   FrozenLakeEnv env = MakeLake(side, slippery, max_steps);
   env.Reset(0);
   const auto map = FrozenLakeMap(side);
@@ -383,7 +393,7 @@ void ReplayLakeEpisode(const json& r, int index, ReplayReport& report,
     check.Expect(desc.at(row).get<std::string>() == map[row], 0,
                  "desc[" + std::to_string(row) + "]", desc.at(row).get<std::string>(), map[row]);
   }
-  check.Expect(Field(r, "initial_state").get<int>() == env.State(), 0, "initial_state",
+  check.Expect(Int(Field(r, "initial_state")) == env.State(), 0, "initial_state",
                Field(r, "initial_state").dump(), std::to_string(env.State()));
 
   // Slippery outcomes come from Gymnasium's RNG: check them against the reference table's
@@ -402,14 +412,14 @@ void ReplayLakeEpisode(const json& r, int index, ReplayReport& report,
   int num_steps = 0;
   for (const json& s : Field(r, "steps")) {
     if (!check.Ok()) break;
-    const int t = Field(s, "t").get<int>();
+    const int t = Int(Field(s, "t"));
     if (env.Done()) {
       check.Expect(false, t, "steps", "another step", "episode already ended");
       break;
     }
-    const int action = Field(s, "action").get<int>();
+    const int action = Int(Field(s, "action"), 0, kNumFrozenLakeActions - 1);
     const int from = env.State();
-    const FrozenLakeOutcome want{Field(s, "prob").get<double>(), Field(s, "obs").get<int>(),
+    const FrozenLakeOutcome want{Field(s, "prob").get<double>(), Int(Field(s, "obs")),
                                  Field(s, "reward").get<double>(),
                                  Field(s, "terminated").get<bool>()};
     const bool truncated = Field(s, "truncated").get<bool>();
@@ -446,7 +456,7 @@ void ReplayLakeEpisode(const json& r, int index, ReplayReport& report,
     check.Expect(want.prob == got.prob, t, "prob", Str(want.prob), Str(got.prob));
   }
   if (check.Ok()) {
-    check.Expect(Field(r, "num_steps").get<int>() == num_steps, num_steps, "num_steps",
+    check.Expect(Int(Field(r, "num_steps")) == num_steps, num_steps, "num_steps",
                  Field(r, "num_steps").dump(), std::to_string(num_steps));
     check.Expect(Field(r, "return").get<double>() == total, num_steps, "return",
                  Str(Field(r, "return").get<double>()), Str(total));
@@ -461,7 +471,7 @@ void CheckTiles(const json& doc, ReplayReport& report) {
   for (const json& t : Field(doc, "tiles")) {
     const json& enc = Field(t, "encoding");
     const Cell c = enc.is_null() ? kEmptyCell : CellFrom(enc);
-    const int dir = Field(t, "agent_dir").is_null() ? -1 : Field(t, "agent_dir").get<int>();
+    const int dir = Field(t, "agent_dir").is_null() ? -1 : Int(Field(t, "agent_dir"));
     const bool highlight = Field(t, "highlight").get<bool>();
     const std::string name =
         CellText(c) + " dir " + std::to_string(dir) + (highlight ? " highlighted" : "");
@@ -486,6 +496,10 @@ void CheckTiles(const json& doc, ReplayReport& report) {
 void CheckManifest(const json& doc, const std::filesystem::path& folder, ReplayReport& report) {
   int index = 0;
   for (const auto& [name, entry] : Field(doc, "files").items()) {
+    // Files beside the manifest only: a path could name anything (/dev/zero never ends).
+    if (name.empty() || name == "." || name == ".." || name.find('/') != std::string::npos) {
+      throw BadRecord("\"" + name + "\" is not a file name beside the manifest");
+    }
     EpisodeCheck check(report, index++, name);
     std::ifstream in(folder / name, std::ios::binary);
     check.Expect(static_cast<bool>(in), 0, "file", "present", "missing");
@@ -493,9 +507,10 @@ void CheckManifest(const json& doc, const std::filesystem::path& folder, ReplayR
       std::stringstream data;
       data << in.rdbuf();
       const std::string bytes = data.str();
-      const auto want_size = Field(entry, "bytes").get<size_t>();
-      check.Expect(bytes.size() == want_size, 0, "bytes", std::to_string(want_size),
-                   std::to_string(bytes.size()));
+      const auto want_size = core::JsonInteger(Field(entry, "bytes"), 0);
+      if (!want_size) throw BadRecord("\"bytes\" must be a size");
+      check.Expect(bytes.size() == static_cast<uint64_t>(*want_size), 0, "bytes",
+                   std::to_string(*want_size), std::to_string(bytes.size()));
       const std::string want_hash = Field(entry, "sha256").get<std::string>();
       const std::string hash = core::Sha256Hex(bytes);
       check.Expect(hash == want_hash, 0, "sha256", want_hash, hash);
@@ -584,6 +599,9 @@ ReplayReport ReplayGoldenFile(const std::string& path) {
       }
     } catch (const core::RuntimeError& e) {
       Throw(path, line_number, e.what());
+    } catch (const std::invalid_argument& e) {
+      // An env parameter or state the simulators refuse (env::ParamError among them).
+      Throw(path, line_number, std::string("malformed record: ") + e.what());
     } catch (const BadRecord& e) {
       Throw(path, line_number, std::string("malformed record: ") + e.what());
     } catch (const json::exception& e) {

@@ -139,7 +139,7 @@ std::optional<CacheEntry> ParseCacheEntry(const std::string& text, std::string* 
   json doc;
   try {
     doc = json::parse(text);
-  } catch (const json::parse_error&) {
+  } catch (const json::exception&) {  // parse_error, or out_of_range for a number like 1e999
     return fail("not valid JSON (truncated?)");
   }
   try {
@@ -162,8 +162,13 @@ std::optional<CacheEntry> ParseCacheEntry(const std::string& text, std::string* 
     }
     e.served_model = doc.value("served_model", "");
     e.latency_ms = doc.value("latency_ms", 0.0);
-    e.prompt_tokens = doc.value("prompt_tokens", int64_t{0});
-    e.completion_tokens = doc.value("completion_tokens", int64_t{0});
+    for (const auto& [field, count] : {std::pair{"prompt_tokens", &e.prompt_tokens},
+                                       std::pair{"completion_tokens", &e.completion_tokens}}) {
+      if (!doc.contains(field)) continue;
+      const std::optional<int64_t> v = core::JsonInteger(doc.at(field));
+      if (!v) return fail(std::string("malformed entry: \"") + field + "\" is not a count");
+      *count = *v;
+    }
     e.created = doc.value("created", "");
     return e;
   } catch (const json::exception& ex) {

@@ -230,8 +230,16 @@ std::optional<ChatResponse> ParseChatResponse(const std::string& body, std::stri
     ChatResponse out;
     out.served_model = doc.value("model", std::string());
     if (const auto usage = doc.find("usage"); usage != doc.end() && usage->is_object()) {
-      out.prompt_tokens = usage->value("prompt_tokens", int64_t{0});
-      out.completion_tokens = usage->value("completion_tokens", int64_t{0});
+      for (const auto& [field, count] : {std::pair{"prompt_tokens", &out.prompt_tokens},
+                                         std::pair{"completion_tokens", &out.completion_tokens}}) {
+        if (!usage->contains(field)) continue;
+        const std::optional<int64_t> v = core::JsonInteger(usage->at(field));
+        if (!v) {
+          *why = std::string("usage.") + field + " is not an integer";
+          return std::nullopt;
+        }
+        *count = *v;
+      }
     }
     const auto choices = doc.find("choices");
     if (choices == doc.end() || !choices->is_array() || choices->empty()) {

@@ -96,7 +96,7 @@ json ParseDocument(std::string_view text, const std::string& name) {
   json doc;
   try {
     doc = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, or out_of_range for a number like 1e999
     Fail(name, "", std::string("not valid JSON (") + e.what() + ")");
   }
   if (!doc.is_object()) Fail(name, "", "expected a JSON object");
@@ -356,8 +356,9 @@ std::string GraphToJson(const Graph& graph, const std::string& env, const Snapsh
     std::string line = fmt::format(
         "{{\"id\": {}, \"zeta\": {}, \"level\": {}, \"source\": \"{}\", ", s.id,
         json(s.zeta).dump(), s.level ? std::to_string(*s.level) : "\"any\"", SourceName(s.source));
-    line += fmt::format("\"confidence\": {}, \"r_hat\": {}, ", json(s.confidence).dump(),
-                        json(s.r_hat).dump());
+    line += fmt::format("\"confidence\": {}, ", json(s.confidence).dump());
+    // An r̂ still to be estimated is left out, as the file it came from left it out.
+    if (s.r_hat != kRHatUnknown) line += fmt::format("\"r_hat\": {}, ", json(s.r_hat).dump());
     line += fmt::format("\"accesses\": {}, \"last_access\": {}, \"created\": {}, ", s.accesses,
                         s.last_access, s.created);
     if (start.carrying_type != 0)
