@@ -6,6 +6,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -14,6 +15,13 @@
 namespace mira::test {
 
 HttpServer::HttpServer(std::vector<HttpReply> replies) : replies_(std::move(replies)) {
+  if (replies_.empty()) throw std::invalid_argument("HttpServer needs at least one reply");
+  Listen();
+}
+
+HttpServer::HttpServer(HttpResponder responder) : responder_(std::move(responder)) { Listen(); }
+
+void HttpServer::Listen() {
   listen_fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
   if (listen_fd_ < 0) throw std::runtime_error("socket");
   const int one = 1;
@@ -86,7 +94,13 @@ void HttpServer::Handle(int fd, size_t index) {
     std::lock_guard<std::mutex> lock(mutex_);
     requests_.push_back(data);
   }
-  const HttpReply& reply = replies_[std::min(index, replies_.size() - 1)];
+  HttpReply reply;
+  if (responder_) {
+    std::lock_guard<std::mutex> lock(responder_mutex_);
+    reply = responder_(index, data);
+  } else {
+    reply = replies_[std::min(index, replies_.size() - 1)];
+  }
   if (reply.delay_ms > 0) {
     const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(reply.delay_ms);
     while (!stop_ && std::chrono::steady_clock::now() < until) {
@@ -98,17 +112,34 @@ void HttpServer::Handle(int fd, size_t index) {
     out << "HTTP/1.1 " << reply.status << " Scripted\r\n";
     out << "Content-Type: application/json\r\n";
     for (const std::string& h : reply.headers) out << h << "\r\n";
-    out << "Content-Length: " << reply.body.size() << "\r\nConnection: close\r\n\r\n"
-        << reply.body;
+    out << "Content-Length: " << reply.body.size() << "\r\nConnection: close\r\n\r\n" << reply.body;
     const std::string text = out.str();
+    const size_t total = std::min(text.size(), reply.cut_after);
+    const size_t piece = reply.trickle_bytes > 0 ? reply.trickle_bytes : total;
     size_t sent = 0;
-    while (sent < text.size()) {
-      const ssize_t n = ::send(fd, text.data() + sent, text.size() - sent, MSG_NOSIGNAL);
-      if (n <= 0) break;
-      sent += static_cast<size_t>(n);
+    while (sent < total && !stop_) {
+      if (reply.trickle_bytes > 0 && reply.trickle_ms > 0) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(reply.trickle_ms));
+      }
+      const size_t end = std::min(total, sent + piece);
+      bool failed = false;
+      while (sent < end) {
+        const ssize_t n = ::send(fd, text.data() + sent, end - sent, MSG_NOSIGNAL);
+        if (n <= 0) {
+          failed = true;
+          break;
+        }
+        sent += static_cast<size_t>(n);
+      }
+      if (failed) break;
     }
   }
   ::close(fd);
+}
+
+std::string RequestBody(const std::string& request) {
+  const size_t at = request.find("\r\n\r\n");
+  return at == std::string::npos ? "" : request.substr(at + 4);
 }
 
 std::string ChatBody(const std::string& content, bool with_logprobs, double logprob) {

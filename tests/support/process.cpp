@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <csignal>
 #include <cstdlib>
 #include <cstring>
@@ -28,7 +29,7 @@ fs::path SourceDir() { return MIRA_SOURCE_DIR; }
 fs::path SharedDir() { return MIRA_SHARED_DIR; }
 
 ProcessResult RunProcess(const std::vector<std::string>& argv, const fs::path& cwd,
-                         const std::vector<std::string>& env) {
+                         const std::vector<std::string>& env, double kill_after_s) {
   int out_pipe[2], err_pipe[2];
   if (pipe2(out_pipe, O_CLOEXEC) != 0 || pipe2(err_pipe, O_CLOEXEC) != 0) {
     throw std::runtime_error("pipe failed");
@@ -65,11 +66,27 @@ ProcessResult RunProcess(const std::vector<std::string>& argv, const fs::path& c
   std::string* sinks[2] = {&result.out, &result.err};
   int open_count = 2;
   char buffer[65536];
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::milliseconds(static_cast<int64_t>(kill_after_s * 1000));
+  bool killed = false;
   while (open_count > 0) {
-    if (poll(fds, 2, -1) < 0) {
+    int wait_ms = -1;
+    if (kill_after_s > 0 && !killed) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          deadline - std::chrono::steady_clock::now());
+      if (left.count() <= 0) {
+        kill(pid, SIGKILL);
+        killed = true;
+      } else {
+        wait_ms = static_cast<int>(std::min<int64_t>(left.count(), 1000));
+      }
+    }
+    const int ready = poll(fds, 2, wait_ms);
+    if (ready < 0) {
       if (errno == EINTR) continue;
       break;
     }
+    if (ready == 0) continue;
     for (int i = 0; i < 2; ++i) {
       if (fds[i].fd < 0 || !(fds[i].revents & (POLLIN | POLLHUP | POLLERR))) continue;
       const ssize_t n = read(fds[i].fd, buffer, sizeof buffer);
@@ -90,12 +107,12 @@ ProcessResult RunProcess(const std::vector<std::string>& argv, const fs::path& c
 }
 
 ProcessResult RunMira(const std::vector<std::string>& args, const fs::path& cwd,
-                      const std::vector<std::string>& env) {
+                      const std::vector<std::string>& env, double kill_after_s) {
   std::vector<std::string> argv = {MiraBinary().string()};
   argv.insert(argv.end(), args.begin(), args.end());
   std::vector<std::string> environment = {"NO_COLOR=1"};
   environment.insert(environment.end(), env.begin(), env.end());
-  return RunProcess(argv, cwd, environment);
+  return RunProcess(argv, cwd, environment, kill_after_s);
 }
 
 TempDir::TempDir() {

@@ -15,14 +15,15 @@ struct ProcessResult {
 };
 
 // Runs `argv` (argv[0] is a path) in `cwd` with extra environment `env` ("K=V"), stdin closed,
-// and waits for it.
+// and waits for it; with `kill_after_s` > 0 it is killed with SIGKILL once that many seconds have
+// passed (exit_code 137), so a hang fails the test instead of stalling the suite.
 ProcessResult RunProcess(const std::vector<std::string>& argv,
                          const std::filesystem::path& cwd = {},
-                         const std::vector<std::string>& env = {});
+                         const std::vector<std::string>& env = {}, double kill_after_s = 0.0);
 
-// Runs the mira binary under test with `args`.
+// Runs the mira binary under test with `args` (`kill_after_s` as for RunProcess).
 ProcessResult RunMira(const std::vector<std::string>& args, const std::filesystem::path& cwd = {},
-                      const std::vector<std::string>& env = {});
+                      const std::vector<std::string>& env = {}, double kill_after_s = 0.0);
 
 // Path of the mira binary under test, the source tree, and the shared reference folder.
 std::filesystem::path MiraBinary();

@@ -13,6 +13,16 @@ namespace mira::llm {
 
 using nlohmann::json;
 
+namespace {
+
+// One call-log line. Answers and error bodies are cut to a size (4 KiB, 300 bytes) that can
+// fall inside a UTF-8 character: the broken bytes are replaced, so a cut never throws.
+std::string LogLine(const json& entry) {
+  return entry.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
+}  // namespace
+
 std::optional<double> TokenConfidence(const Choice& choice) {
   if (choice.logprobs.empty() || choice.logprobs.size() != choice.tokens.size()) {
     return std::nullopt;
@@ -137,7 +147,7 @@ Screened Client::Ask(
     ++counters_.screened_out;
     log["result"] = "error";
     log["reason"] = error;
-    Log(log.dump());
+    Log(LogLine(log));
     if (options_.miss_is_error && provider_->Name() == "replay") {
       throw core::RuntimeError("LLM replay: a request is not in the cache (llm.on_miss: error)");
     }
@@ -199,7 +209,7 @@ Screened Client::Ask(
   log["confidence"] = out.confidence;
   if (!out.reason.empty()) log["reason"] = out.reason;
   log["answer"] = out.text.size() > 4096 ? out.text.substr(0, 4096) + "..." : out.text;
-  Log(log.dump());
+  Log(LogLine(log));
   return out;
 }
 
@@ -254,7 +264,7 @@ std::vector<std::string> Client::AskSamples(
   log["usable"] = usable.size();
   if (low_confidence) log["low_confidence"] = low_confidence;
   if (!accepted) log["reason"] = first_reason;
-  Log(log.dump());
+  Log(LogLine(log));
   return usable;
 }
 
