@@ -347,13 +347,17 @@ TEST_CASE("MIRA training against a server that hangs past the timeout ends withi
 
 TEST_CASE("MIRA training counts a body trickled past the timeout and uses one trickled in time",
           "[e2e][faults]") {
-  SECTION("too slow: 64 bytes every 50 ms against a 0.4 s timeout") {
-    FaultServer server([](const Seen& s) {
+  // Good answers, sent `bytes` at a time with `ms` before each piece.
+  const auto trickling = [](size_t bytes, int ms) {
+    return [bytes, ms](const Seen& s) {
       HttpReply slow = Ok(GoodAnswer(s));
-      slow.trickle_bytes = 64;
-      slow.trickle_ms = 50;
+      slow.trickle_bytes = bytes;
+      slow.trickle_ms = ms;
       return slow;
-    });
+    };
+  };
+  SECTION("too slow: 64 bytes every 50 ms against a 0.4 s timeout") {
+    FaultServer server(trickling(64, 50));
     TempDir dir;
     RunSettings r;
     r.base_url = server.BaseUrl();
@@ -364,12 +368,7 @@ TEST_CASE("MIRA training counts a body trickled past the timeout and uses one tr
     CheckOnlineRequests(server, r);
   }
   SECTION("slow but in time: the whole answer arrives and enters the graph") {
-    FaultServer server([](const Seen& s) {
-      HttpReply slow = Ok(GoodAnswer(s));
-      slow.trickle_bytes = 100;
-      slow.trickle_ms = 5;
-      return slow;
-    });
+    FaultServer server(trickling(100, 5));
     TempDir dir;
     RunSettings r;
     r.base_url = server.BaseUrl();
