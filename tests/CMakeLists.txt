@@ -16,6 +16,9 @@ file(GLOB_RECURSE MIRA_TEST_SOURCES CONFIGURE_DEPENDS
      ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp)
 add_executable(mira_tests ${MIRA_TEST_SOURCES} $<TARGET_OBJECTS:mira_catch_main>)
 target_include_directories(mira_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# The heavy headers nearly every test includes, parsed once instead of once per file.
+target_precompile_headers(mira_tests PRIVATE <catch2/catch.hpp> <nlohmann/json.hpp>
+                          <fmt/format.h> <filesystem> <map> <string> <vector>)
 target_link_libraries(mira_tests PRIVATE mira_lib Catch2::Catch2)
 target_compile_definitions(mira_tests PRIVATE
   MIRA_BINARY="$<TARGET_FILE:mira>"
