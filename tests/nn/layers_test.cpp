@@ -383,6 +383,65 @@ TEST_CASE("Concat lays samples out side by side and its backward splits and adds
   CHECK(MaxRelativeError(Added(db, db0), NumericGradient(b, loss)) < kTolerance);
 }
 
+TEST_CASE("A tile convolution of tiles rearranged by TilesToScalars is the same 1x1 convolution",
+          "[nn]") {
+  // The RGB encoder's first layer (8x8 tiles, stride 8) runs as a 1x1 convolution of the view
+  // rearranged tile by tile: outputs and weight gradients must equal the tile convolution's
+  // bit for bit, in float and in double, for the 56x56x3 view and an odd shape.
+  Rng rng(17);
+  const auto check = [&]<typename T>(T, const ImageShape& image, int tile, int out, int batch) {
+    INFO(image.height << "x" << image.width << "x" << image.channels << " tile " << tile);
+    std::vector<uint8_t> bytes(static_cast<size_t>(batch) * image.Size());
+    for (uint8_t& b : bytes) b = static_cast<uint8_t>(rng.NextU64() & 0xff);
+    const Conv2dShape as_tiles{image, out, tile, tile, 0};
+    const Conv2dShape as_1x1{{image.height / tile, image.width / tile, tile * tile * image.channels},
+                             out, 1, 1, 0};
+    REQUIRE(as_1x1.Out() == as_tiles.Out());
+    REQUIRE(as_1x1.PatchSize() == as_tiles.PatchSize());
+    const T scale = T(1) / T(255);
+    std::vector<T> hwc(bytes.size()), tiles(bytes.size());
+    mira::nn::BytesToScalars<T>(bytes, scale, hwc);
+    mira::nn::TilesToScalars<T>(image, tile, batch, bytes, scale, tiles);
+    // A pixel of a tile lands where im2col puts it: (tile row, tile column, channel) order.
+    const int tiles_w = image.width / tile;
+    for (int probe = 0; probe < 50; ++probe) {
+      const int n = static_cast<int>(rng.NextU64() % batch);
+      const int h = static_cast<int>(rng.NextU64() % image.height);
+      const int w = static_cast<int>(rng.NextU64() % image.width);
+      const int c = static_cast<int>(rng.NextU64() % image.channels);
+      const size_t from = ((static_cast<size_t>(n) * image.height + h) * image.width + w) *
+                              image.channels + c;
+      const size_t to = (static_cast<size_t>(n) * (image.height / tile) * tiles_w +
+                         (h / tile) * tiles_w + w / tile) * as_1x1.in.channels +
+                        ((h % tile) * tile + w % tile) * image.channels + c;
+      CHECK(tiles[to] == hwc[from]);
+    }
+    std::vector<T> w(static_cast<size_t>(as_tiles.WeightSize())), b(static_cast<size_t>(out));
+    for (T& v : w) v = static_cast<T>(rng.UniformDouble() - 0.5);
+    for (T& v : b) v = static_cast<T>(rng.UniformDouble() - 0.5);
+    const size_t y_size = static_cast<size_t>(batch) * as_tiles.Out().Size();
+    std::vector<T> y_tiles(y_size), y_1x1(y_size);
+    std::vector<T> cols(static_cast<size_t>(as_tiles.ColsSize(batch)));
+    mira::nn::Conv2dReluForward<T>(as_tiles, batch, hwc, w, b, cols, y_tiles);
+    mira::nn::Conv2dReluForward<T>(as_1x1, batch, tiles, w, b, {}, y_1x1);
+    CHECK(y_1x1 == y_tiles);
+    std::vector<T> dy(y_size);
+    for (T& v : dy) v = static_cast<T>(rng.UniformDouble() - 0.5);
+    std::vector<T> dw_tiles(w.size()), db_tiles(b.size()), dw_1x1(w.size()), db_1x1(b.size());
+    mira::nn::Conv2dBackward<T>(as_tiles, batch, hwc, cols, w, dy, dw_tiles, db_tiles, {}, {});
+    mira::nn::Conv2dBackward<T>(as_1x1, batch, tiles, {}, w, dy, dw_1x1, db_1x1, {}, {});
+    CHECK(dw_1x1 == dw_tiles);
+    CHECK(db_1x1 == db_tiles);
+  };
+  check(float{}, ImageShape{56, 56, 3}, 8, 16, 5);
+  check(double{}, ImageShape{56, 56, 3}, 8, 16, 3);
+  check(float{}, ImageShape{12, 8, 2}, 4, 5, 4);
+  std::vector<uint8_t> bytes(10 * 10 * 3);
+  std::vector<float> y(bytes.size());
+  CHECK_THROWS_AS(mira::nn::TilesToScalars<float>({10, 10, 3}, 4, 1, bytes, 1.0f, y),
+                  mira::core::InternalError);
+}
+
 TEST_CASE("OneHot sets exactly one 1 per sample and rejects out-of-range indices", "[nn]") {
   const std::vector<int> dirs = {0, 3, 1};
   std::vector<float> y(12, 7.0f);

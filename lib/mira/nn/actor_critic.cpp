@@ -211,8 +211,15 @@ ActorCriticT<T>::ActorCriticT(const ActorCriticSpec& spec, uint64_t seed)
       input_size_ = kRgbSide * kRgbSide * kRgbChannels;
       Layer tile;
       tile.kind = Layer::Kind::kConv;
-      tile.conv = {
-          {kRgbSide, kRgbSide, kRgbChannels}, spec_.rgb_tile_channels, kRgbTile, kRgbTile, 0};
+      // The 8x8 stride-8 tile convolution of the 56x56x3 view, computed as a 1x1 convolution
+      // of the view rearranged into 7x7 tiles of 192 values (TilesToScalars in Forward): the
+      // same weights, patches and sums in the same order, without an im2col copy.
+      constexpr int kTiles = kRgbSide / kRgbTile;
+      tile.conv = {{kTiles, kTiles, kRgbTile * kRgbTile * kRgbChannels},
+                   spec_.rgb_tile_channels,
+                   1,
+                   1,
+                   0};
       tile.relu = true;
       tile.in_size = input_size_;
       tile.out_size = tile.conv.Out().Size();
@@ -375,7 +382,10 @@ void ActorCriticT<T>::Forward(std::span<const uint8_t> obs, std::span<const int>
   std::span<T> input = buf(ws.input_, n * input_size_);
   switch (spec_.encoder) {
     case Encoder::kSymbolicCnn: BytesToScalars<T>(obs, T(1), input); break;
-    case Encoder::kRgbCnn: BytesToScalars<T>(obs, T(1) / T(255), input); break;
+    case Encoder::kRgbCnn:
+      TilesToScalars<T>({kRgbSide, kRgbSide, kRgbChannels}, kRgbTile, batch, obs, T(1) / T(255),
+                        input);
+      break;
     case Encoder::kOneHotMlp:
       std::fill(input.begin(), input.end(), T(0));
       for (size_t i = 0; i < n; ++i) {

@@ -778,6 +778,47 @@ void BytesToScalars(std::span<const uint8_t> bytes, T scale, std::span<T> y) {
   for (size_t i = 0; i < bytes.size(); ++i) out[i] = scale * static_cast<T>(in[i]);
 }
 
+namespace {
+
+// TilesToScalars for tile rows of kRowLen values (0: any length, given as row_len). A fixed
+// length lets the compiler turn each row into a few vector conversions; with a run-time
+// length the loop stays scalar and the conversion costs a fifth of RGB training.
+template <typename T, int kRowLen>
+void TilesToScalarsRows(const ImageShape& image, int tile, int batch, const uint8_t* __restrict in,
+                        T scale, T* __restrict out) {
+  const int row_len = kRowLen > 0 ? kRowLen : tile * image.channels;
+  const int64_t image_row = static_cast<int64_t>(image.width) * image.channels;
+  for (int n = 0; n < batch; ++n) {
+    const uint8_t* src_image = in + static_cast<int64_t>(n) * image.Size();
+    for (int th = 0; th < image.height / tile; ++th) {
+      for (int tw = 0; tw < image.width / tile; ++tw) {
+        const uint8_t* corner = src_image + th * tile * image_row + tw * row_len;
+        for (int ki = 0; ki < tile; ++ki) {
+          const uint8_t* __restrict src = corner + ki * image_row;
+          for (int j = 0; j < row_len; ++j) out[j] = scale * static_cast<T>(src[j]);
+          out += row_len;
+        }
+      }
+    }
+  }
+}
+
+}  // namespace
+
+template <typename T>
+void TilesToScalars(const ImageShape& image, int tile, int batch, std::span<const uint8_t> bytes,
+                    T scale, std::span<T> y) {
+  MIRA_CHECK(tile > 0 && image.height % tile == 0 && image.width % tile == 0,
+             "image sides must be multiples of the tile");
+  MIRA_CHECK(bytes.size() == static_cast<size_t>(batch) * image.Size(), "tile conversion input size");
+  MIRA_CHECK(y.size() == bytes.size(), "tile conversion output size");
+  if (tile * image.channels == 24) {  // the RGB view's 8-pixel tiles of 3 channels
+    TilesToScalarsRows<T, 24>(image, tile, batch, bytes.data(), scale, y.data());
+  } else {
+    TilesToScalarsRows<T, 0>(image, tile, batch, bytes.data(), scale, y.data());
+  }
+}
+
 #define MIRA_NN_INSTANTIATE_LAYERS(T)                                                              \
   template void LinearForward<T>(const LinearShape&, int, std::span<const T>, std::span<const T>,  \
                                  std::span<const T>, std::span<T>);                                \
@@ -804,7 +845,9 @@ void BytesToScalars(std::span<const uint8_t> bytes, T scale, std::span<T> y) {
                                  std::span<T>);                                                    \
   template void ConcatBackward<T>(int, int, int, std::span<const T>, std::span<T>, std::span<T>);  \
   template void OneHot<T>(std::span<const int>, int, std::span<T>);                                \
-  template void BytesToScalars<T>(std::span<const uint8_t>, T, std::span<T>);
+  template void BytesToScalars<T>(std::span<const uint8_t>, T, std::span<T>);                    \
+  template void TilesToScalars<T>(const ImageShape&, int, int, std::span<const uint8_t>, T,        \
+                                  std::span<T>);
 
 MIRA_NN_INSTANTIATE_LAYERS(float)
 MIRA_NN_INSTANTIATE_LAYERS(double)

@@ -163,4 +163,14 @@ void OneHot(std::span<const int> indices, int depth, std::span<T> y);
 template <typename T>
 void BytesToScalars(std::span<const uint8_t> bytes, T scale, std::span<T> y);
 
+// y = scale * bytes of `batch` HWC images of `image` (height and width multiples of `tile`),
+// rearranged tile by tile ("space to depth"): the tile at (th, tw) becomes pixel (th, tw) of a
+// (height / tile) x (width / tile) image whose tile * tile * channels channels are the tile's
+// values in kernel-row, kernel-column, channel order. That is exactly the patch matrix im2col
+// makes for a tile x tile convolution of stride tile, so that convolution becomes a 1x1
+// convolution of the rearranged image, which needs no im2col copy. No backward pass.
+template <typename T>
+void TilesToScalars(const ImageShape& image, int tile, int batch, std::span<const uint8_t> bytes,
+                    T scale, std::span<T> y);
+
 }  // namespace mira::nn
