@@ -320,36 +320,55 @@ TEST_CASE("HRL option env state round trip continues identically", "[baselines][
   CHECK(a.SaveState() == b.SaveState());
 }
 
-TEST_CASE("HRL options from the simulated teacher are explore and the levels' colour-free skills",
+TEST_CASE("HRL options from the simulated teacher are explore and the levels' skills, coloured "
+          "only where the colour matters",
           "[baselines][hrl]") {
-  for (const auto& [name, size] : {std::pair{"doorkey", 5}, {"distracted_doorkey", 0}}) {
+  // DoorKey's key and door change colour with the level: one colour-free option serves all.
+  // RedBlueDoors' two doors are told apart by colour, GoToRedBall's ball is always red: those
+  // options keep it (without, HRL on RedBlueDoors opened whichever door was nearer, never won).
+  struct Case {
+    const char* name;
+    int size;
+    bool coloured;
+  };
+  for (const Case& c : {Case{"doorkey", 5, false}, Case{"distracted_doorkey", 0, false},
+                        Case{"redbluedoors", 6, true}, Case{"redball", 0, true}}) {
     test::TempDir dir;
-    const Experiment x =
-        test::ExperimentFrom(dir, test::BaselineYaml("hrl", name, size), {"llm.offline_queries=6"});
+    const Experiment x = test::ExperimentFrom(dir, test::BaselineYaml("hrl", c.name, c.size),
+                                              {"llm.offline_queries=6"});
     auto client = MakeLlmClient(x);
     const std::vector<uint64_t> levels = OfflineLevels(x);
     REQUIRE(levels.size() == 6);
     const std::vector<Skill> options = OptionsFromLlm(x, *client, levels);
-    INFO(name);
+    INFO(c.name);
     CHECK(client->Counters().queries_offline == 6);
     CHECK(client->Counters().screened_out == 0);
     REQUIRE(options.size() >= 2);
     CHECK(options.front() == Skill{SkillKind::kExplore, 0, -1});
     for (size_t k = 0; k < options.size(); ++k) {
       INFO(skills::SkillText(options[k]));
-      CHECK(options[k].colour == -1);
+      if (!c.coloured) CHECK(options[k].colour == -1);
       CHECK(std::count(options.begin(), options.end(), options[k]) == 1);
       if (k >= 2) CHECK(skills::SkillText(options[k - 1]) < skills::SkillText(options[k]));
       if (k >= 1) CHECK(options[k].kind != SkillKind::kExplore);
     }
-    // Every step of every level's own shortest solution is an option, colour left out.
+    // Every step of every level's own shortest solution is an option.
     for (uint64_t level : levels) {
       const MiniGridEnv e = test::GridLevel(x.env, level);
       for (const Skill& s : skills::ShortestPlan(e)) {
-        const Skill want = skills::WithoutColour(s);
+        const Skill want = c.coloured ? s : skills::WithoutColour(s);
         INFO("level " << level << ": " << skills::SkillText(want));
         CHECK(std::find(options.begin(), options.end(), want) != options.end());
       }
+    }
+    if (std::string(c.name) == "redbluedoors") {
+      const auto has = [&](const std::string& text) {
+        return std::any_of(options.begin(), options.end(),
+                           [&](const Skill& o) { return skills::SkillText(o) == text; });
+      };
+      CHECK(has("open the red door"));
+      CHECK(has("open the blue door"));
+      CHECK_FALSE(has("open the door"));
     }
   }
 }

@@ -165,19 +165,66 @@ std::vector<skills::Skill> OptionsFromLlm(const Experiment& x, llm::Client& clie
                                           const std::vector<uint64_t>& levels) {
   const llm::PromptTemplate prompt = OfflineTemplate(x);
   std::unique_ptr<env::MiniGridEnv> probe = MakeSkillEnv(x, "hrl");
-  std::vector<skills::Skill> options = {skills::Skill{skills::SkillKind::kExplore, 0, -1}};
+  // Each answer's subgoals as skills.
+  std::vector<std::vector<skills::Skill>> answers;
   int unusable = 0;
   for (uint64_t level : levels) {
     probe->Reset(level);
     const std::optional<llm::OfflineReply> reply = llm::AskOffline(*probe, level, prompt, client);
     if (!reply) continue;
+    std::vector<skills::Skill>& skills = answers.emplace_back();
     for (const std::string& subgoal : reply->answer.subgoals) {
       const auto skill = skills::ParseSkill(subgoal, nullptr);
-      if (!skill) {
+      if (skill) {
+        skills.push_back(*skill);
+      } else {
         ++unusable;
-        continue;
       }
-      const skills::Skill option = skills::WithoutColour(*skill);
+    }
+  }
+  // Whether a skill's colour is part of the option, per skill without its colour: yes when one
+  // answer names it in two colours (RedBlueDoors' red and blue doors) or every answer, two or
+  // more, names it in the same colour (GoToRedBall's red ball); no when the colour changes
+  // with the level (DoorKey's key and door), so that one option serves every level.
+  struct Colours {
+    std::vector<int> seen;  // every colour named, over all answers
+    bool two_in_one_answer = false;
+    int answers = 0;
+  };
+  std::vector<std::pair<skills::Skill, Colours>> by_skill;
+  const auto colours_of = [&](const skills::Skill& s) -> Colours& {
+    const skills::Skill key = skills::WithoutColour(s);
+    for (auto& [k, c] : by_skill) {
+      if (k == key) return c;
+    }
+    return by_skill.emplace_back(key, Colours{}).second;
+  };
+  for (const std::vector<skills::Skill>& answer : answers) {
+    std::vector<std::pair<skills::Skill, int>> first_colour;  // in this answer
+    for (const skills::Skill& s : answer) {
+      Colours& c = colours_of(s);
+      const skills::Skill key = skills::WithoutColour(s);
+      auto it = std::find_if(first_colour.begin(), first_colour.end(),
+                             [&](const auto& e) { return e.first == key; });
+      if (it == first_colour.end()) {
+        first_colour.emplace_back(key, s.colour);
+        ++c.answers;
+      } else if (it->second != s.colour) {
+        c.two_in_one_answer = true;
+      }
+      if (std::find(c.seen.begin(), c.seen.end(), s.colour) == c.seen.end()) {
+        c.seen.push_back(s.colour);
+      }
+    }
+  }
+  const auto keeps_colour = [&](const skills::Skill& s) {
+    const Colours& c = colours_of(s);
+    return c.two_in_one_answer || (c.answers >= 2 && c.seen.size() == 1);
+  };
+  std::vector<skills::Skill> options = {skills::Skill{skills::SkillKind::kExplore, 0, -1}};
+  for (const std::vector<skills::Skill>& answer : answers) {
+    for (const skills::Skill& s : answer) {
+      const skills::Skill option = keeps_colour(s) ? s : skills::WithoutColour(s);
       if (std::find(options.begin(), options.end(), option) == options.end()) {
         options.push_back(option);
       }

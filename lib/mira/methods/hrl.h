@@ -89,8 +89,10 @@ class OptionEnv final : public env::BatchEnv {
   Counts counts_;
 };
 
-// The options the LLM's offline answers name for `levels` (subgoals as skills, colours left
-// out, explore always first), sorted; asked through `client` with the offline template.
+// The options the LLM's offline answers name for `levels` (subgoals as skills, explore always
+// first), sorted; asked through `client` with the offline template. A colour stays in an option
+// only where it tells one level's subgoals apart (red and blue doors) or never changes (the
+// red ball); where it changes with the level (DoorKey's key and door) it is left out.
 std::vector<skills::Skill> OptionsFromLlm(const Experiment& x, llm::Client& client,
                                           const std::vector<uint64_t>& levels);
 
