@@ -1,12 +1,16 @@
 # Appendix "LLM Confidence Settings": k = 4 samples without token log-probabilities and the
-# agreement threshold tau at 2/4, 3/4 and 1, with the unreliable teacher (unconfident errors),
-# against no screening at all.
+# agreement threshold tau at 2/4, 3/4 and 1, against no screening at all. The teacher gives
+# whole trajectories (profile full) with unconfident errors at a rate where about half of the
+# samples are wrong (2% of actions, 10% of starts): with the unreliable profile's rates (20%,
+# 30%) nearly no sample was right, so every threshold refused every answer alike.
 sweep: a_screening_threshold
 base: ../doorkey.yaml
 runs_root: runs/paper
 seeds: 3
 set:
-  llm.profile: unreliable
+  llm.profile: full
+  llm.wrong_action_rate: 0.02
+  llm.hallucination_rate: 0.1
   llm.confident: false
   llm.logprobs: "off"
   llm.samples: 4

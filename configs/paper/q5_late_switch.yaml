@@ -9,7 +9,9 @@ seeds: 3
 set:
   llm.offline_queries: 7
   llm.online_budget: 20
-  llm.online_cooldown: 10
+  # Spread over the run (episodes between questions), so questions remain after the switch:
+  # with 10, the trigger spent all 20 in the first 7% of training and the switch changed nothing.
+  llm.online_cooldown: 150
   llm.online_min_xi: 0.0
 variants:
   - {name: no_switch}
