@@ -320,8 +320,7 @@ TEST_CASE("HRL option env state round trip continues identically", "[baselines][
   CHECK(a.SaveState() == b.SaveState());
 }
 
-TEST_CASE("HRL options from the simulated teacher are explore and the levels' skills, coloured "
-          "only where the colour matters",
+TEST_CASE("HRL options are explore and the levels' skills, coloured only where colour matters",
           "[baselines][hrl]") {
   // DoorKey's key and door change colour with the level: one colour-free option serves all.
   // RedBlueDoors' two doors are told apart by colour, GoToRedBall's ball is always red: those

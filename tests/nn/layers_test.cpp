@@ -394,8 +394,8 @@ TEST_CASE("A tile convolution of tiles rearranged by TilesToScalars is the same 
     std::vector<uint8_t> bytes(static_cast<size_t>(batch) * image.Size());
     for (uint8_t& b : bytes) b = static_cast<uint8_t>(rng.NextU64() & 0xff);
     const Conv2dShape as_tiles{image, out, tile, tile, 0};
-    const Conv2dShape as_1x1{{image.height / tile, image.width / tile, tile * tile * image.channels},
-                             out, 1, 1, 0};
+    const Conv2dShape as_1x1{
+        {image.height / tile, image.width / tile, tile * tile * image.channels}, out, 1, 1, 0};
     REQUIRE(as_1x1.Out() == as_tiles.Out());
     REQUIRE(as_1x1.PatchSize() == as_tiles.PatchSize());
     const T scale = T(1) / T(255);
@@ -409,10 +409,11 @@ TEST_CASE("A tile convolution of tiles rearranged by TilesToScalars is the same 
       const int h = static_cast<int>(rng.NextU64() % image.height);
       const int w = static_cast<int>(rng.NextU64() % image.width);
       const int c = static_cast<int>(rng.NextU64() % image.channels);
-      const size_t from = ((static_cast<size_t>(n) * image.height + h) * image.width + w) *
-                              image.channels + c;
+      const size_t from =
+          ((static_cast<size_t>(n) * image.height + h) * image.width + w) * image.channels + c;
       const size_t to = (static_cast<size_t>(n) * (image.height / tile) * tiles_w +
-                         (h / tile) * tiles_w + w / tile) * as_1x1.in.channels +
+                         (h / tile) * tiles_w + w / tile) *
+                            as_1x1.in.channels +
                         ((h % tile) * tile + w % tile) * image.channels + c;
       CHECK(tiles[to] == hwc[from]);
     }

@@ -215,16 +215,13 @@ ActorCriticT<T>::ActorCriticT(const ActorCriticSpec& spec, uint64_t seed)
       // of the view rearranged into 7x7 tiles of 192 values (TilesToScalars in Forward): the
       // same weights, patches and sums in the same order, without an im2col copy.
       constexpr int kTiles = kRgbSide / kRgbTile;
-      tile.conv = {{kTiles, kTiles, kRgbTile * kRgbTile * kRgbChannels},
-                   spec_.rgb_tile_channels,
-                   1,
-                   1,
-                   0};
+      tile.conv = {
+          {kTiles, kTiles, kRgbTile * kRgbTile * kRgbChannels}, spec_.rgb_tile_channels, 1, 1, 0};
       tile.relu = true;
       tile.in_size = input_size_;
       tile.out_size = tile.conv.Out().Size();
-      tile.weight = AddTensors("rgb_tile", tile.conv.out_channels, tile.conv.PatchSize(),
-                               kHiddenGain, true);
+      tile.weight =
+          AddTensors("rgb_tile", tile.conv.out_channels, tile.conv.PatchSize(), kHiddenGain, true);
       tile.bias = tile.weight + tile.conv.WeightSize();
       encoder_.push_back(tile);
       add_cnn(tile.conv.Out());

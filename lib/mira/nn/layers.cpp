@@ -810,7 +810,8 @@ void TilesToScalars(const ImageShape& image, int tile, int batch, std::span<cons
                     T scale, std::span<T> y) {
   MIRA_CHECK(tile > 0 && image.height % tile == 0 && image.width % tile == 0,
              "image sides must be multiples of the tile");
-  MIRA_CHECK(bytes.size() == static_cast<size_t>(batch) * image.Size(), "tile conversion input size");
+  MIRA_CHECK(bytes.size() == static_cast<size_t>(batch) * image.Size(),
+             "tile conversion input size");
   MIRA_CHECK(y.size() == bytes.size(), "tile conversion output size");
   if (tile * image.channels == 24) {  // the RGB view's 8-pixel tiles of 3 channels
     TilesToScalarsRows<T, 24>(image, tile, batch, bytes.data(), scale, y.data());
@@ -845,7 +846,7 @@ void TilesToScalars(const ImageShape& image, int tile, int batch, std::span<cons
                                  std::span<T>);                                                    \
   template void ConcatBackward<T>(int, int, int, std::span<const T>, std::span<T>, std::span<T>);  \
   template void OneHot<T>(std::span<const int>, int, std::span<T>);                                \
-  template void BytesToScalars<T>(std::span<const uint8_t>, T, std::span<T>);                    \
+  template void BytesToScalars<T>(std::span<const uint8_t>, T, std::span<T>);                      \
   template void TilesToScalars<T>(const ImageShape&, int, int, std::span<const uint8_t>, T,        \
                                   std::span<T>);
 
