@@ -610,5 +610,73 @@ TEST_CASE("the teacher's online answers to the online prompt parse", "[llm][teac
   }
 }
 
+TEST_CASE("an unreliable teacher's online answers are sometimes misaligned, and unsure then",
+          "[llm][teacher]") {
+  // The paper's late switch (Q5): the degraded model discourages the useful action (or plans a
+  // step into a hole). Accurate profiles never do; an unconfident teacher says it with low
+  // token probabilities, so screening can catch it.
+  TeacherProfile unreliable = Profile("unreliable");
+  unreliable.confident = false;
+  for (const char* name : {"doorkey", "frozenlake"}) {
+    const env::EnvParams params = Params(name);
+    const auto e = env::MakeEnv(params);
+    int wrong = 0, asked = 0;
+    for (uint64_t level = 0; level < 12; ++level) {
+      e->Reset(level);
+      for (int step = 0; step < 3; ++step) {
+        const std::string prompt =
+            Render(BuiltinTemplate(name, "online"), {{"views", env::DescribeView(*e)}});
+        const std::string right = SimulatedTeacher(Profile("full")).Answer(prompt, 0);
+        for (int sample = 0; sample < 4; ++sample) {
+          INFO(name << " level " << level << " sample " << sample << "\n" << prompt);
+          CHECK(SimulatedTeacher(Profile("accurate_segmented")).Answer(prompt, sample) == right);
+          CHECK(SimulatedTeacher(Profile("full")).Answer(prompt, sample) == right);
+          const std::string text = SimulatedTeacher(unreliable).Answer(prompt, sample);
+          std::string why;
+          const auto answer = ParseOnlineAnswer(text, name, &why);
+          const auto want = ParseOnlineAnswer(right, name, &why);
+          REQUIRE(answer);
+          REQUIRE(want);
+          ++asked;
+          ChatRequest request;
+          request.messages.push_back({"user", prompt});
+          request.seed = static_cast<uint64_t>(sample);
+          ProviderError error;
+          const auto r = SimulatedTeacher(unreliable).Complete(request, &error);
+          REQUIRE(r);
+          const auto conf = TokenConfidence(r->choices.at(0));
+          REQUIRE(conf);
+          if (text == right) {
+            CHECK(*conf > 0.9);
+            continue;
+          }
+          ++wrong;
+          INFO(right << " -> " << text);
+          CHECK(*conf < 0.65);
+          if (answer->kind == want->kind) {
+            // Nothing in view: it discourages moving on instead of the object actions.
+            CHECK(answer->kind == OnlineAnswer::Kind::kDiscourage);
+            CHECK(answer->actions == std::vector<int>{env::kForward});
+            continue;
+          }
+          // Misaligned: what the right answer plans is discouraged, or the reverse.
+          const auto& planned =
+              answer->kind == OnlineAnswer::Kind::kPlan ? answer->actions : want->actions;
+          const auto& discouraged =
+              answer->kind == OnlineAnswer::Kind::kPlan ? want->actions : answer->actions;
+          if (std::string(name) == "frozenlake" || want->kind == OnlineAnswer::Kind::kPlan) {
+            CHECK(std::find(discouraged.begin(), discouraged.end(), planned.front()) !=
+                  discouraged.end());
+          }
+        }
+        e->Step(2);  // forward (MiniGrid), right (FrozenLake)
+      }
+    }
+    INFO(name << ": " << wrong << " of " << asked << " wrong");
+    CHECK(wrong > 0);
+    CHECK(wrong < asked / 2);  // at the profile's rate of 0.2
+  }
+}
+
 }  // namespace
 }  // namespace mira::llm

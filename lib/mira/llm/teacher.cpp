@@ -329,7 +329,12 @@ std::optional<ChatResponse> SimulatedTeacher::Complete(const ChatRequest& reques
     core::Rng rng(seed);
     AnswerWriter out(rng);
     if (online) {
-      out.Add(OnlineAnswer(prompt, seed), 0.95);
+      const std::string answer = OnlineAnswer(prompt, seed);
+      if (answer.find('~') != std::string::npos) {
+        out.AddMarked(answer);  // a wrong answer the teacher is unsure of
+      } else {
+        out.Add(answer, 0.95);
+      }
     } else if (next) {
       out.AddMarked(NextAnswer(prompt, seed));
     } else {
@@ -519,7 +524,9 @@ std::string SimulatedTeacher::OfflineAnswer(const ParsedLevel& level, uint64_t s
 }
 
 std::string SimulatedTeacher::OnlineAnswer(const std::string& prompt, uint64_t seed) const {
-  (void)seed;
+  // The right answer, and the misaligned one an unreliable teacher gives at its wrong-action
+  // rate: the useful action discouraged, or a step planned into a hole.
+  std::string right, wrong;
   // The latest view is the last "Directly ahead:" (MiniGrid) or neighbour list (FrozenLake).
   if (prompt.find("FrozenLake") != std::string::npos ||
       prompt.find("Left: ") != std::string::npos) {
@@ -534,29 +541,56 @@ std::string SimulatedTeacher::OnlineAnswer(const std::string& prompt, uint64_t s
       }
     }
     if (avoid.empty()) {
-      return "{\"type\": \"plan\", \"subgoal\": \"reach the goal\", \"actions\": [\"right\", "
-             "\"down\"]}";
+      right =
+          "{\"type\": \"plan\", \"subgoal\": \"reach the goal\", \"actions\": [\"right\", "
+          "\"down\"]}";
+      wrong =
+          "{\"type\": \"discourage\", \"actions\": [\"right\", \"down\"], \"reason\": "
+          "\"the ice is thin there\"}";
+    } else {
+      std::string list;
+      for (const auto& a : avoid) list += (list.empty() ? "" : ", ") + Quote(a);
+      right = "{\"type\": \"discourage\", \"actions\": [" + list +
+              "], \"reason\": \"a hole is next to the agent there\"}";
+      wrong = "{\"type\": \"plan\", \"subgoal\": \"reach the goal\", \"actions\": [" +
+              Quote(avoid.front()) + "]}";
     }
-    std::string list;
-    for (const auto& a : avoid) list += (list.empty() ? "" : ", ") + Quote(a);
-    return "{\"type\": \"discourage\", \"actions\": [" + list +
-           "], \"reason\": \"a hole is next to the agent there\"}";
+  } else {
+    const size_t last = prompt.rfind("Directly ahead: ");
+    const std::string ahead =
+        last == std::string::npos ? "" : LineAfter(prompt.substr(last), "Directly ahead: ");
+    const auto plan = [](const char* subgoal, const char* action) {
+      return fmt::format("{{\"type\": \"plan\", \"subgoal\": \"{}\", \"actions\": [\"{}\"]}}",
+                         subgoal, action);
+    };
+    const auto discourage = [](const char* action, const char* reason) {
+      return fmt::format("{{\"type\": \"discourage\", \"actions\": [\"{}\"], \"reason\": \"{}\"}}",
+                         action, reason);
+    };
+    if (ahead.find("key") != std::string::npos || ahead.find("ball") != std::string::npos) {
+      right = plan("pick up the key", "pickup");
+      wrong = discourage("pickup", "the key is not needed yet");
+    } else if (ahead.find("locked") != std::string::npos ||
+               ahead.find("closed") != std::string::npos) {
+      right = plan("open the door", "toggle");
+      wrong = discourage("toggle", "the door stays shut");
+    } else if (ahead.find("goal") != std::string::npos) {
+      right = plan("reach the goal", "forward");
+      wrong = discourage("forward", "the goal is a trap");
+    } else {
+      // Nothing useful in sight: keep moving, do not waste steps on object actions.
+      right =
+          "{\"type\": \"discourage\", \"actions\": [\"pickup\", \"drop\", \"toggle\", "
+          "\"done\"], \"reason\": \"nothing to interact with is in view; explore instead\"}";
+      wrong = discourage("forward", "a wall is ahead");
+    }
   }
-  const size_t last = prompt.rfind("Directly ahead: ");
-  const std::string ahead =
-      last == std::string::npos ? "" : LineAfter(prompt.substr(last), "Directly ahead: ");
-  if (ahead.find("key") != std::string::npos || ahead.find("ball") != std::string::npos) {
-    return "{\"type\": \"plan\", \"subgoal\": \"pick up the key\", \"actions\": [\"pickup\"]}";
+  core::Rng rng(seed ^ 0x6f9a3c2d81e4b705ULL);
+  if (profile_.wrong_action_rate <= 0 || rng.UniformDouble() >= profile_.wrong_action_rate) {
+    return right;
   }
-  if (ahead.find("locked") != std::string::npos || ahead.find("closed") != std::string::npos) {
-    return "{\"type\": \"plan\", \"subgoal\": \"open the door\", \"actions\": [\"toggle\"]}";
-  }
-  if (ahead.find("goal") != std::string::npos) {
-    return "{\"type\": \"plan\", \"subgoal\": \"reach the goal\", \"actions\": [\"forward\"]}";
-  }
-  // Nothing useful in sight: keep moving, do not waste steps on object actions.
-  return "{\"type\": \"discourage\", \"actions\": [\"pickup\", \"drop\", \"toggle\", \"done\"], "
-         "\"reason\": \"nothing to interact with is in view; explore instead\"}";
+  // An unsure teacher's wrong answer gets low token probabilities ("~!" marks it).
+  return profile_.confident ? wrong : "~!" + wrong + "~";
 }
 
 std::string SimulatedTeacher::PlanAnswer(const ParsedLevel& level, uint64_t seed) const {
