@@ -293,9 +293,15 @@ std::optional<ParsedLevel> ParseLevelDescription(const std::string& prompt, std:
   return level;
 }
 
+// The version of the teacher's answers, part of its identity and so of every cache key: a
+// change to what it answers must not be served from answers cached before it. v2: the
+// unreliable profile errs in online answers too.
+constexpr int kTeacherVersion = 2;
+
 std::string SimulatedTeacher::Identity(const ChatRequest&) const {
-  return fmt::format("simulated:{}:w{}:h{}:c{}:s{}", profile_.name, profile_.wrong_action_rate,
-                     profile_.hallucination_rate, profile_.confident ? 1 : 0, profile_.seed);
+  return fmt::format("simulated:{}:w{}:h{}:c{}:s{}:v{}", profile_.name, profile_.wrong_action_rate,
+                     profile_.hallucination_rate, profile_.confident ? 1 : 0, profile_.seed,
+                     kTeacherVersion);
 }
 
 std::string SimulatedTeacher::Answer(const std::string& prompt, int sample) const {
