@@ -231,6 +231,25 @@ TEST_CASE("openai provider sends the key from its variable and never writes it",
   ::unsetenv("MIRA_TEST_API_KEY");
 }
 
+TEST_CASE("openai provider cuts the key out of error bodies that repeat it", "[llm][openai]") {
+  // The key sits past the 300 bytes an error message keeps, and across that cut.
+  const std::string key = "sk-test-3c7e51aa-echoed-back";
+  ::setenv("MIRA_TEST_API_KEY", key.c_str(), 1);
+  const std::string echo = "Incorrect API key provided: " + key + "; " + std::string(260, '.') +
+                           key + " " + key;
+  HttpServer server({{401, {}, echo}});
+  OpenAiOptions o = FastOptions(server);
+  o.api_key_env = "MIRA_TEST_API_KEY";
+  OpenAiProvider provider(o);
+  mira::llm::ChatRequest request;
+  request.messages.push_back({"user", "question"});
+  mira::llm::ProviderError error;
+  CHECK_FALSE(provider.Complete(request, &error));
+  CHECK_THAT(error.message, Catch::Contains("HTTP 401: Incorrect API key provided: [api key]"));
+  CHECK(error.message.find(key.substr(0, 10)) == std::string::npos);
+  ::unsetenv("MIRA_TEST_API_KEY");
+}
+
 TEST_CASE("openai provider needs a key only for servers that are not loopback", "[llm][openai]") {
   CHECK(mira::llm::IsLoopbackUrl("http://127.0.0.1:8080/v1"));
   CHECK(mira::llm::IsLoopbackUrl("http://localhost/v1"));

@@ -153,6 +153,14 @@ std::string OpenAiProvider::Identity(const ChatRequest& request) const {
   return "openai:" + request.model;
 }
 
+std::string OpenAiProvider::WithoutKey(std::string text) const {
+  if (api_key_.empty()) return text;
+  for (size_t at = text.find(api_key_); at != std::string::npos; at = text.find(api_key_, at)) {
+    text.replace(at, api_key_.size(), "[api key]");
+  }
+  return text;
+}
+
 std::optional<ChatResponse> OpenAiProvider::Complete(const ChatRequest& request,
                                                      ProviderError* error) {
   const auto start = std::chrono::steady_clock::now();
@@ -176,7 +184,7 @@ std::optional<ChatResponse> OpenAiProvider::Complete(const ChatRequest& request,
       std::string why;
       std::optional<ChatResponse> response = ParseChatResponse(r.body, &why);
       if (!response) {
-        error->message = "malformed response: " + why;
+        error->message = "malformed response: " + WithoutKey(why);
         error->retryable = false;
         return std::nullopt;
       }
@@ -196,9 +204,10 @@ std::optional<ChatResponse> OpenAiProvider::Complete(const ChatRequest& request,
     }
     const bool quota = r.status == 429 && r.body.find("insufficient_quota") != std::string::npos;
     const bool retryable = !r.too_large && !quota && (r.status == 0 || Retryable(r.status));
+    // The key is cut out of the whole body before its first 300 bytes are kept.
     const std::string what =
-        r.status == 0 ? r.transport_error
-                      : fmt::format("HTTP {}: {}", r.status, r.body.substr(0, 300));
+        r.status == 0 ? WithoutKey(r.transport_error)
+                      : fmt::format("HTTP {}: {}", r.status, WithoutKey(r.body).substr(0, 300));
     if (!retryable || attempt >= options_.max_retries) {
       error->message = what + (retryable ? fmt::format(" (after {} retries)", attempt) : "");
       error->retryable = retryable;

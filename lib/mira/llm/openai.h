@@ -44,6 +44,8 @@ class OpenAiProvider final : public Provider {
   std::string Name() const override { return "openai"; }
   // "openai:<model>" (the server address and key are left out: the same model answers alike).
   std::string Identity(const ChatRequest& request) const override;
+  // Error messages never hold the API key: a server may repeat the key it was sent in an error
+  // body ("Incorrect API key provided: sk-..."), and messages go to llm/calls.jsonl and the log.
   std::optional<ChatResponse> Complete(const ChatRequest& request, ProviderError* error) override;
 
   // Requests sent (retries included), for tests and the call log.
@@ -51,6 +53,9 @@ class OpenAiProvider final : public Provider {
   bool LogprobsRefused() const { return logprobs_refused_; }
 
  private:
+  // `text` with every occurrence of the API key replaced by "[api key]".
+  std::string WithoutKey(std::string text) const;
+
   OpenAiOptions options_;
   std::string api_key_;  // in memory only
   bool logprobs_refused_ = false;

@@ -1,7 +1,6 @@
 #include "mira/methods/llm_setup.h"
 
 #include <algorithm>
-#include <cstdlib>
 
 #include "mira/core/error.h"
 #include "mira/core/rng.h"
@@ -25,32 +24,6 @@ class ReplayProvider final : public llm::Provider {
 
  private:
   std::string identity_;
-};
-
-// The openai provider with its API key cut out of every error message: a server may repeat the
-// key it was sent in an error body ("Incorrect API key provided: sk-..."), and error messages go
-// to llm/calls.jsonl and the log.
-class KeyRedactingProvider final : public llm::Provider {
- public:
-  KeyRedactingProvider(std::unique_ptr<llm::Provider> inner, std::string key)
-      : inner_(std::move(inner)), key_(std::move(key)) {}
-  std::string Name() const override { return inner_->Name(); }
-  std::string Identity(const llm::ChatRequest& request) const override {
-    return inner_->Identity(request);
-  }
-  std::optional<llm::ChatResponse> Complete(const llm::ChatRequest& request,
-                                            llm::ProviderError* error) override {
-    std::optional<llm::ChatResponse> response = inner_->Complete(request, error);
-    for (size_t at = error->message.find(key_); at != std::string::npos;
-         at = error->message.find(key_, at)) {
-      error->message.replace(at, key_.size(), "[api key]");
-    }
-    return response;
-  }
-
- private:
-  std::unique_ptr<llm::Provider> inner_;
-  std::string key_;
 };
 
 llm::TeacherProfile ProfileFrom(const core::Config& c) {
@@ -80,17 +53,11 @@ std::unique_ptr<llm::Client> MakeLlmClient(const Experiment& x) {
     o.total_timeout_s = c.Float("llm.timeout_s");
     o.max_retries = static_cast<int>(c.Int("llm.max_retries"));
     o.seed = core::DeriveSeed(x.seed, "llm.retry_jitter");
-    std::unique_ptr<llm::Provider> p;
     try {
-      p = std::make_unique<llm::OpenAiProvider>(o);
+      return std::make_unique<llm::OpenAiProvider>(o);
     } catch (const core::ConfigError& e) {
       throw c.ErrorAt("llm.api_key_env", e.what());
     }
-    const char* key = o.api_key_env.empty() ? nullptr : std::getenv(o.api_key_env.c_str());
-    if (key != nullptr && *key != '\0') {
-      p = std::make_unique<KeyRedactingProvider>(std::move(p), key);
-    }
-    return p;
   };
   if (name == "simulated") {
     provider = std::make_unique<llm::SimulatedTeacher>(ProfileFrom(c));
