@@ -20,6 +20,17 @@ target_include_directories(mira_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_precompile_headers(mira_tests PRIVATE <catch2/catch.hpp> <nlohmann/json.hpp>
                           <fmt/format.h> <filesystem> <map> <string> <vector>)
 target_link_libraries(mira_tests PRIVATE mira_lib Catch2::Catch2)
+# The tests' own code is assertions and set-up around the library's, which keeps the build's
+# optimisation. At -Og it compiles in 60% of the time of -O3 (gcc); under the sanitizers, at -O0
+# in a third of the time of -O1 (clang), for 10% more test time (JSON parsed in tests runs
+# slower).
+set(MIRA_TEST_OPT "" CACHE STRING
+    "Optimisation flag for the test code (default: -Og, and -O0 with MIRA_SANITIZE)")
+set(test_opt "${MIRA_TEST_OPT}")
+if(test_opt STREQUAL "")
+  set(test_opt $<IF:$<BOOL:${MIRA_SANITIZE}>,-O0,-Og>)
+endif()
+target_compile_options(mira_tests PRIVATE ${test_opt})
 target_compile_definitions(mira_tests PRIVATE
   MIRA_BINARY="$<TARGET_FILE:mira>"
   MIRA_SOURCE_DIR="${CMAKE_SOURCE_DIR}"

@@ -119,16 +119,31 @@ std::map<std::string, std::string> Snapshots(const fs::path& run) {
   return out;
 }
 
-// Resumes `run` and checks it against the uninterrupted run `whole`.
+// The uninterrupted run every killed one is compared with, trained once for all the tests here
+// (in a folder of its own, with its own cache).
+const fs::path& Whole() {
+  static const TempDir dir;
+  static const fs::path whole = [] {
+    WriteText(dir / "mira.yaml", kConfig);
+    const auto r = RunMira(Train("whole", "cache_whole"), dir.path());
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    return dir / "whole";
+  }();
+  return whole;
+}
+
+// Resumes `run` and checks it against the uninterrupted run.
 void ResumeAndCompare(const TempDir& dir, const std::string& run, const std::string& cache) {
+  const fs::path& whole = Whole();
   std::vector<std::string> resume = Train(run, cache);
   resume.push_back("--resume");
   const auto resumed = RunMira(resume, dir.path());
   INFO(resumed.err);
   REQUIRE(resumed.exit_code == 0);
-  CHECK(ComparableRows(dir / run / "progress.csv") == ComparableRows(dir / "whole/progress.csv"));
-  CHECK(ReadText(dir / run / "episodes.csv") == ReadText(dir / "whole/episodes.csv"));
-  CHECK(Snapshots(dir / run) == Snapshots(dir / "whole"));
+  CHECK(ComparableRows(dir / run / "progress.csv") == ComparableRows(whole / "progress.csv"));
+  CHECK(ReadText(dir / run / "episodes.csv") == ReadText(whole / "episodes.csv"));
+  CHECK(Snapshots(dir / run) == Snapshots(whole));
   CHECK(json::parse(ReadText(dir / run / "meta.json"))["status"] == "done");
   // The resume removed the killed run's temporaries; nothing half-written is left anywhere.
   for (const auto& [name, text] : Files(dir / run)) {
@@ -142,10 +157,7 @@ void ResumeAndCompare(const TempDir& dir, const std::string& run, const std::str
 
 TEST_CASE("a run killed at a chosen moment resumes to the uninterrupted run's results",
           "[e2e][kill]") {
-  TempDir dir;
-  WriteText(dir / "mira.yaml", kConfig);
-  REQUIRE(RunMira(Train("whole", "cache_whole"), dir.path()).exit_code == 0);
-  const auto online = ReadCsv(dir / "whole/progress.csv").Numbers("llm/queries_online");
+  const auto online = ReadCsv(Whole() / "progress.csv").Numbers("llm/queries_online");
   REQUIRE(online.back() >= 4);  // the cache is written during training, not only at its start
 
   // point, and whether the kill leaves a temporary file behind (a write cut in half).
@@ -160,6 +172,8 @@ TEST_CASE("a run killed at a chosen moment resumes to the uninterrupted run's re
       {"write@.tmp.:3", true},      // a cache entry (written as .tmp.<tag>, then linked)
   }));
   INFO("MIRA_CRASH_AT=" << point);
+  TempDir dir;
+  WriteText(dir / "mira.yaml", kConfig);
   const std::string cache = "cache_killed";
   const auto killed = RunMira(Train("killed", cache), dir.path(), {"MIRA_CRASH_AT=" + point});
   REQUIRE(killed.exit_code == 128 + 9);
@@ -173,8 +187,6 @@ TEST_CASE("a run killed at random moments, again and again, resumes to the same 
           "[e2e][kill]") {
   TempDir dir;
   WriteText(dir / "mira.yaml", kConfig);
-  const auto whole = RunMira(Train("whole", "cache_whole"), dir.path());
-  REQUIRE(whole.exit_code == 0);
   // Kills at pseudo-random points of the run's rollout steps (fixed seed, so the test is
   // repeatable); each resume continues from whatever the previous kill left.
   std::mt19937 rng(20261213);
