@@ -13,7 +13,7 @@ option(MIRA_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(MIRA_WERROR "Treat warnings in mira's own code as errors" OFF)
 option(MIRA_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(MIRA_FUZZ "Instrument for libFuzzer (clang, with MIRA_SANITIZE) and fuzz in the tests" OFF)
-option(MIRA_UNITY_APP "Compile the mira executable's command files as one unit (faster full builds)" ON)
+option(MIRA_UNITY "Compile sources in unity batches: full builds in about half the time, edits recompiling a whole batch (OFF while editing)" ON)
 option(MIRA_NATIVE "Optimise for the build machine's CPU (-march=native); off for portable binaries" ON)
 set(MIRA_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH
     "Folder with the shared reference material (golden traces) the tests read")

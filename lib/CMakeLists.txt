@@ -2,6 +2,11 @@
 file(GLOB_RECURSE MIRA_LIB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mira/*.cpp)
 add_library(mira_lib STATIC ${MIRA_LIB_SOURCES})
 add_dependencies(mira_lib mira_version)
+if(MIRA_UNITY)
+  # Eight sources (in path order, so mostly one layer's) compiled as one unit share the
+  # instantiations of Eigen, fmt, JSON and spdlog: about half the compiler's time.
+  set_target_properties(mira_lib PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
+endif()
 target_include_directories(mira_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
                                            ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(mira_lib

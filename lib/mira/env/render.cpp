@@ -23,9 +23,9 @@ constexpr int kTypeBall = 6;
 constexpr int kTypeBox = 7;
 constexpr int kTypeGoal = 8;
 constexpr int kTypeLava = 9;
-constexpr int kNumTypes = 10;  // the agent code (10) never reaches a tile
-constexpr int kNumColours = 6;
-constexpr int kNumStates = 3;
+constexpr int kTypeCount = 10;  // the agent code (10) never reaches a tile
+constexpr int kColourCount = 6;
+constexpr int kStateCount = 3;
 constexpr int kColourRed = 0;
 constexpr int kColourGreen = 1;
 constexpr int kStateOpen = 0;
@@ -46,7 +46,7 @@ struct Colour {
   double r, g, b;
 };
 
-constexpr std::array<Colour, kNumColours> kPalette = {{
+constexpr std::array<Colour, kColourCount> kPalette = {{
     {255, 0, 0},      // red
     {0, 255, 0},      // green
     {0, 0, 255},      // blue
@@ -152,8 +152,8 @@ class SuperTile {
 // True for exactly the encodings MiniGrid's encoder produces (spec section 2): doors use the
 // state, goal is always green, lava always red, everything else has state 0.
 constexpr bool IsDrawable(int type, int colour, int state) {
-  if (type < 0 || type >= kNumTypes || colour < 0 || colour >= kNumColours || state < 0 ||
-      state >= kNumStates) {
+  if (type < 0 || type >= kTypeCount || colour < 0 || colour >= kColourCount || state < 0 ||
+      state >= kStateCount) {
     return false;
   }
   switch (type) {
@@ -246,13 +246,13 @@ void Downsample(const uint8_t* super24, uint8_t* tile8) {
   }
 }
 
-constexpr int kNumKeys = kNumTypes * kNumColours * kNumStates;
+constexpr int kNumKeys = kTypeCount * kColourCount * kStateCount;
 
 constexpr int CountDrawable() {
   int count = 0;
-  for (int type = 0; type < kNumTypes; ++type) {
-    for (int colour = 0; colour < kNumColours; ++colour) {
-      for (int state = 0; state < kNumStates; ++state) count += IsDrawable(type, colour, state);
+  for (int type = 0; type < kTypeCount; ++type) {
+    for (int colour = 0; colour < kColourCount; ++colour) {
+      for (int state = 0; state < kStateCount; ++state) count += IsDrawable(type, colour, state);
     }
   }
   return count;
@@ -262,7 +262,7 @@ static_assert(2 * kNumDrawable < 255, "tile slots must fit in uint8_t with kNoSl
 constexpr uint8_t kNoSlot = 0xFF;
 
 constexpr int EncodingKey(int type, int colour, int state) {
-  return (type * kNumColours + colour) * kNumStates + state;
+  return (type * kColourCount + colour) * kStateCount + state;
 }
 
 // Every 8 px tile the agent view can show, built once. The slot tables map an encoding key to
@@ -289,9 +289,9 @@ TileTable BuildTileTable() {
     MIRA_CHECK(ok, "encoding passed IsDrawable but cannot be drawn");
     return static_cast<uint8_t>(table.num_tiles++);
   };
-  for (int type = 0; type < kNumTypes; ++type) {
-    for (int colour = 0; colour < kNumColours; ++colour) {
-      for (int state = 0; state < kNumStates; ++state) {
+  for (int type = 0; type < kTypeCount; ++type) {
+    for (int colour = 0; colour < kColourCount; ++colour) {
+      for (int state = 0; state < kStateCount; ++state) {
         if (!IsDrawable(type, colour, state)) continue;
         const int key = EncodingKey(type, colour, state);
         table.cell_slot[key] = add_tile(type, colour, state, -1);
@@ -332,15 +332,16 @@ bool RenderTile(int type, int colour, int state, int agent_dir, bool highlight, 
 
 void RenderAgentView(const uint8_t* symbolic, uint8_t* rgb) {
   const TileTable& table = Tiles();
-  constexpr int kAgentVx = kViewSize / 2;
-  constexpr int kAgentVy = kViewSize - 1;
+  constexpr int agent_vx = kViewSize / 2;
+  constexpr int agent_vy = kViewSize - 1;
   for (int vy = 0; vy < kViewSize; ++vy) {
     for (int vx = 0; vx < kViewSize; ++vx) {
       const uint8_t* cell = symbolic + (vx * kViewSize + vy) * 3;
-      const bool in_range = cell[0] < kNumTypes && cell[1] < kNumColours && cell[2] < kNumStates;
+      const bool in_range =
+          cell[0] < kTypeCount && cell[1] < kColourCount && cell[2] < kStateCount;
       MIRA_CHECK(in_range, "symbolic observation holds an out-of-range encoding");
       const int key = EncodingKey(cell[0], cell[1], cell[2]);
-      const bool is_agent = vx == kAgentVx && vy == kAgentVy;
+      const bool is_agent = vx == agent_vx && vy == agent_vy;
       const uint8_t slot = is_agent ? table.agent_slot[key] : table.cell_slot[key];
       MIRA_CHECK(slot != kNoSlot, "symbolic observation holds an encoding MiniGrid never makes");
       const uint8_t* tile = table.tiles[slot].data();

@@ -240,8 +240,8 @@ std::vector<skills::Skill> OptionsFromLlm(const Experiment& x, llm::Client& clie
 
 namespace {
 
-constexpr std::string_view kStateMagic = "miraHRL1";
-constexpr uint32_t kStateVersion = 1;
+constexpr std::string_view kHrlStateMagic = "miraHRL1";
+constexpr uint32_t kHrlStateVersion = 1;
 
 nn::ActorCriticSpec HighLevelSpec(const Experiment& x, int num_actions) {
   nn::ActorCriticSpec spec = ModelSpec(x);
@@ -340,7 +340,7 @@ class HrlMethod final : public Method {
   }
 
   std::string SaveState() const override {
-    core::BlobWriter w(kStateMagic, kStateVersion);
+    core::BlobWriter w(kHrlStateMagic, kHrlStateVersion);
     w.String(OptionsJson(options_env_.Options(), primitives_));
     w.String(agent_.SaveState());
     SaveCounters(client_->Counters(), w);
@@ -348,7 +348,7 @@ class HrlMethod final : public Method {
   }
 
   void LoadState(std::string_view blob) override {
-    core::BlobReader in(blob, kStateMagic, kStateVersion, "HRL state");
+    core::BlobReader in(blob, kHrlStateMagic, kHrlStateVersion, "HRL state");
     if (in.String() != OptionsJson(options_env_.Options(), primitives_)) {
       in.Fail("saved with other options than the LLM gives now (another teacher or cache?)");
     }

@@ -21,8 +21,8 @@
 namespace mira::methods {
 namespace {
 
-constexpr std::string_view kStateMagic = "miraL4T1";
-constexpr uint32_t kStateVersion = 1;
+constexpr std::string_view kLlm4TeachStateMagic = "miraL4T1";
+constexpr uint32_t kLlm4TeachStateVersion = 1;
 
 class Llm4TeachMethod final : public Method {
  public:
@@ -69,7 +69,7 @@ class Llm4TeachMethod final : public Method {
   }
 
   std::string SaveState() const override {
-    core::BlobWriter w(kStateMagic, kStateVersion);
+    core::BlobWriter w(kLlm4TeachStateMagic, kLlm4TeachStateVersion);
     w.String(agent_.SaveState());
     w.U64(static_cast<uint64_t>(iterations_));
     SaveCounters(client_->Counters(), w);
@@ -78,7 +78,7 @@ class Llm4TeachMethod final : public Method {
   }
 
   void LoadState(std::string_view blob) override {
-    core::BlobReader in(blob, kStateMagic, kStateVersion, "LLM4Teach state");
+    core::BlobReader in(blob, kLlm4TeachStateMagic, kLlm4TeachStateVersion, "LLM4Teach state");
     const std::string agent = in.String();
     const int64_t iterations = static_cast<int64_t>(in.U64());
     const llm::ClientCounters counters = LoadCounters(in);

@@ -18,8 +18,8 @@
 namespace mira::methods {
 namespace {
 
-constexpr std::string_view kStateMagic = "miraLRS1";
-constexpr uint32_t kStateVersion = 1;
+constexpr std::string_view kLlmRsStateMagic = "miraLRS1";
+constexpr uint32_t kLlmRsStateVersion = 1;
 
 // What LLM-RS knows of a level: its plan (possibly empty: Φ stays 0).
 struct LevelPlan {
@@ -70,7 +70,7 @@ class LlmRsMethod final : public Method {
   }
 
   std::string SaveState() const override {
-    core::BlobWriter w(kStateMagic, kStateVersion);
+    core::BlobWriter w(kLlmRsStateMagic, kLlmRsStateVersion);
     w.String(agent_.SaveState());
     w.U32(static_cast<uint32_t>(plans_.size()));
     for (const auto& [level, p] : plans_) {
@@ -85,7 +85,7 @@ class LlmRsMethod final : public Method {
   }
 
   void LoadState(std::string_view blob) override {
-    core::BlobReader in(blob, kStateMagic, kStateVersion, "LLM-RS state");
+    core::BlobReader in(blob, kLlmRsStateMagic, kLlmRsStateVersion, "LLM-RS state");
     const std::string agent = in.String();
     const uint32_t n = in.U32();
     if (n > 100'000'000) in.Fail("implausible number of level plans");

@@ -32,8 +32,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-constexpr std::string_view kStateMagic = "miraMIR1";
-constexpr uint32_t kStateVersion = 2;  // 2: the switched teacher's counters
+constexpr std::string_view kMiraStateMagic = "miraMIR1";
+constexpr uint32_t kMiraStateVersion = 2;  // 2: the switched teacher's counters
 
 enum class AgentSegments { kSuccessful, kCompleted, kOff };
 
@@ -341,7 +341,7 @@ class MiraMethod final : public Method {
   }
 
   std::string SaveState() const override {
-    core::BlobWriter w(kStateMagic, kStateVersion);
+    core::BlobWriter w(kMiraStateMagic, kMiraStateVersion);
     w.String(agent_.SaveState());
     w.String(memory::GraphToJson(graph_, env_name_));
     const memory::GraphCounters& c = graph_.Counters();
@@ -361,7 +361,7 @@ class MiraMethod final : public Method {
   }
 
   void LoadState(std::string_view blob) override {
-    core::BlobReader in(blob, kStateMagic, kStateVersion, "MIRA state");
+    core::BlobReader in(blob, kMiraStateMagic, kMiraStateVersion, "MIRA state");
     const std::string agent = in.String();
     memory::GraphFile file = memory::ParseGraph(in.String(), "checkpoint memory graph");
     memory::GraphCounters c;

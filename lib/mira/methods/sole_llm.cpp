@@ -110,8 +110,8 @@ void SoleLlmPlayer::Load(core::BlobReader& in) {
 
 namespace {
 
-constexpr std::string_view kStateMagic = "miraSLL1";
-constexpr uint32_t kStateVersion = 1;
+constexpr std::string_view kSoleLlmStateMagic = "miraSLL1";
+constexpr uint32_t kSoleLlmStateVersion = 1;
 
 class SoleLlmMethod final : public Method {
  public:
@@ -161,7 +161,7 @@ class SoleLlmMethod final : public Method {
   }
 
   std::string SaveState() const override {
-    core::BlobWriter w(kStateMagic, kStateVersion);
+    core::BlobWriter w(kSoleLlmStateMagic, kSoleLlmStateVersion);
     w.String(envs_.GetState().Serialize());
     SaveCounters(client_->Counters(), w);
     player_.Save(w);
@@ -169,7 +169,7 @@ class SoleLlmMethod final : public Method {
   }
 
   void LoadState(std::string_view blob) override {
-    core::BlobReader in(blob, kStateMagic, kStateVersion, "Sole-LLM state");
+    core::BlobReader in(blob, kSoleLlmStateMagic, kSoleLlmStateVersion, "Sole-LLM state");
     const env::VecEnvState envs = env::VecEnvState::Parse(in.String());
     const llm::ClientCounters counters = LoadCounters(in);
     player_.Load(in);

@@ -22,8 +22,6 @@ using nlohmann::json;
 
 namespace {
 
-constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
-
 core::RuntimeError FileError(const fs::path& file, const std::string& why) {
   return core::RuntimeError(file.string() + ": " + why);
 }

@@ -9,7 +9,6 @@
 namespace mira::report {
 
 namespace {
-constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
 
 // The continued fraction of I_x(a, b) (modified Lentz), valid for x < (a + 1) / (a + b + 2).
 double BetaFraction(double a, double b, double x) {

@@ -4,9 +4,13 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 namespace mira::report {
+
+// What a statistic without data (no runs, no seed that reached a threshold) reports.
+inline constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
 
 double Mean(const std::vector<double>& x);
 // Sample standard deviation (n - 1); 0 for fewer than two values.
