@@ -250,6 +250,21 @@ TEST_CASE("openai provider cuts the key out of error bodies that repeat it", "[l
   ::unsetenv("MIRA_TEST_API_KEY");
 }
 
+TEST_CASE("openai provider cuts out a key that its own mark contains", "[llm][openai]") {
+  // "[api key]" holds "api": the search must go on after each mark, not into it.
+  ::setenv("MIRA_TEST_API_KEY", "api", 1);
+  HttpServer server({{401, {}, "no api here, api"}});
+  OpenAiOptions o = FastOptions(server);
+  o.api_key_env = "MIRA_TEST_API_KEY";
+  OpenAiProvider provider(o);
+  mira::llm::ChatRequest request;
+  request.messages.push_back({"user", "question"});
+  mira::llm::ProviderError error;
+  CHECK_FALSE(provider.Complete(request, &error));
+  CHECK(error.message == "HTTP 401: no [api key] here, [api key]");
+  ::unsetenv("MIRA_TEST_API_KEY");
+}
+
 TEST_CASE("openai provider needs a key only for servers that are not loopback", "[llm][openai]") {
   CHECK(mira::llm::IsLoopbackUrl("http://127.0.0.1:8080/v1"));
   CHECK(mira::llm::IsLoopbackUrl("http://localhost/v1"));

@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <string_view>
 #include <thread>
 
 #include "mira/core/error.h"
@@ -155,8 +156,11 @@ std::string OpenAiProvider::Identity(const ChatRequest& request) const {
 
 std::string OpenAiProvider::WithoutKey(std::string text) const {
   if (api_key_.empty()) return text;
-  for (size_t at = text.find(api_key_); at != std::string::npos; at = text.find(api_key_, at)) {
-    text.replace(at, api_key_.size(), "[api key]");
+  // The search goes on after the replacement, which may itself hold the key ("api", "k").
+  constexpr std::string_view kMark = "[api key]";
+  for (size_t at = text.find(api_key_); at != std::string::npos;
+       at = text.find(api_key_, at + kMark.size())) {
+    text.replace(at, api_key_.size(), kMark);
   }
   return text;
 }
