@@ -15,8 +15,6 @@ option(MIRA_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer
 option(MIRA_FUZZ "Instrument for libFuzzer (clang, with MIRA_SANITIZE) and fuzz in the tests" OFF)
 option(MIRA_UNITY "Compile sources in unity batches: full builds in about half the time, edits recompiling a whole batch (OFF while editing)" ON)
 option(MIRA_NATIVE "Optimise for the build machine's CPU (-march=native); off for portable binaries" ON)
-set(MIRA_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH
-    "Folder with the shared reference material (golden traces) the tests read")
 
 # Every dependency comes from Debian 12; nothing is fetched at build time.
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

@@ -34,7 +34,7 @@ target_compile_options(mira_tests PRIVATE ${test_opt})
 target_compile_definitions(mira_tests PRIVATE
   MIRA_BINARY="$<TARGET_FILE:mira>"
   MIRA_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-  MIRA_SHARED_DIR="${MIRA_SHARED_DIR}")
+  MIRA_GOLDEN_DIR="${CMAKE_SOURCE_DIR}/tests/data/golden/minigrid")
 # The end-to-end tests run the real binary.
 add_dependencies(mira_tests mira)
 

@@ -11,7 +11,7 @@
 namespace mira::env {
 namespace {
 
-const std::string kGoldenDir = std::string(MIRA_SHARED_DIR) + "/golden/minigrid";
+const std::string kGoldenDir = std::string(MIRA_GOLDEN_DIR);
 
 struct GoldenFile {
   const char* name;

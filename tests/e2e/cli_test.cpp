@@ -345,7 +345,7 @@ TEST_CASE("mira envs show draws a level, and the same seed draws the same level"
 }
 
 TEST_CASE("mira envs replay passes the golden traces and fails a corrupted one", "[e2e]") {
-  const fs::path golden = mira::test::SharedDir() / "golden/minigrid";
+  const fs::path golden = mira::test::GoldenDir();
   const auto ok = RunMira({"envs", "replay", (golden / "MiniGrid-DoorKey-5x5-v0.jsonl").string()});
   CHECK(ok.exit_code == 0);
   CHECK_THAT(ok.out, Catch::Contains("MiniGrid-DoorKey-5x5-v0.jsonl: 20 passed, 0 failed"));

@@ -29,7 +29,7 @@ using mira::env::RenderTileSupersampled;
 constexpr int kTileBytes = 8 * 8 * 3;
 constexpr int kSuperBytes = 24 * 24 * 3;
 
-std::string GoldenDir() { return std::string(MIRA_SHARED_DIR) + "/golden/minigrid"; }
+std::string GoldenDir() { return std::string(MIRA_GOLDEN_DIR); }
 
 // The golden MiniGrid/BabyAI episode files; each carries rgb frames, so each must be present.
 constexpr std::array<const char*, 7> kRgbEpisodeFiles = {

@@ -26,7 +26,7 @@ namespace fs = std::filesystem;
 
 fs::path MiraBinary() { return MIRA_BINARY; }
 fs::path SourceDir() { return MIRA_SOURCE_DIR; }
-fs::path SharedDir() { return MIRA_SHARED_DIR; }
+fs::path GoldenDir() { return MIRA_GOLDEN_DIR; }
 
 ProcessResult RunProcess(const std::vector<std::string>& argv, const fs::path& cwd,
                          const std::vector<std::string>& env, double kill_after_s) {

@@ -25,10 +25,10 @@ ProcessResult RunProcess(const std::vector<std::string>& argv,
 ProcessResult RunMira(const std::vector<std::string>& args, const std::filesystem::path& cwd = {},
                       const std::vector<std::string>& env = {}, double kill_after_s = 0.0);
 
-// Path of the mira binary under test, the source tree, and the shared reference folder.
+// Path of the mira binary under test, the source tree, and the golden traces (tests/data/golden).
 std::filesystem::path MiraBinary();
 std::filesystem::path SourceDir();
-std::filesystem::path SharedDir();
+std::filesystem::path GoldenDir();
 
 // A fresh empty folder under the system temp folder, removed when this object dies.
 class TempDir {

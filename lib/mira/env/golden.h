@@ -1,4 +1,4 @@
-// Replays recorded reference episodes (shared/golden/minigrid/, format in its README) through our
+// Replays recorded reference episodes (format: tests/data/golden/README.md) through our
 // simulators and reports every field that differs.
 #pragma once
 

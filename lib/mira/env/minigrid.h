@@ -1,6 +1,6 @@
 // The MiniGrid / BabyAI engine: one grid core with MiniGrid 3.1's exact step function and 7x7
 // partial observation, used by DoorKey, LavaCrossing, RedBlueDoors, GoToRedBall and our
-// Distracted DoorKey (spec: shared/reference/minigrid-dynamics.md).
+// Distracted DoorKey (MiniGrid 3.1.0's semantics; recorded episodes in tests/data/golden/).
 #pragma once
 
 #include <array>

@@ -2,8 +2,8 @@
 // critic heads, with hand-written batch forward and backward passes over one flat parameter
 // vector.
 //
-// Architecture (the MiniGrid PPO reference of rl-starter-files / torch-ac, see
-// ../shared/reference/baselines.md, plus the RGB encoder of mira-open-details.md):
+// Architecture (the MiniGrid PPO reference of rl-starter-files / torch-ac, plus an RGB encoder
+// that turns each 8x8 tile of the 56x56 view into one cell of a 7x7 map):
 //   kSymbolicCnn  7x7x3 raw values -> conv 2x2 (3->c0) ReLU -> max-pool 2x2 (6x6 -> 3x3)
 //                 -> conv 2x2 (c0->c1) ReLU -> conv 2x2 (c1->c2) ReLU -> flatten (64 by default)
 //   kRgbCnn       56x56x3 / 255 -> conv 8x8 stride 8 (3->rgb_tile_channels, one output per
