@@ -14,6 +14,7 @@
 #include "mira/env/planner.h"
 #include "mira/env/subgoal.h"
 #include "mira/memory/graph_file.h"
+#include "mira/memory/oracle.h"
 
 namespace mira::memory {
 namespace {
@@ -428,6 +429,53 @@ TEST_CASE("PrepareGraph accepts a shortest path of intended moves on slippery Fr
   }
   REQUIRE(g.Segments().size() == 3);
   for (const Segment& s : g.Segments()) CHECK(s.steps.size() == 14);
+}
+
+TEST_CASE("AnchorToTargets re-expresses each phase relative to its target, and it transfers",
+          "[memory][segments]") {
+  env::EnvParams p;
+  p.name = "doorkey";
+  p.size = 8;
+  p = env::ResolveParams(p);
+  const std::vector<uint64_t> train = {0};
+  Graph g = OraclePrior(p, train, OracleOptions{});
+  REQUIRE(!g.Segments().empty());
+  const Graph before = g;
+  const int anchored = AnchorToTargets(g, p);
+  CHECK(anchored == static_cast<int>(before.Segments().size()));
+  const auto e = env::MakeEnv(p);
+  for (size_t i = 0; i < g.Segments().size(); ++i) {
+    const Segment& s = g.Segments()[i];
+    const Segment& old = before.Segments()[i];
+    INFO("segment " << s.id);
+    CHECK(s.frame == Frame::kTarget);
+    CHECK(s.level == old.level);  // its bucket: the level it was recorded on
+    // The stage is the plan's at the segment's first state, and every cell moved by the
+    // target's position.
+    e->Reset(*old.level);
+    REQUIRE(PlaceState(*e, old.steps.front().state).empty());
+    const env::Subgoal sub = env::CurrentSubgoal(*e);
+    CHECK(s.anchor == sub.stage);
+    REQUIRE(s.steps.size() == old.steps.size());
+    for (size_t k = 0; k < s.steps.size(); ++k) {
+      CHECK(s.steps[k].state.x == old.steps[k].state.x - sub.target.x);
+      CHECK(s.steps[k].state.y == old.steps[k].state.y - sub.target.y);
+      CHECK(s.steps[k].state.dir == old.steps[k].state.dir);
+      CHECK(s.steps[k].action == old.steps[k].action);
+    }
+  }
+  // Level-frame segments serve only their level; target-frame ones count every episode.
+  CHECK(g.ForLevel(0).empty());
+  g.CountEpisode(7);
+  CHECK(g.ClockFor(g.Segments().front()) == 1);
+  // A drop has no target: nothing to anchor at.
+  Segment drop;
+  drop.steps.push_back({});
+  env::Subgoal none;
+  none.phase = env::Phase::kDrop;
+  none.target = {-1, -1};
+  CHECK_FALSE(AnchorSegment(drop, none));
+  CHECK(drop.frame == Frame::kLevel);
 }
 
 }  // namespace

@@ -42,14 +42,16 @@ TEST_CASE("Similarity has the paper's four levels", "[shaping][utility]") {
   CHECK(Similarity(MakeStep(3, 2, 0, 2), node, l) == 0.7);
   CHECK(Similarity(MakeStep(3, 2, 2, 2), node, l) == 0.7);
   CHECK(Similarity(MakeStep(3, 2, 3, 2), node, l) == 0.7);
-  // low: directions equal or one turn apart, without the cell-and-action match.
-  CHECK(Similarity(MakeStep(5, 5, 1, 2), node, l) == 0.4);  // another cell
-  CHECK(Similarity(MakeStep(5, 5, 0, 0), node, l) == 0.4);
+  // low: directions one turn apart (d_a ± 1 mod 4 = d_m), without the cell-and-action match.
+  CHECK(Similarity(MakeStep(5, 5, 0, 0), node, l) == 0.4);  // another cell
   CHECK(Similarity(MakeStep(5, 5, 2, 1), node, l) == 0.4);
-  CHECK(Similarity(MakeStep(3, 2, 1, 0), node, l) == 0.4);  // same cell, another action
-  CHECK(Similarity(MakeStep(3, 2, 2, 5), node, l) == 0.4);
-  CHECK(Similarity(MakeStep(3, 5, 1, 2), node, l) == 0.4);  // same column only
-  // none: opposite directions without the cell-and-action match.
+  CHECK(Similarity(MakeStep(3, 2, 2, 5), node, l) == 0.4);  // same cell, another action
+  CHECK(Similarity(MakeStep(3, 2, 0, 0), node, l) == 0.4);
+  // none: the same direction or opposite ones without the cell-and-action match (the paper's
+  // low level is for a direction one turn off only).
+  CHECK(Similarity(MakeStep(5, 5, 1, 2), node, l) == 0.0);  // another cell, same direction
+  CHECK(Similarity(MakeStep(3, 2, 1, 0), node, l) == 0.0);  // same cell and direction, other action
+  CHECK(Similarity(MakeStep(3, 5, 1, 2), node, l) == 0.0);  // same column only
   CHECK(Similarity(MakeStep(5, 5, 3, 2), node, l) == 0.0);
   CHECK(Similarity(MakeStep(3, 2, 3, 0), node, l) == 0.0);
   // Direction arithmetic wraps: 0 and 3 are one turn apart.
@@ -66,7 +68,8 @@ TEST_CASE("Similarity uses the configured levels", "[shaping][utility]") {
   const Step node = MakeStep(1, 1, 0, 2);
   CHECK(Similarity(MakeStep(1, 1, 0, 2), node, l) == 0.9);
   CHECK(Similarity(MakeStep(1, 1, 2, 2), node, l) == 0.5);
-  CHECK(Similarity(MakeStep(2, 1, 0, 2), node, l) == 0.1);
+  CHECK(Similarity(MakeStep(2, 1, 1, 2), node, l) == 0.1);
+  CHECK(Similarity(MakeStep(2, 1, 0, 2), node, l) == 0.0);
   CHECK(Similarity(MakeStep(2, 1, 2, 2), node, l) == 0.0);
 }
 
@@ -258,7 +261,7 @@ TEST_CASE("ComputeUtility aligns each run's tail with each segment's tail", "[sh
   d.Add(0, 6, 5, goal, MakeStep(4, 1, 0, 0), StepEnd::kTerminated, 0.9f);
   // Run 2 (level 6): two steps against segment 3 (and segment 2).
   d.Add(1, 0, 6, key, MakeStep(0, 1, 0, 2));  // high: 1
-  d.Add(1, 1, 6, key, MakeStep(1, 1, 3, 1));  // low: 0.4; segment 2: low 0.4 / 3
+  d.Add(1, 1, 6, key, MakeStep(1, 1, 3, 1));  // low: 0.4; segment 2: same direction, 0
   // Run 3 (level 9): only segment 2 applies.
   d.Add(2, 0, 9, key, MakeStep(4, 1, 3, 2));  // high: 1 / 3
 
@@ -336,9 +339,8 @@ double RefSimilarity(const Step& a, const Step& m, const SimilarityLevels& l) {
   if (!l.use_direction) return cell && action ? l.high : 0.0;
   if (cell && action && a.state.dir == m.state.dir) return l.high;
   if (cell && action) return l.mid;
-  const bool within_one_turn = a.state.dir == m.state.dir || (a.state.dir + 1) % 4 == m.state.dir ||
-                               (a.state.dir + 3) % 4 == m.state.dir;
-  return within_one_turn ? l.low : 0.0;
+  const bool one_turn = (a.state.dir + 1) % 4 == m.state.dir || (a.state.dir + 3) % 4 == m.state.dir;
+  return one_turn ? l.low : 0.0;
 }
 
 double RefJaccard(TokenSet a, TokenSet b) {
@@ -506,6 +508,282 @@ TEST_CASE("ComputeUtility matches a brute-force reference on random graphs and t
       CHECK(r.u[t] == Approx(ref.u[t]).margin(1e-6));
       CHECK(r.u[t] >= 0.0f);
       CHECK(r.u[t] <= 1.0f);
+    }
+    CHECK(r.contributors ==
+          std::vector<uint64_t>(ref.contributors.begin(), ref.contributors.end()));
+    REQUIRE(r.follows.size() == ref.follows.size());
+    for (size_t i = 0; i < ref.follows.size(); ++i) {
+      INFO("run " << i);
+      REQUIRE(r.follows[i].size() == ref.follows[i].size());
+      for (size_t k = 0; k < ref.follows[i].size(); ++k) {
+        CHECK(r.follows[i][k].segment == ref.follows[i][k].first);
+        CHECK(r.follows[i][k].fraction == Approx(ref.follows[i][k].second));
+      }
+    }
+  }
+}
+
+// ---- Unfold alignment and target-frame segments.
+
+memory::Segment TargetSegment(uint64_t id, uint64_t origin, int anchor, const std::string& zeta,
+                              double c, double r_hat, const std::vector<Step>& offsets) {
+  memory::Segment s = MakeSegment(id, origin, zeta, c, r_hat, offsets);
+  s.frame = memory::Frame::kTarget;
+  s.anchor = anchor;
+  return s;
+}
+
+Subgoal WithTarget(Subgoal s, int x, int y) {
+  s.target = {x, y};
+  return s;
+}
+
+TEST_CASE("unfold alignment credits the steps partway along a segment; tail alignment does not",
+          "[shaping][utility]") {
+  memory::Graph g = HandGraph();
+  // Level 5, go to the key along row 1: c r_hat = 0.5.
+  g.Insert(MakeSegment(1, 5, "k0", 1.0, 0.5,
+                       {MakeStep(1, 1, 0, 2), MakeStep(2, 1, 0, 2), MakeStep(3, 1, 0, 2),
+                        MakeStep(4, 1, 0, 2)}));
+  const Subgoal key = MakeSubgoal(0, Entity::kKey, Phase::kNavigate);
+  TraceData d;
+  // The agent walks the segment's first two cells, then turns off it and times out: its run
+  // never ends the way the segment ends.
+  d.Add(0, 0, 5, key, MakeStep(1, 1, 0, 2));  // on the segment, same action: 0.5
+  d.Add(0, 1, 5, key, MakeStep(2, 1, 1, 2));  // on it, another direction: mid 0.7 * 0.5
+  d.Add(0, 2, 5, key, MakeStep(2, 1, 1, 1));  // the same cell again: already paired, 0
+  d.Add(0, 3, 5, key, MakeStep(2, 2, 1, 2));  // off the segment: 0
+  d.Add(0, 4, 5, key, MakeStep(2, 3, 1, 2), StepEnd::kTruncated);  // off: 0
+  const AgentTrace trace = d.View();
+  const std::vector<PhaseRun> runs = PhaseRuns(trace);
+  REQUIRE(runs.size() == 1);
+  UtilityOptions unfold;
+  const UtilityResult r = ComputeUtility(g, trace, runs, unfold);
+  const std::vector<double> expected = {0.5, 0.35, 0.0, 0.0, 0.0};
+  for (size_t t = 0; t < expected.size(); ++t) {
+    INFO("step " << t);
+    CHECK(r.u[t] == Approx(expected[t]).margin(1e-6));
+  }
+  CHECK(r.contributors == std::vector<uint64_t>{1});
+  // Two of the run's steps share the segment's cell and action, of min(5, 4) aligned.
+  REQUIRE(r.follows[0].size() == 1);
+  CHECK(r.follows[0][0].fraction == Approx(0.5));
+
+  // Tail alignment pairs the run's last four steps with the segment's four: no cell matches,
+  // so only the low level for directions one turn off is left.
+  UtilityOptions tail = unfold;
+  tail.alignment = Alignment::kTail;
+  tail.similarity.low = 0.0;
+  const UtilityResult rt = ComputeUtility(g, trace, runs, tail);
+  for (float u : rt.u) CHECK(u == 0.0f);
+}
+
+TEST_CASE("a target-frame segment guides every level where its stage's target lies elsewhere",
+          "[shaping][utility]") {
+  memory::Graph g = HandGraph();
+  // Recorded on level 5, anchored at stage 0 (go to the key): two steps ahead of the key, then
+  // one step ahead of it, facing east. c r_hat = 0.8.
+  g.Insert(TargetSegment(1, 5, 0, "k0", 1.0, 0.8, {MakeStep(-2, 0, 0, 2), MakeStep(-1, 0, 0, 3)}));
+  // A level-frame segment of level 5 at the same cells: it must not act on level 9.
+  g.Insert(MakeSegment(2, 5, "k0", 1.0, 1.0, {MakeStep(3, 3, 0, 2)}));
+  const Subgoal key_at_5_3 = WithTarget(MakeSubgoal(0, Entity::kKey, Phase::kNavigate), 5, 3);
+  const Subgoal door = WithTarget(MakeSubgoal(2, Entity::kDoor, Phase::kNavigate), 5, 3);
+  TraceData d;
+  // Level 9, key at (5, 3): the agent at (3, 3) facing east is two steps ahead of it.
+  d.Add(0, 0, 9, key_at_5_3, MakeStep(3, 3, 0, 2));  // offset (-2, 0), same action: 0.8
+  d.Add(0, 1, 9, key_at_5_3, MakeStep(4, 3, 0, 3));  // offset (-1, 0), same action: 0.8
+  d.Add(0, 2, 9, key_at_5_3, MakeStep(4, 4, 0, 3), StepEnd::kTruncated);  // offset (-1, 1): 0
+  // Another env in another stage whose target is at the same cell: the anchor differs.
+  d.Add(1, 0, 9, door, MakeStep(3, 3, 0, 2), StepEnd::kTruncated);
+  const AgentTrace trace = d.View();
+  const std::vector<PhaseRun> runs = PhaseRuns(trace);
+  REQUIRE(runs.size() == 2);
+  for (const Alignment a : {Alignment::kUnfold, Alignment::kTail}) {
+    INFO(AlignmentName(a));
+    UtilityOptions o;
+    o.alignment = a;
+    o.similarity.low = 0.0;
+    const UtilityResult r = ComputeUtility(g, trace, runs, o);
+    if (a == Alignment::kUnfold) {
+      CHECK(r.u[0] == Approx(0.8));
+      CHECK(r.u[1] == Approx(0.8));
+      CHECK(r.u[2] == 0.0f);
+    } else {
+      // The run's last two steps against the segment's two: (-1, 0) vs (-2, 0), then (-1, 1)
+      // vs (-1, 0): neither shares a cell.
+      CHECK(r.u[1] == 0.0f);
+      CHECK(r.u[2] == 0.0f);
+    }
+    CHECK(r.u[3] == 0.0f);
+    CHECK(std::find(r.contributors.begin(), r.contributors.end(), 2) == r.contributors.end());
+  }
+}
+
+TEST_CASE("goal alignment leaves colours out unless asked to", "[shaping][utility]") {
+  memory::Graph g;
+  for (const auto& [id, text] : std::vector<std::pair<std::string, std::string>>{
+           {"k0", "open the blue door"}, {"k1", "open the red door"}}) {
+    memory::GoalNode n;
+    n.id = id;
+    n.text = text;
+    n.tokens = memory::ParseSubgoalTokens(text);
+    g.AddGoal(n);
+  }
+  g.Insert(MakeSegment(1, 3, "k0", 1.0, 1.0, {MakeStep(2, 2, 0, 5)}));
+  TraceData d;
+  d.Add(0, 0, 3, MakeSubgoal(1, Entity::kDoor, Phase::kToggle, env::kRed), MakeStep(2, 2, 0, 5),
+        StepEnd::kTruncated);
+  const AgentTrace trace = d.View();
+  const std::vector<PhaseRun> runs = PhaseRuns(trace);
+  UtilityOptions o;
+  // {door, toggle} against {door, toggle}: rho 1.
+  CHECK(ComputeUtility(g, trace, runs, o).u[0] == Approx(1.0));
+  // {door, red, toggle} against {door, blue, toggle}: rho 2/4.
+  o.colour_tokens = true;
+  CHECK(ComputeUtility(g, trace, runs, o).u[0] == Approx(0.5));
+}
+
+// Unfold alignment as its definition reads: every step against the first stored step of every
+// candidate segment at the same cell in that segment's frame after the last one the run was
+// paired with.
+RefResult RefUnfold(const memory::Graph& g, const TraceData& d, const SimilarityLevels& l,
+                    bool colour_tokens) {
+  RefResult out;
+  out.u.assign(d.actions.size(), 0.0);
+  const TokenSet mask = colour_tokens ? ~TokenSet{0} : ~memory::ColourTokenMask();
+  for (const auto& [begin, end] : RefRuns(d)) {
+    const uint64_t level = d.levels[begin];
+    const TokenSet run_tokens = memory::SubgoalTokenSet(d.subgoals[begin]) & mask;
+    std::map<uint64_t, int> matches;  // segments met, by id: steps with its cell and action
+    std::map<uint64_t, int> last;     // the last segment step each was paired with
+    for (int t = begin; t < end; ++t) {
+      const Subgoal& sub = d.subgoals[t];
+      for (const memory::Segment& m : g.Segments()) {
+        Step agent{d.states[t], d.actions[t]};
+        if (m.frame == memory::Frame::kTarget) {
+          if (sub.target.x < 0 || m.anchor != sub.stage) continue;
+          agent.state.x -= sub.target.x;
+          agent.state.y -= sub.target.y;
+        } else if (m.level && *m.level != level) {
+          continue;
+        }
+        const memory::GoalNode* goal = g.FindGoal(m.zeta);
+        const double rho = RefJaccard(run_tokens, goal ? goal->tokens & mask : 0);
+        // Met: the run stood on one of its cells.
+        for (const Step& ref : m.steps) {
+          if (ref.state.x == agent.state.x && ref.state.y == agent.state.y) {
+            matches.try_emplace(m.id, 0);
+          }
+        }
+        const int from = last.count(m.id) ? last[m.id] + 1 : 0;
+        for (int j = from; j < static_cast<int>(m.steps.size()); ++j) {
+          const Step& ref = m.steps[static_cast<size_t>(j)];
+          if (ref.state.x != agent.state.x || ref.state.y != agent.state.y) continue;
+          last[m.id] = j;
+          matches[m.id] += agent.action == ref.action ? 1 : 0;
+          const double u = m.confidence * m.r_hat * rho * RefSimilarity(agent, ref, l);
+          out.u[t] = std::max(out.u[t], u);
+          if (u > 0.0) out.contributors.insert(m.id);
+          break;
+        }
+      }
+    }
+    auto& follows = out.follows.emplace_back();
+    for (const auto& [id, count] : matches) {
+      const int n = std::min<int>(end - begin, static_cast<int>(g.FindSegment(id)->steps.size()));
+      follows.push_back({id, static_cast<double>(count) / n});
+    }
+  }
+  return out;
+}
+
+TEST_CASE("unfold ComputeUtility matches a brute-force reference with target-frame segments",
+          "[shaping][utility]") {
+  const std::vector<std::string> token_pool = {"key",      "door",   "goal",   "yellow", "red",
+                                               "navigate", "pickup", "toggle", "reach"};
+  for (uint64_t seed = 0; seed < 300; ++seed) {
+    core::Rng rng(core::DeriveSeed(seed, "utility_unfold_test"));
+    const auto uniform = [&](int lo, int hi) { return static_cast<int>(rng.UniformInt(lo, hi)); };
+    // Stage k's target lies at (k, 3 - k) on even levels and at (3 - k, k) on odd ones;
+    // stage 3 has none (a drop).
+    const auto target = [](int stage, uint64_t level) -> env::Pos {
+      if (stage == 3) return {-1, -1};
+      return level % 2 == 0 ? env::Pos{stage, 3 - stage} : env::Pos{3 - stage, stage};
+    };
+    const std::vector<Subgoal> plan = {MakeSubgoal(0, Entity::kKey, Phase::kNavigate),
+                                       MakeSubgoal(1, Entity::kKey, Phase::kPickup),
+                                       MakeSubgoal(2, Entity::kDoor, Phase::kNavigate, env::kRed),
+                                       MakeSubgoal(3, Entity::kBall, Phase::kDrop)};
+    memory::Graph g;
+    const int num_goals = uniform(1, 5);
+    for (int k = 0; k < num_goals; ++k) {
+      memory::GoalNode n;
+      n.id = fmt::format("k{}", k);
+      n.text = n.id;
+      for (const std::string& t : token_pool) {
+        if (uniform(0, 3) == 0) n.tokens |= *memory::TokenBit(t);
+      }
+      g.AddGoal(n);
+    }
+    const int num_segments = uniform(0, 8);
+    for (int k = 0; k < num_segments; ++k) {
+      const bool in_target_frame = uniform(0, 2) == 0;
+      std::vector<Step> steps;
+      const int len = uniform(1, 6);
+      for (int j = 0; j < len; ++j) {
+        const int lo = in_target_frame ? -3 : 0;
+        // Repeated cells on purpose: a segment may pass a cell twice.
+        steps.push_back(MakeStep(uniform(lo, 4), uniform(lo, 4), uniform(0, 4), uniform(0, 3)));
+      }
+      const int level = uniform(-1, 3);
+      const std::string zeta = fmt::format("k{}", uniform(0, num_goals + 1));
+      const double c = uniform(0, 4) == 0 ? 0.0 : rng.UniformDouble();
+      const double r_hat = uniform(0, 4) == 0 ? 1.0 : rng.UniformDouble();
+      if (in_target_frame) {
+        g.Insert(TargetSegment(0, static_cast<uint64_t>(std::max(level, 0)), uniform(0, 4), zeta,
+                               c, r_hat, steps));
+      } else {
+        g.Insert(MakeSegment(0, level < 0 ? std::nullopt : std::optional<uint64_t>(level), zeta,
+                             c, r_hat, steps));
+      }
+    }
+    TraceData d;
+    const int num_envs = uniform(1, 4);
+    for (int e = 0; e < num_envs; ++e) {
+      int episode_step = 0;
+      int stage = uniform(0, 4);
+      uint64_t level = static_cast<uint64_t>(uniform(0, 3));
+      const int len = uniform(1, 16);
+      for (int t = 0; t < len; ++t) {
+        StepEnd end = StepEnd::kNone;
+        const int roll = uniform(0, 12);
+        if (roll == 0) end = StepEnd::kTerminated;
+        if (roll == 1) end = StepEnd::kTruncated;
+        const env::Pos p = target(stage, level);
+        d.Add(e, episode_step, level, WithTarget(plan[static_cast<size_t>(stage)], p.x, p.y),
+              MakeStep(uniform(0, 4), uniform(0, 4), uniform(0, 4), uniform(0, 3)), end);
+        ++episode_step;
+        if (uniform(0, 4) == 0) stage = std::min(3, stage + 1);
+        if (end != StepEnd::kNone) {
+          episode_step = 0;
+          stage = 0;
+          level = static_cast<uint64_t>(uniform(0, 3));
+        }
+      }
+    }
+    UtilityOptions o;
+    o.similarity.use_direction = uniform(0, 4) != 0;
+    o.colour_tokens = uniform(0, 2) == 0;
+    if (uniform(0, 2) == 0) o.similarity.low = 0.0;
+    INFO("seed " << seed);
+    const AgentTrace trace = d.View();
+    const std::vector<PhaseRun> runs = PhaseRuns(trace);
+    const UtilityResult r = ComputeUtility(g, trace, runs, o);
+    const RefResult ref = RefUnfold(g, d, o.similarity, o.colour_tokens);
+    REQUIRE(r.u.size() == ref.u.size());
+    for (size_t t = 0; t < ref.u.size(); ++t) {
+      INFO("step " << t);
+      CHECK(r.u[t] == Approx(ref.u[t]).margin(1e-6));
     }
     CHECK(r.contributors ==
           std::vector<uint64_t>(ref.contributors.begin(), ref.contributors.end()));

@@ -24,6 +24,15 @@ std::optional<Source> ParseSource(const std::string& name) {
   return std::nullopt;
 }
 
+const char* FrameName(Frame f) { return f == Frame::kTarget ? "target" : "level"; }
+
+std::optional<Frame> ParseFrame(const std::string& name) {
+  for (Frame f : {Frame::kLevel, Frame::kTarget}) {
+    if (name == FrameName(f)) return f;
+  }
+  return std::nullopt;
+}
+
 void Graph::AddGoal(GoalNode node) {
   for (GoalNode& g : goals_) {
     if (g.id == node.id) {
@@ -94,13 +103,8 @@ const Segment* Graph::Best(std::optional<uint64_t> level, const std::string& zet
 OfferResult Graph::Offer(Segment candidate, bool revalidates, const MaintenanceOptions& options) {
   const Segment* best = Best(candidate.level, candidate.zeta);
   if (best == nullptr) {
-    // No segment for this (level, subgoal): a new node with a fresh access record.
-    candidate.id = 0;
-    candidate.accesses = 0;
-    candidate.last_access = -1;
-    candidate.created = ClockFor(candidate);
-    Insert(std::move(candidate));
-    ++counters_.added;
+    // No segment for this (level, subgoal): a new node.
+    AddNode(std::move(candidate));
     return OfferResult::kAdded;
   }
   Segment& m = segments_[static_cast<size_t>(best - segments_.data())];
@@ -124,6 +128,15 @@ OfferResult Graph::Offer(Segment candidate, bool revalidates, const MaintenanceO
   return result;
 }
 
+void Graph::AddNode(Segment s) {
+  s.id = 0;
+  s.accesses = 0;
+  s.last_access = -1;
+  s.created = ClockFor(s);
+  Insert(std::move(s));
+  ++counters_.added;
+}
+
 void Graph::Touch(uint64_t id) {
   const Segment* s = FindSegment(id);
   MIRA_CHECK(s != nullptr, "Touch: no such segment");
@@ -143,7 +156,7 @@ int64_t Graph::LevelClock(uint64_t level) const {
 }
 
 int64_t Graph::ClockFor(const Segment& s) const {
-  return s.level ? LevelClock(*s.level) : episode_clock_;
+  return s.level && s.frame == Frame::kLevel ? LevelClock(*s.level) : episode_clock_;
 }
 
 void Graph::SetClocks(int64_t episode_clock, std::map<uint64_t, int64_t> level_clocks) {
@@ -188,10 +201,10 @@ int64_t Graph::Prune(const MaintenanceOptions& options) {
 std::vector<const Segment*> Graph::ForLevel(uint64_t level) const {
   std::vector<const Segment*> out;
   for (const Segment& s : segments_) {
-    if (s.level == level) out.push_back(&s);
+    if (s.frame == Frame::kLevel && s.level == level) out.push_back(&s);
   }
   for (const Segment& s : segments_) {
-    if (!s.level) out.push_back(&s);
+    if (s.frame == Frame::kLevel && !s.level) out.push_back(&s);
   }
   return out;
 }

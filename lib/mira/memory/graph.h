@@ -27,6 +27,18 @@ const char* SourceName(Source s);
 // The inverse; nullopt for an unknown name.
 std::optional<Source> ParseSource(const std::string& name);
 
+// Where a segment's cells are measured from.
+//  kLevel   the level's own cells: the segment applies on its level (or, with no level, on any).
+//  kTarget  cells relative to the target of the plan stage `anchor` (the key, a door, the goal):
+//           (x, y) = agent cell - target cell, direction and action as they were. The segment
+//           applies on every level whose plan has that stage, wherever its target lies there;
+//           `level` then only says which level it was recorded on (its bucket in Offer).
+enum class Frame : uint8_t { kLevel, kTarget };
+// "level", "target".
+const char* FrameName(Frame f);
+// The inverse; nullopt for an unknown name.
+std::optional<Frame> ParseFrame(const std::string& name);
+
 // One (state, action) pair of a segment: the state the action was taken in.
 struct Step {
   env::SymbolicState state;
@@ -48,6 +60,8 @@ struct Segment {
   uint64_t id = 0;
   std::string zeta;                    // id of the goal or subgoal it serves
   std::optional<uint64_t> level;       // the level seed it belongs to; nullopt = any level
+  Frame frame = Frame::kLevel;         // how its cells are measured (kTarget: from `anchor`'s target)
+  int anchor = -1;                     // kTarget: the plan stage whose target the cells are from
   std::vector<Step> steps;             // at least one
   double r_hat = 0.0;                  // estimated subgoal reward, [0, 1]
   double confidence = 1.0;             // c, [0, 1]
@@ -100,14 +114,17 @@ class Graph {
   // is replaced when the candidate's r̂ beats it (taking the candidate's confidence), and an
   // agent candidate that `revalidates` it raises its confidence by Δc (capped at 1).
   OfferResult Offer(Segment candidate, bool revalidates, const MaintenanceOptions& options);
+  // Adds `s` as a new node with a fresh access record (a new id; counted as added), whatever
+  // the graph holds for its (level, ζ): online grafts.
+  void AddNode(Segment s);
   // The best segment (highest r̂) for (level, ζ), or nullptr.
   const Segment* Best(std::optional<uint64_t> level, const std::string& zeta) const;
 
   // Records that segment `id` contributed to the utility now.
   void Touch(uint64_t id);
-  // Episode clocks. Nodes are chosen by level, so a segment's inactivity window counts the
-  // episodes played on its own level (those where it could have been used); segments of any
-  // level count every episode.
+  // Episode clocks. Level-frame nodes are chosen by level, so such a segment's inactivity
+  // window counts the episodes played on its own level (those where it could have been used);
+  // segments of any level and target-frame segments (usable on every level) count every episode.
   void CountEpisode(uint64_t level);
   int64_t EpisodeClock() const { return episode_clock_; }
   int64_t LevelClock(uint64_t level) const;
@@ -125,7 +142,8 @@ class Graph {
   uint64_t NextId() const { return next_id_; }
   void SetNextId(uint64_t id) { next_id_ = id; }
 
-  // Segments usable on `level`: those of that level, then those of any level (ids ascending).
+  // Level-frame segments usable on `level`: those of that level, then those of any level (ids
+  // ascending). Target-frame segments are not listed: they apply wherever their stage does.
   std::vector<const Segment*> ForLevel(uint64_t level) const;
 
  private:

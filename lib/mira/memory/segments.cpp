@@ -4,6 +4,7 @@
 
 #include <algorithm>
 
+#include "mira/core/check.h"
 #include "mira/core/error.h"
 #include "mira/env/frozenlake.h"
 #include "mira/env/minigrid.h"
@@ -177,9 +178,11 @@ void PrepareGraph(Graph& graph, const env::EnvParams& params, const std::string&
                                              k + 1, s.steps[k].action, params.name, num_actions));
       }
     }
-    if (!s.level) {
+    if (!s.level || s.frame == Frame::kTarget) {
+      // Not replayable on one level: kept as the file gives it.
       if (s.r_hat == kRHatUnknown) {
-        throw core::RuntimeError(where + ": a segment of any level needs its \"r_hat\"");
+        throw core::RuntimeError(where + (s.level ? ": a target-frame segment needs its \"r_hat\""
+                                                  : ": a segment of any level needs its \"r_hat\""));
       }
       Segment copy = s;
       for (Step& st : copy.steps) {
@@ -208,6 +211,40 @@ void PrepareGraph(Graph& graph, const env::EnvParams& params, const std::string&
     }
   }
   graph = std::move(out);
+}
+
+bool AnchorSegment(Segment& s, const env::Subgoal& subgoal) {
+  if (s.frame == Frame::kTarget) return true;
+  if (subgoal.target.x < 0 || subgoal.target.y < 0) return false;
+  for (Step& step : s.steps) {
+    step.state.x -= subgoal.target.x;
+    step.state.y -= subgoal.target.y;
+  }
+  s.frame = Frame::kTarget;
+  s.anchor = subgoal.stage;
+  return true;
+}
+
+int AnchorToTargets(Graph& graph, const env::EnvParams& params) {
+  const auto env = env::MakeEnv(ReplayParams(params));
+  Graph out;
+  for (const GoalNode& g : graph.Goals()) out.AddGoal(g);
+  out.SetClocks(graph.EpisodeClock(), graph.LevelClocks());
+  out.SetNextId(graph.NextId());
+  out.Counters() = graph.Counters();
+  int anchored = 0;
+  for (Segment s : graph.Segments()) {
+    if (s.frame == Frame::kLevel && s.level) {
+      env->Reset(*s.level);
+      const std::string err = PlaceState(*env, s.steps.front().state);
+      MIRA_CHECK(err.empty(), "AnchorToTargets: a prepared segment no longer fits its level");
+      const bool moved = AnchorSegment(s, env::CurrentSubgoal(*env));
+      anchored += moved ? 1 : 0;
+    }
+    out.Insert(std::move(s));
+  }
+  graph = std::move(out);
+  return anchored;
 }
 
 }  // namespace mira::memory

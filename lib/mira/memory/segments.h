@@ -50,6 +50,17 @@ std::vector<PhasePiece> ReplaySegment(const Segment& s, const env::EnvParams& pa
 // phases becomes one segment per phase (the last keeps its ζ, earlier ones serve the env's
 // subgoal of their phase, as subgoal nodes found or made by text), and every r̂ the file left
 // out is estimated. Segments of any level keep their r̂ (which the file must then give).
+// Target-frame segments and segments of any level are kept as they are (they need their r̂).
 void PrepareGraph(Graph& graph, const env::EnvParams& params, const std::string& name);
+
+// Re-expresses a one-phase level-frame segment in the frame of `subgoal` (the phase it serves,
+// as the env's plan assigns it at the segment's first state): every cell becomes its offset
+// from the subgoal's target and the segment applies on any level where that plan stage exists.
+// Returns false (and changes nothing) when the subgoal has no target cell (a drop); true for a
+// segment already in the target frame.
+bool AnchorSegment(Segment& s, const env::Subgoal& subgoal);
+// AnchorSegment for every level-frame segment of a prepared graph (PrepareGraph), the subgoal
+// read from the segment's first state on its level. Returns how many were re-expressed.
+int AnchorToTargets(Graph& graph, const env::EnvParams& params);
 
 }  // namespace mira::memory

@@ -57,6 +57,12 @@ std::string ColourWord(const std::string& w) {
 
 }  // namespace
 
+TokenSet ColourTokenMask() {
+  TokenSet mask = 0;
+  for (int i = kFirstColour; i < kFirstPhase; ++i) mask |= TokenSet{1} << i;
+  return mask;
+}
+
 const std::vector<std::string>& TokenVocabulary() {
   static const std::vector<std::string> v(kVocabulary.begin(), kVocabulary.end());
   return v;

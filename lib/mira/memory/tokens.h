@@ -36,6 +36,9 @@ TokenSet ParseSubgoalTokens(const std::string& text);
 // The tokens of an env subgoal (the same set ParseSubgoalTokens gives for SubgoalText(s)).
 TokenSet SubgoalTokenSet(const env::Subgoal& s);
 
+// The colour tokens' bits (to leave colours out of ρ, as the paper's entity-phase pairs do).
+TokenSet ColourTokenMask();
+
 // ρ: the Jaccard similarity |a ∩ b| / |a ∪ b| (0 when both are empty).
 double Jaccard(TokenSet a, TokenSet b);
 

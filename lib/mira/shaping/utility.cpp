@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <map>
+#include <unordered_map>
 
 #include "mira/core/check.h"
 #include "mira/rl/gae.h"
@@ -14,7 +15,7 @@ double Similarity(const memory::Step& agent, const memory::Step& node, const Sim
   if (!l.use_direction) return same_cell && same_action ? l.high : 0.0;
   if (same_cell && same_action) return agent.state.dir == node.state.dir ? l.high : l.mid;
   const int turn = (agent.state.dir - node.state.dir + 4) & 3;
-  if (turn != 2) return l.low;  // 0, 1 or 3: at most one turn apart
+  if (turn == 1 || turn == 3) return l.low;  // d_a ± 1 mod 4 = d_m: one turn apart
   return 0.0;
 }
 
@@ -66,56 +67,206 @@ std::vector<PhaseRun> PhaseRuns(const AgentTrace& trace) {
   return runs;
 }
 
+const char* AlignmentName(Alignment a) { return a == Alignment::kTail ? "tail" : "unfold"; }
+
+namespace {
+
+// A segment step's cell under one scope: a level's cells, any level's, or a plan stage's
+// target frame.
+struct CellKey {
+  uint8_t kind = 0;  // 0 level, 1 any level, 2 target frame
+  uint64_t scope = 0;  // the level seed, or the anchor stage
+  int x = 0, y = 0;
+  bool operator==(const CellKey&) const = default;
+};
+struct CellKeyHash {
+  size_t operator()(const CellKey& k) const {
+    uint64_t h = k.scope * 0x9E3779B97F4A7C15ull;
+    h ^= (static_cast<uint64_t>(k.kind) << 40) ^ (static_cast<uint64_t>(k.x + 1024) << 20) ^
+         static_cast<uint64_t>(k.y + 1024);
+    h *= 0xBF58476D1CE4E5B9ull;
+    return static_cast<size_t>(h ^ (h >> 31));
+  }
+};
+CellKey KeyOf(const memory::Segment& m, const memory::Step& st) {
+  if (m.frame == memory::Frame::kTarget) {
+    return {2, static_cast<uint64_t>(m.anchor), st.state.x, st.state.y};
+  }
+  return m.level ? CellKey{0, *m.level, st.state.x, st.state.y}
+                 : CellKey{1, 0, st.state.x, st.state.y};
+}
+
+struct Entry {
+  const memory::Segment* m = nullptr;
+  int index = 0;  // position of m in the graph's segment list
+  int j = 0;      // the step of m at this cell
+};
+
+bool HasTarget(const env::Subgoal& s) { return s.target.x >= 0 && s.target.y >= 0; }
+
+// The agent step in a segment's frame.
+memory::Step InFrame(const memory::Step& agent, const memory::Segment& m, const env::Subgoal& sub) {
+  memory::Step out = agent;
+  if (m.frame == memory::Frame::kTarget) {
+    out.state.x -= sub.target.x;
+    out.state.y -= sub.target.y;
+  }
+  return out;
+}
+
+bool SameCellAndAction(const memory::Step& a, const memory::Step& b) {
+  return a.state.x == b.state.x && a.state.y == b.state.y && a.action == b.action;
+}
+
+}  // namespace
+
 UtilityResult ComputeUtility(const memory::Graph& graph, const AgentTrace& trace,
                              std::span<const PhaseRun> runs, const SimilarityLevels& levels) {
+  UtilityOptions o;
+  o.similarity = levels;
+  o.alignment = Alignment::kTail;
+  o.colour_tokens = true;
+  return ComputeUtility(graph, trace, runs, o);
+}
+
+UtilityResult ComputeUtility(const memory::Graph& graph, const AgentTrace& trace,
+                             std::span<const PhaseRun> runs, const UtilityOptions& options) {
   UtilityResult out;
   out.u.assign(trace.Size(), 0.0f);
   out.follows.resize(runs.size());
-  // Candidates by level, and each segment's ζ tokens, once per batch.
-  std::map<uint64_t, std::vector<const memory::Segment*>> by_level;
-  std::vector<const memory::Segment*> any_level;
-  std::map<uint64_t, memory::TokenSet> zeta_tokens;
-  for (const memory::Segment& s : graph.Segments()) {
-    (s.level ? by_level[*s.level] : any_level).push_back(&s);
-    const memory::GoalNode* g = graph.FindGoal(s.zeta);
-    zeta_tokens[s.id] = g ? g->tokens : 0;
+  const memory::TokenSet mask = options.colour_tokens ? ~memory::TokenSet{0}
+                                                      : ~memory::ColourTokenMask();
+  const auto& segments = graph.Segments();
+  // Each segment's ζ tokens, once per batch.
+  std::vector<memory::TokenSet> zeta_tokens(segments.size(), 0);
+  for (size_t i = 0; i < segments.size(); ++i) {
+    const memory::GoalNode* g = graph.FindGoal(segments[i].zeta);
+    zeta_tokens[i] = g ? (g->tokens & mask) : 0;
   }
-  std::vector<uint64_t> contributors;
-  for (size_t r = 0; r < runs.size(); ++r) {
-    const PhaseRun& run = runs[r];
-    const auto visit = [&](const memory::Segment* m) {
-      const double weight = m->confidence * m->r_hat * GoalAlignment(run.tokens, zeta_tokens[m->id]);
-      const int n = std::min<int>(run.Length(), static_cast<int>(m->steps.size()));
-      const int agent0 = run.end - n;
-      const int node0 = static_cast<int>(m->steps.size()) - n;
-      int matched = 0;
-      bool contributed = false;
-      for (int j = 0; j < n; ++j) {
-        const int t = agent0 + j;
-        const memory::Step agent{trace.states[t], trace.actions[t]};
-        const memory::Step& ref = m->steps[node0 + j];
-        const double s = Similarity(agent, ref, levels);
-        if (agent.state.x == ref.state.x && agent.state.y == ref.state.y &&
-            agent.action == ref.action) {
-          ++matched;
+  std::vector<char> contributed(segments.size(), 0);
+  const auto weight = [&](int index, const PhaseRun& run) {
+    const memory::Segment& m = segments[static_cast<size_t>(index)];
+    return m.confidence * m.r_hat * GoalAlignment(run.tokens & mask, zeta_tokens[index]);
+  };
+
+  if (options.alignment == Alignment::kTail) {
+    // Candidates by scope, once per batch.
+    std::map<uint64_t, std::vector<int>> by_level, by_stage;
+    std::vector<int> any_level;
+    for (size_t i = 0; i < segments.size(); ++i) {
+      const memory::Segment& s = segments[i];
+      if (s.frame == memory::Frame::kTarget) {
+        by_stage[static_cast<uint64_t>(s.anchor)].push_back(static_cast<int>(i));
+      } else {
+        (s.level ? by_level[*s.level] : any_level).push_back(static_cast<int>(i));
+      }
+    }
+    for (size_t r = 0; r < runs.size(); ++r) {
+      const PhaseRun& run = runs[r];
+      const auto visit = [&](int index) {
+        const memory::Segment& m = segments[static_cast<size_t>(index)];
+        const double w = weight(index, run);
+        const int n = std::min<int>(run.Length(), static_cast<int>(m.steps.size()));
+        const int agent0 = run.end - n;
+        const int node0 = static_cast<int>(m.steps.size()) - n;
+        int matched = 0;
+        for (int j = 0; j < n; ++j) {
+          const int t = agent0 + j;
+          const memory::Step agent =
+              InFrame({trace.states[t], trace.actions[t]}, m, trace.subgoals[t]);
+          const memory::Step& ref = m.steps[node0 + j];
+          if (SameCellAndAction(agent, ref)) ++matched;
+          const double u = w * Similarity(agent, ref, options.similarity);
+          if (u > 0.0) {
+            contributed[static_cast<size_t>(index)] = 1;
+            out.u[t] = std::max(out.u[t], static_cast<float>(u));
+          }
         }
-        const double u = weight * s;
-        if (u > 0.0) {
-          contributed = true;
-          out.u[t] = std::max(out.u[t], static_cast<float>(u));
+        out.follows[r].push_back({m.id, n > 0 ? static_cast<double>(matched) / n : 0.0});
+      };
+      if (const auto it = by_level.find(run.level); it != by_level.end()) {
+        for (int i : it->second) visit(i);
+      }
+      for (int i : any_level) visit(i);
+      if (HasTarget(run.subgoal)) {
+        if (const auto it = by_stage.find(static_cast<uint64_t>(run.subgoal.stage));
+            it != by_stage.end()) {
+          for (int i : it->second) visit(i);
         }
       }
-      if (contributed) contributors.push_back(m->id);
-      out.follows[r].push_back({m->id, n > 0 ? static_cast<double>(matched) / n : 0.0});
-    };
-    if (const auto it = by_level.find(run.level); it != by_level.end()) {
-      for (const memory::Segment* m : it->second) visit(m);
     }
-    for (const memory::Segment* m : any_level) visit(m);
+  } else {
+    // Every stored step by its cell, once per batch.
+    std::unordered_map<CellKey, std::vector<Entry>, CellKeyHash> cells;
+    for (size_t i = 0; i < segments.size(); ++i) {
+      const memory::Segment& m = segments[i];
+      for (size_t j = 0; j < m.steps.size(); ++j) {
+        cells[KeyOf(m, m.steps[j])].push_back({&m, static_cast<int>(i), static_cast<int>(j)});
+      }
+    }
+    // Per run and segment met: the last segment step paired so far, and how many pairs shared
+    // the segment's cell and action.
+    struct Met {
+      int index = 0;
+      int last_j = -1;
+      int matched = 0;
+    };
+    std::vector<Met> met;
+    for (size_t r = 0; r < runs.size(); ++r) {
+      const PhaseRun& run = runs[r];
+      met.clear();
+      const auto state_of = [&](int index) -> Met& {
+        for (Met& x : met) {
+          if (x.index == index) return x;
+        }
+        met.push_back({index, -1, 0});
+        return met.back();
+      };
+      const auto pair = [&](int t, const CellKey& key) {
+        const auto it = cells.find(key);
+        if (it == cells.end()) return;
+        const memory::Step agent{trace.states[t], trace.actions[t]};
+        int paired = -1;  // the segment this step was just paired with (its entries are adjacent)
+        for (const Entry& e : it->second) {
+          if (e.index == paired) continue;
+          Met& m = state_of(e.index);
+          // The alignment only moves forward along the segment: a step the run has already been
+          // paired with (or one before it) is not paired again, so going round in circles on
+          // stored cells earns nothing more.
+          if (e.j <= m.last_j) continue;
+          paired = e.index;
+          m.last_j = e.j;
+          const memory::Step in_frame = InFrame(agent, *e.m, trace.subgoals[t]);
+          const memory::Step& ref = e.m->steps[static_cast<size_t>(e.j)];
+          m.matched += SameCellAndAction(in_frame, ref) ? 1 : 0;
+          const double u = weight(e.index, run) * Similarity(in_frame, ref, options.similarity);
+          if (u > 0.0) {
+            contributed[static_cast<size_t>(e.index)] = 1;
+            out.u[t] = std::max(out.u[t], static_cast<float>(u));
+          }
+        }
+      };
+      for (int t = run.begin; t < run.end; ++t) {
+        const env::SymbolicState& st = trace.states[t];
+        pair(t, {0, run.level, st.x, st.y});
+        pair(t, {1, 0, st.x, st.y});
+        const env::Subgoal& sub = trace.subgoals[t];
+        if (HasTarget(sub)) {
+          pair(t, {2, static_cast<uint64_t>(sub.stage), st.x - sub.target.x, st.y - sub.target.y});
+        }
+      }
+      std::sort(met.begin(), met.end(), [](const Met& a, const Met& b) { return a.index < b.index; });
+      for (const Met& x : met) {
+        const memory::Segment& m = segments[static_cast<size_t>(x.index)];
+        const int n = std::min<int>(run.Length(), static_cast<int>(m.steps.size()));
+        const double fraction = n > 0 ? static_cast<double>(x.matched) / n : 0.0;
+        out.follows[r].push_back({m.id, fraction});
+      }
+    }
   }
-  std::sort(contributors.begin(), contributors.end());
-  contributors.erase(std::unique(contributors.begin(), contributors.end()), contributors.end());
-  out.contributors = std::move(contributors);
+  for (size_t i = 0; i < segments.size(); ++i) {
+    if (contributed[i]) out.contributors.push_back(segments[i].id);
+  }
   return out;
 }
 

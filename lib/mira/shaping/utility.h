@@ -17,8 +17,31 @@ namespace mira::shaping {
 struct SimilarityLevels {
   double high = 1.0;  // same cell, same direction, same action
   double mid = 0.7;   // same cell and action, another direction
-  double low = 0.4;   // directions within one turn of each other (equal or ±1 mod 4)
+  double low = 0.4;   // otherwise, directions one turn apart (d_a ± 1 mod 4 = d_m)
   bool use_direction = true;  // false for FrozenLake: cell and action only (a match is `high`)
+};
+
+// How agent steps are paired with a segment's steps.
+//  kUnfold  the paper's tail alignment applied as the run unfolds: at every step the run so far
+//           ends at the agent's current cell, and its tail is aligned with the segment where the
+//           segment passes through that cell next, so the step is paired with the first step of
+//           the segment at the same cell (in the segment's frame) after the last one the run was
+//           paired with, and gets c·r̂·ρ·s. The alignment only moves forward along a segment: a
+//           run that circles on stored cells is not paired with them again. A step on no stored
+//           cell gets 0. Steps partway along a segment get credit before their phase ends, and
+//           target-frame segments pair on every level.
+//  kTail    the whole run's last n steps against the segment's last n (n the shorter length),
+//           after the run has ended or been cut by the batch: credit only where the run ends
+//           the way the segment ends.
+enum class Alignment { kUnfold, kTail };
+// "unfold", "tail".
+const char* AlignmentName(Alignment a);
+
+struct UtilityOptions {
+  SimilarityLevels similarity;
+  Alignment alignment = Alignment::kUnfold;
+  // ρ's tokens: entity and action phase (the paper's), or also the colour a subgoal names.
+  bool colour_tokens = false;
 };
 
 // Algorithm "Similarity Score s" for an agent transition and a stored one.
@@ -74,11 +97,15 @@ struct UtilityResult {
   std::vector<std::vector<Follow>> follows;  // per run: the candidate segments it met
 };
 
-// Algorithm "Compute Utility Score" over every run: each run's tail is aligned with each
-// candidate segment (those of its level, then those of any level): the run's last
-// n = min(run length, segment length) steps against the segment's last n, and
-// u = c_m · r̂_m · ρ(run tokens, ζ_m tokens) · s. A step matched by several segments keeps the
-// largest u; unmatched steps keep 0.
+// Algorithm "Compute Utility Score" over every run, u = c_m · r̂_m · ρ(run tokens, ζ_m tokens) · s
+// for the agent step and the segment step it is paired with (see Alignment). Candidate segments
+// of a run: level-frame ones of its level and of any level, and target-frame ones anchored at
+// its plan stage (the agent's cells then measured from its own subgoal's target). A step matched
+// by several segments keeps the largest u; unmatched steps keep 0. `follows` gives, per run and
+// segment met, the share of the aligned length whose cell and action agree.
+UtilityResult ComputeUtility(const memory::Graph& graph, const AgentTrace& trace,
+                             std::span<const PhaseRun> runs, const UtilityOptions& options);
+// The same with tail alignment and colour tokens (the earlier behaviour).
 UtilityResult ComputeUtility(const memory::Graph& graph, const AgentTrace& trace,
                              std::span<const PhaseRun> runs, const SimilarityLevels& levels);
 
