@@ -457,7 +457,8 @@ TEST_CASE("bad shaping settings exit 2 naming the key", "[methods][mira]") {
   const auto child = RunMira({"config", (dir / "child.yaml").string()});
   INFO(child.err);
   CHECK(child.exit_code == 0);
-  CHECK_THAT(child.out, Catch::Contains("    kind: linear\n") && !Catch::Contains("half_life"));
+  CHECK_THAT(child.out,
+             Catch::Contains("    kind: linear\n") && !Catch::Contains("    half_life:"));
   const std::string eta_unused = config_error("eta_unused.yaml", MiraConfig("  eta:\n"
                                                                             "    kind: constant\n"
                                                                             "    start: 1.0\n"
@@ -621,11 +622,16 @@ TEST_CASE("memory.init is read relative to the config file that sets it", "[meth
 namespace {
 
 // MIRA with an empty graph (U is 0 everywhere, so every episode counts for the online trigger)
-// and online guidance from the simulated teacher.
-std::string OnlineConfig(int budget) {
+// and online guidance from the simulated teacher: the per-episode trigger and the all-envs
+// injection (the earlier behaviour), or the defaults (per-stage trigger, situation injection).
+std::string OnlineConfig(int budget, bool defaults = false) {
   return std::string("method: mira\n") + kCommon +
          "llm:\n"
-         "  cache_dir: cache\n"
+         "  cache_dir: cache\n" +
+         (defaults ? std::string("")
+                   : std::string("  online_trigger_scope: episode\n"
+                                 "  injection_scope: all_envs\n"
+                                 "  injection_steps: 10\n")) +
          "  online_trigger: 2\n"
          "  online_cooldown: 3\n"
          "  online_budget: " +
@@ -668,6 +674,34 @@ TEST_CASE("MIRA asks online after zero-utility episodes and never beyond its bud
   const std::vector<double> grafts = p.Numbers("llm/grafts");
   CHECK(std::accumulate(biased.begin(), biased.end(), 0.0) + grafts.back() > 0);
   for (double b : biased) CHECK(b <= 8 * 10);  // 8 envs, at most 10 steps each per answer
+}
+
+TEST_CASE("MIRA's per-stage trigger asks about the stage where episodes get stuck, within budget",
+          "[methods][mira][online]") {
+  TempDir dir;
+  WriteText(dir / "online.yaml", OnlineConfig(4, /*defaults=*/true));
+  const auto r = RunMira({"train", "online.yaml", "--run-dir", "run", "--set",
+                          "train.total_frames=16384"},
+                         dir.path());
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const Csv p = ReadCsv(dir / "run/progress.csv");
+  const std::vector<double> online = p.Numbers("llm/queries_online");
+  CHECK(std::is_sorted(online.begin(), online.end()));
+  CHECK(online.back() >= 1);
+  CHECK(online.back() <= 4);
+  int logged = 0;
+  for (const std::string& line : Lines(ReadText(dir / "run/llm/calls.jsonl"))) {
+    if (json::parse(line)["kind"] == "online") ++logged;
+  }
+  CHECK(logged == static_cast<int>(online.back()));
+  // Every online graft is a target-frame node of its own.
+  const auto snapshots = Snapshots(dir / "run");
+  REQUIRE(!snapshots.empty());
+  const json graph = json::parse(snapshots.rbegin()->second);
+  for (const json& s : graph["segments"]) {
+    if (s["source"] == "online_llm") CHECK(s["frame"] == "target");
+  }
 }
 
 TEST_CASE("MIRA's late teacher switch sends later online questions to the other teacher",

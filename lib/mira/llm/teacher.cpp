@@ -6,6 +6,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <optional>
+#include <regex>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -295,8 +297,9 @@ std::optional<ParsedLevel> ParseLevelDescription(const std::string& prompt, std:
 
 // The version of the teacher's answers, part of its identity and so of every cache key: a
 // change to what it answers must not be served from answers cached before it. v2: the
-// unreliable profile errs in online answers too.
-constexpr int kTeacherVersion = 2;
+// unreliable profile errs in online answers too; v3: online plans walk to what the last view
+// shows (several actions) instead of acting only on what is directly ahead.
+constexpr int kTeacherVersion = 3;
 
 std::string SimulatedTeacher::Identity(const ChatRequest&) const {
   return fmt::format("simulated:{}:w{}:h{}:c{}:s{}:v{}", profile_.name, profile_.wrong_action_rate,
@@ -529,6 +532,143 @@ std::string SimulatedTeacher::OfflineAnswer(const ParsedLevel& level, uint64_t s
   return text + "]}";
 }
 
+namespace {
+
+// A short plan read off the last view of an online prompt (env::DescribeView's words), as the
+// paper's example answers are ("turn left, move forward, toggle"): the most useful object in
+// sight, walked to by the offsets the view gives (forward, then turn towards its side, forward,
+// then the object's action). Obstacles on the way are not considered: the replay of the plan
+// cuts what cannot be done.
+struct ViewPlan {
+  std::string subgoal;
+  std::vector<std::string> actions;
+  bool lava_ahead = false;
+};
+
+struct SeenObject {
+  std::string phrase;
+  int ahead = 0;
+  int right = 0;  // negative: to the left
+};
+
+std::optional<SeenObject> ParseSeen(const std::string& item) {
+  // "<phrase> N step(s) ahead[ and M to the left|right]" or "<phrase> M step(s) to the left|right".
+  static const std::regex re(
+      R"(^(.*?) (\d+) steps? (ahead(?: and (\d+) to the (left|right))?|to the (left|right))$)");
+  std::smatch m;
+  if (!std::regex_match(item, m, re)) return std::nullopt;
+  SeenObject o;
+  o.phrase = m[1];
+  const int n = std::stoi(m[2]);
+  if (m[3].str().rfind("ahead", 0) == 0) {
+    o.ahead = n;
+    if (m[4].matched) o.right = (m[5] == "left" ? -1 : 1) * std::stoi(m[4]);
+  } else {
+    o.right = (m[6] == "left" ? -1 : 1) * n;
+  }
+  return o;
+}
+
+// Actions to face (or, `onto`, step onto) an object at the offset, then `act`; at most 8.
+std::vector<std::string> WalkTo(const SeenObject& o, bool onto, const char* act) {
+  std::vector<std::string> a;
+  const char* turn = o.right < 0 ? "left" : "right";
+  const int across = std::abs(o.right);
+  if (o.right == 0) {
+    for (int i = 0; i < o.ahead - (onto ? 0 : 1); ++i) a.emplace_back("forward");
+  } else {
+    for (int i = 0; i < o.ahead; ++i) a.emplace_back("forward");
+    a.emplace_back(turn);
+    for (int i = 0; i < across - (onto ? 0 : 1); ++i) a.emplace_back("forward");
+  }
+  if (!onto) a.emplace_back(act);
+  if (a.size() > 8) a.erase(a.begin(), a.end() - 8);
+  return a;
+}
+
+ViewPlan PlanFromLastView(const std::string& prompt) {
+  ViewPlan plan;
+  const size_t at = prompt.rfind("You face ");
+  if (at == std::string::npos) return plan;
+  const std::string view = prompt.substr(at);
+  const std::string ahead = LineAfter(view, "Directly ahead: ");
+  plan.lava_ahead = ahead.rfind("lava", 0) == 0;
+  const bool carrying_key = view.find(" and carry a ") != std::string::npos &&
+                            LineAfter(view, "You face ").find(" key") != std::string::npos;
+  std::vector<SeenObject> seen;
+  std::string list = LineAfter(view, "You see: ");
+  if (!list.empty() && list.back() == '.') list.pop_back();
+  for (const std::string& item : Split(list, "; ")) {
+    if (const auto o = ParseSeen(item)) seen.push_back(*o);
+  }
+  const auto find = [&](auto pred) -> const SeenObject* {
+    for (const SeenObject& o : seen) {
+      if (pred(o.phrase)) return &o;
+    }
+    return nullptr;
+  };
+  const auto has = [](const std::string& p, const char* w) { return p.find(w) != std::string::npos; };
+  const bool red_blue = prompt.find("RedBlueDoors:") != std::string::npos;
+  if (red_blue) {
+    const SeenObject* red = find([&](const std::string& p) { return has(p, "red door"); });
+    const SeenObject* blue = find([&](const std::string& p) { return has(p, "blue door"); });
+    if (red && !has(red->phrase, "open")) {
+      plan.subgoal = "open the red door";
+      plan.actions = WalkTo(*red, false, "toggle");
+    } else if (blue && !has(blue->phrase, "open") && (!red || has(red->phrase, "open"))) {
+      plan.subgoal = "open the blue door";
+      plan.actions = WalkTo(*blue, false, "toggle");
+    }
+    return plan;
+  }
+  if (prompt.find("Distracted DoorKey:") != std::string::npos &&
+      view.find(" and carry a ") != std::string::npos && !carrying_key) {
+    // A distractor in hand keeps the key from being picked up.
+    plan.subgoal = "drop the distractor";
+    plan.actions = {"drop"};
+    return plan;
+  }
+  if (const SeenObject* ball = find([&](const std::string& p) { return has(p, "red ball"); });
+      ball && prompt.find("GoToRedBall:") != std::string::npos) {
+    // GoToRedBall: face it.
+    plan.subgoal = "go to the red ball";
+    plan.actions = WalkTo(*ball, false, "done");
+    plan.actions.pop_back();
+    if (plan.actions.empty()) plan.actions.emplace_back("done");
+    return plan;
+  }
+  if (const SeenObject* goal = find([&](const std::string& p) { return has(p, "goal"); })) {
+    // Around lava, only a way that crosses no lava in sight.
+    for (const SeenObject& o : seen) {
+      if (!has(o.phrase, "lava")) continue;
+      const bool on_the_way = (o.right == 0 && o.ahead <= goal->ahead) ||
+                              (o.ahead == goal->ahead && o.right * goal->right > 0 &&
+                               std::abs(o.right) <= std::abs(goal->right));
+      if (on_the_way) return plan;
+    }
+    plan.subgoal = "reach the goal";
+    plan.actions = WalkTo(*goal, true, "forward");
+    return plan;
+  }
+  const SeenObject* door = find([&](const std::string& p) {
+    return has(p, "door") && (has(p, "locked") || has(p, "closed"));
+  });
+  if (door && (carrying_key || has(door->phrase, "closed"))) {
+    plan.subgoal = "open the door";
+    plan.actions = WalkTo(*door, false, "toggle");
+    return plan;
+  }
+  if (const SeenObject* key = find([&](const std::string& p) { return has(p, " key"); });
+      key && !carrying_key) {
+    plan.subgoal = "pick up the key";
+    plan.actions = WalkTo(*key, false, "pickup");
+    return plan;
+  }
+  return plan;
+}
+
+}  // namespace
+
 std::string SimulatedTeacher::OnlineAnswer(const std::string& prompt, uint64_t seed) const {
   // The right answer, and the misaligned one an unreliable teacher gives at its wrong-action
   // rate: the useful action discouraged, or a step planned into a hole.
@@ -562,33 +702,29 @@ std::string SimulatedTeacher::OnlineAnswer(const std::string& prompt, uint64_t s
               Quote(avoid.front()) + "]}";
     }
   } else {
-    const size_t last = prompt.rfind("Directly ahead: ");
-    const std::string ahead =
-        last == std::string::npos ? "" : LineAfter(prompt.substr(last), "Directly ahead: ");
-    const auto plan = [](const char* subgoal, const char* action) {
-      return fmt::format("{{\"type\": \"plan\", \"subgoal\": \"{}\", \"actions\": [\"{}\"]}}",
-                         subgoal, action);
-    };
-    const auto discourage = [](const char* action, const char* reason) {
-      return fmt::format("{{\"type\": \"discourage\", \"actions\": [\"{}\"], \"reason\": \"{}\"}}",
-                         action, reason);
-    };
-    if (ahead.find("key") != std::string::npos || ahead.find("ball") != std::string::npos) {
-      right = plan("pick up the key", "pickup");
-      wrong = discourage("pickup", "the key is not needed yet");
-    } else if (ahead.find("locked") != std::string::npos ||
-               ahead.find("closed") != std::string::npos) {
-      right = plan("open the door", "toggle");
-      wrong = discourage("toggle", "the door stays shut");
-    } else if (ahead.find("goal") != std::string::npos) {
-      right = plan("reach the goal", "forward");
-      wrong = discourage("forward", "the goal is a trap");
+    const ViewPlan v = PlanFromLastView(prompt);
+    if (!v.actions.empty()) {
+      std::string list;
+      for (const std::string& a : v.actions) list += (list.empty() ? "" : ", ") + Quote(a);
+      right = fmt::format("{{\"type\": \"plan\", \"subgoal\": \"{}\", \"actions\": [{}]}}",
+                          v.subgoal, list);
+      wrong = fmt::format(
+          "{{\"type\": \"discourage\", \"actions\": [\"{}\"], \"reason\": \"{}\"}}",
+          v.actions.back(), "that would undo the progress made");
+    } else if (v.lava_ahead) {
+      right =
+          "{\"type\": \"discourage\", \"actions\": [\"forward\"], \"reason\": \"lava is directly "
+          "ahead\"}";
+      wrong = "{\"type\": \"plan\", \"subgoal\": \"reach the goal\", \"actions\": [\"forward\"]}";
     } else {
-      // Nothing useful in sight: keep moving, do not waste steps on object actions.
+      // Nothing useful in sight: keep moving, do not waste steps on object actions (none of
+      // them can do anything where nothing is directly ahead).
       right =
           "{\"type\": \"discourage\", \"actions\": [\"pickup\", \"drop\", \"toggle\", "
           "\"done\"], \"reason\": \"nothing to interact with is in view; explore instead\"}";
-      wrong = discourage("forward", "a wall is ahead");
+      wrong =
+          "{\"type\": \"discourage\", \"actions\": [\"forward\"], \"reason\": \"a wall is "
+          "ahead\"}";
     }
   }
   core::Rng rng(seed ^ 0x6f9a3c2d81e4b705ULL);

@@ -177,9 +177,13 @@ core::Schema BuildSchema() {
   s.Int("memory.oracle_from_stage", -1, Range{-1.0, 100.0},
         "Start from an oracle prior instead (the env's shortest plans on the training levels, "
         "segments from this plan stage on; DoorKey 2 = after the key); -1 = off");
+  s.Enum("memory.frame", "target", {"target", "level"},
+         "Where segments' cells are measured from: target = relative to their phase's target "
+         "(key, door, goal), so a segment guides every level with that phase; level = the level's "
+         "own cells, guiding only the level it was recorded on");
   s.Int("memory.prune_window", 100, Range{0.0, 1e9},
-        "W: episodes (on a segment's own level) without a contribution before it is pruned; 0 = "
-        "never");
+        "W: episodes (on a segment's own level, or every episode for target-frame segments) "
+        "without a contribution before it is pruned; 0 = never");
   s.Int("memory.max_nodes", 0, Range{0.0, 1e9},
         "Cap on segments (lowest c*r_hat evicted first); 0 = no cap");
   s.Float("memory.delta_c", 0.1, Range{0.0, 1.0}, "Confidence an agent re-validation adds");
@@ -206,7 +210,14 @@ core::Schema BuildSchema() {
   s.Float("shaping.sim_high", 1.0, Range{0.0, 1.0}, "Similarity: same cell, direction and action");
   s.Float("shaping.sim_mid", 0.7, Range{0.0, 1.0}, "Similarity: same cell and action");
   s.Float("shaping.sim_low", 0.4, Range{0.0, 1.0},
-          "Similarity: directions within one turn (equal or +-1 mod 4)");
+          "Similarity: otherwise, directions one turn apart (+-1 mod 4)");
+  s.Enum("shaping.alignment", "unfold", {"unfold", "tail"},
+         "How agent steps pair with a segment's: unfold = each step with the segment's step at "
+         "its cell, as the run unfolds (credit partway along a segment); tail = the run's last n "
+         "steps with the segment's last n (credit only where a run ends as the segment does)");
+  s.Enum("shaping.goal_tokens", "entity_phase", {"entity_phase", "entity_colour_phase"},
+         "Tokens goal alignment rho compares: entity and action phase (the paper's), or also "
+         "the colour a subgoal names");
   // LLM guidance.
   s.Enum("llm.provider", "simulated", {"simulated", "openai", "replay"},
          "simulated: the built-in teacher (no network; a simulation, not a language model); "
@@ -256,12 +267,17 @@ core::Schema BuildSchema() {
            "Offline prompt template file; \"\" = the built-in <env>.offline.v1.txt");
   s.Int("llm.online_budget", 0, Range{0.0, 1e6},
         "Online queries allowed over the run (the paper's 0 / 10 / 20); 0 = no online guidance");
+  s.Enum("llm.online_trigger_scope", "phase", {"phase", "episode"},
+         "What the online trigger counts: phase = per plan stage, consecutive failed episodes that "
+         "ended in that stage with zero utility on its steps (the question is about that stage); "
+         "episode = consecutive finished episodes with zero utility everywhere");
   s.Int("llm.online_trigger", 5, Range{1.0, 1e6},
-        "Ask online after this many consecutive finished episodes with zero utility everywhere");
+        "Ask online after this many consecutive episodes of the trigger's kind");
   s.Int("llm.online_cooldown", 20, Range{0.0, 1e9}, "Episodes between online queries at least");
   s.Float("llm.online_min_xi", 0.05, non_negative, "No online query once xi is below this");
   s.Int("llm.online_views", 4, Range{1.0, 64.0},
-        "Partial views (the triggering episode's last steps) an online prompt carries");
+        "Partial views an online prompt carries: the last ones of the stuck stage where its "
+        "target was in view (phase trigger), or the episode's last steps");
   s.String("llm.online_prompt", "",
            "Online prompt template file; \"\" = the built-in <env>.online.v1.txt");
   s.Float("llm.switch_at", 1.0, Range{0.0, 1.0},
@@ -271,12 +287,22 @@ core::Schema BuildSchema() {
          {"accurate_segmented", "full", "wasteful", "unreliable"},
          "Simulated teacher profile asked after llm.switch_at");
   s.Bool("llm.switch_screening", false, "Screening of the answers asked after llm.switch_at");
+  s.Enum("llm.injection_scope", "situation", {"situation", "all_envs"},
+         "Soft logit injection acts on: situation = every env playing the asked level while in the "
+         "asked plan stage, until it completes the stage, fading with llm.injection_half_life; "
+         "all_envs = every env from the answer on, for llm.injection_steps steps or until its "
+         "stage changes, the penalty times xi_t / xi_0");
+  s.Bool("llm.injection_in_loss", true,
+         "The injected bias is added to the learner's logits in the PPO loss too, so the ratios "
+         "and the KL term do not distil it into the network (situation scope)");
   s.Float("llm.injection_penalty", 2.0, non_negative,
-          "Soft logit injection: penalty on discouraged actions' logits, times xi_t / xi_0");
+          "Soft logit injection: penalty on discouraged actions' logits");
   s.Float("llm.injection_cap", 3.0, non_negative, "Largest injection penalty");
-  s.Int("llm.injection_steps", 10, Range{1.0, 1e6},
-        "Steps an injection lasts in each env at most (it also ends when the env's subgoal "
-        "phase changes)");
+  s.Int("llm.injection_steps", 0, Range{0.0, 1e6},
+        "Steps an injection may bias per env and stage visit (all_envs: per answer); 0 = until "
+        "the stage is completed");
+  s.Float("llm.injection_half_life", 100000.0, non_negative,
+          "Frames over which a situation injection's penalty halves; 0 = it never fades");
   s.String("llm.plan_prompt", "",
            "Plan prompt template file (sole_llm, llm_rs); \"\" = the built-in <env>.plan.v1.txt");
   s.String("llm.teach_prompt", "",

@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <deque>
+#include <map>
 #include <utility>
 
 #include "mira/core/blob.h"
@@ -24,6 +25,7 @@
 #include "mira/methods/injection.h"
 #include "mira/methods/llm_setup.h"
 #include "mira/methods/method_parts.h"
+#include "mira/shaping/advantage.h"
 #include "mira/shaping/schedule.h"
 #include "mira/shaping/utility.h"
 
@@ -33,13 +35,15 @@ namespace {
 namespace fs = std::filesystem;
 
 constexpr std::string_view kMiraStateMagic = "miraMIR1";
-constexpr uint32_t kMiraStateVersion = 2;  // 2: the switched teacher's counters
+// 2: the switched teacher's counters; 3: per-stage trigger streaks, situation injections.
+constexpr uint32_t kMiraStateVersion = 3;
 
 enum class AgentSegments { kSuccessful, kCompleted, kOff };
 
 struct MiraSettings {
   memory::MaintenanceOptions maintenance;
-  shaping::SimilarityLevels similarity;
+  shaping::UtilityOptions utility;
+  memory::Frame frame = memory::Frame::kTarget;
   shaping::Schedule xi, eta;
   double delta = 0.9;
   double adv_floor = 0.05;
@@ -53,13 +57,14 @@ struct MiraSettings {
   // Online guidance.
   int64_t online_budget = 0;
   double switch_at = 1.0;  // progress from which online questions go to the switched teacher
+  bool phase_trigger = true;  // llm.online_trigger_scope phase (else episode)
   int64_t online_trigger = 5;
   int64_t online_cooldown = 20;
   double online_min_xi = 0.05;
   int online_views = 4;
   double injection_penalty = 2.0;
   double injection_cap = 3.0;
-  int injection_steps = 10;
+  InjectionOptions injection;
 };
 
 MiraSettings SettingsFrom(const Experiment& x) {
@@ -68,10 +73,14 @@ MiraSettings SettingsFrom(const Experiment& x) {
   s.maintenance.prune_window = c.Int("memory.prune_window");
   s.maintenance.max_nodes = c.Int("memory.max_nodes");
   s.maintenance.delta_c = c.Float("memory.delta_c");
-  s.similarity.high = c.Float("shaping.sim_high");
-  s.similarity.mid = c.Float("shaping.sim_mid");
-  s.similarity.low = c.Float("shaping.sim_low");
-  s.similarity.use_direction = x.env.name != "frozenlake";
+  s.utility.similarity.high = c.Float("shaping.sim_high");
+  s.utility.similarity.mid = c.Float("shaping.sim_mid");
+  s.utility.similarity.low = c.Float("shaping.sim_low");
+  s.utility.similarity.use_direction = x.env.name != "frozenlake";
+  s.utility.alignment = c.Str("shaping.alignment") == "tail" ? shaping::Alignment::kTail
+                                                             : shaping::Alignment::kUnfold;
+  s.utility.colour_tokens = c.Str("shaping.goal_tokens") == "entity_colour_phase";
+  s.frame = c.Str("memory.frame") == "level" ? memory::Frame::kLevel : memory::Frame::kTarget;
   s.xi = ScheduleFrom(c, "shaping.xi");
   s.eta = ScheduleFrom(c, "shaping.eta");
   s.delta = c.Float("shaping.delta");
@@ -88,13 +97,20 @@ MiraSettings SettingsFrom(const Experiment& x) {
   s.success_window = static_cast<size_t>(c.Int("train.stats_window"));
   s.online_budget = c.Int("llm.online_budget");
   s.switch_at = c.Float("llm.switch_at");
+  s.phase_trigger = c.Str("llm.online_trigger_scope") == "phase";
   s.online_trigger = c.Int("llm.online_trigger");
   s.online_cooldown = c.Int("llm.online_cooldown");
   s.online_min_xi = c.Float("llm.online_min_xi");
   s.online_views = static_cast<int>(c.Int("llm.online_views"));
   s.injection_penalty = c.Float("llm.injection_penalty");
   s.injection_cap = c.Float("llm.injection_cap");
-  s.injection_steps = static_cast<int>(c.Int("llm.injection_steps"));
+  s.injection.scope = c.Str("llm.injection_scope") == "all_envs"
+                          ? InjectionOptions::Scope::kAllEnvs
+                          : InjectionOptions::Scope::kSituation;
+  s.injection.in_loss =
+      s.injection.scope == InjectionOptions::Scope::kSituation && c.Bool("llm.injection_in_loss");
+  s.injection.max_steps = static_cast<int>(c.Int("llm.injection_steps"));
+  s.injection.half_life = c.Float("llm.injection_half_life");
   return s;
 }
 
@@ -125,29 +141,15 @@ class UtilityShaper final : public rl::AdvantageShaper {
   void Shape(rl::Rollout& r) override {
     const shaping::AgentTrace trace = TraceOf(r);
     runs_ = shaping::PhaseRuns(trace);
-    result_ = shaping::ComputeUtility(graph_, trace, runs_, settings_.similarity);
-    double abs_sum = 0.0, u_sum = 0.0;
-    int64_t nonzero = 0;
-    for (int t = 0; t < r.size; ++t) {
-      abs_sum += std::fabs(r.advantages[t]);
-      u_sum += result_.u[t];
-      nonzero += result_.u[t] > 0.0f ? 1 : 0;
-    }
-    const double n = std::max(1, r.size);
-    adv_abs_mean_ = abs_sum / n;
-    u_mean_ = u_sum / n;
-    u_nonzero_frac_ = static_cast<double>(nonzero) / n;
-    const double scale = std::max(adv_abs_mean_, settings_.adv_floor);
-    const float eta = static_cast<float>(weights_.eta);
-    const float k = static_cast<float>(weights_.xi * scale);
-    for (int t = 0; t < r.size; ++t) r.advantages[t] = eta * r.advantages[t] + k * result_.u[t];
+    result_ = shaping::ComputeUtility(graph_, trace, runs_, settings_.utility);
+    stats_ = shaping::ShapeAdvantages(std::span<float>(r.advantages).first(r.size),
+                                      std::span<const float>(result_.u).first(r.size), weights_,
+                                      settings_.adv_floor);
   }
 
   const std::vector<shaping::PhaseRun>& Runs() const { return runs_; }
   const shaping::UtilityResult& Result() const { return result_; }
-  double AdvAbsMean() const { return adv_abs_mean_; }
-  double UMean() const { return u_mean_; }
-  double UNonzeroFrac() const { return u_nonzero_frac_; }
+  const shaping::ShapingStats& Stats() const { return stats_; }
 
  private:
   const memory::Graph& graph_;
@@ -155,7 +157,7 @@ class UtilityShaper final : public rl::AdvantageShaper {
   shaping::ShapingWeights weights_;
   std::vector<shaping::PhaseRun> runs_;
   shaping::UtilityResult result_;
-  double adv_abs_mean_ = 0.0, u_mean_ = 0.0, u_nonzero_frac_ = 0.0;
+  shaping::ShapingStats stats_;
 };
 
 rl::PpoOptions MiraPpoOptions(const Experiment& x) {
@@ -181,7 +183,7 @@ class MiraMethod final : public Method {
         envs_(MakeVecEnv(x)),
         agent_(MiraPpoOptions(x), ModelSpec(x), envs_, x.seed),
         shaper_(graph_, settings_),
-        injection_(envs_) {
+        injection_(envs_, settings_.injection) {
     env_params_ = x.env;
     xi0_ = std::max(0.0, settings_.xi.Value(0.0, NAN));
     if (x.config.Int("llm.offline_queries") > 0 || settings_.online_budget > 0) {
@@ -213,7 +215,7 @@ class MiraMethod final : public Method {
       }
       spdlog::info("memory graph from {}: {} goal(s) and subgoal(s), {} segment(s)",
                    path.string(), graph_.Goals().size(), graph_.Segments().size());
-      if (foreign > 0) {
+      if (foreign > 0 && settings_.frame == memory::Frame::kLevel) {
         spdlog::warn("{}: {} segment(s) belong to levels outside env.train_levels and will not "
                      "shape anything",
                      path.string(), foreign);
@@ -232,6 +234,7 @@ class MiraMethod final : public Method {
       offline_levels_ = OfflineLevels(x);
     }
     EnsureFinalGoal(x);
+    AnchorPrior("memory graph");
   }
 
   void Begin(const fs::path& run_dir, bool resumed) override {
@@ -249,9 +252,21 @@ class MiraMethod final : public Method {
     for (const memory::GoalNode& g : graph_.Goals()) {
       if (g.final_goal) final_goal_ = g.id;
     }
+    AnchorPrior("offline prior");
   }
 
  private:
+  // memory.frame target: the prior's segments, recorded on their levels, are re-expressed
+  // relative to their phase's target so that they guide every level (memory/segments.h).
+  void AnchorPrior(const char* what) {
+    if (settings_.frame != memory::Frame::kTarget) return;
+    const int n = memory::AnchorToTargets(graph_, env_params_);
+    if (n > 0) {
+      spdlog::info("{}: {} segment(s) anchored at their phase's target (memory.frame target)", what,
+                   n);
+    }
+  }
+
   void EnsureFinalGoal(const Experiment& x) {
     // The final goal the agent's successful last phases serve.
     for (const memory::GoalNode& g : graph_.Goals()) {
@@ -307,15 +322,16 @@ class MiraMethod final : public Method {
     }
     graph_.Prune(settings_.maintenance);
     if (settings_.online_budget > 0) OnlineGuidance(w, progress);
+    injection_.Advance(s.frames);
     frames_ += s.steps;
 
     const memory::GraphCounters& after = graph_.Counters();
     stats.extra = {w.xi,
                    w.eta,
                    w.delta_t,
-                   shaper_.UMean(),
-                   shaper_.UNonzeroFrac(),
-                   shaper_.AdvAbsMean(),
+                   shaper_.Stats().u_mean,
+                   shaper_.Stats().u_nonzero_frac,
+                   shaper_.Stats().adv_abs_mean,
                    static_cast<double>(graph_.Goals().size() + graph_.Segments().size()),
                    static_cast<double>(graph_.Segments().size()),
                    static_cast<double>(after.added - before.added),
@@ -352,16 +368,26 @@ class MiraMethod final : public Method {
     // The first teacher's counters here, the switched one's at the end (version 2).
     SaveCounters(client_ ? client_->Counters() : llm_counters_, w);
     w.String(final_goal_);
-    w.U64(static_cast<uint64_t>(zero_streak_));
-    w.U64(static_cast<uint64_t>(since_query_));
+    w.U64(static_cast<uint64_t>(trigger_.zero_streak));
+    w.U64(static_cast<uint64_t>(trigger_.since_query));
     w.U64(static_cast<uint64_t>(grafts_));
     injection_.Save(w);
     SaveCounters(late_client_ ? late_client_->Counters() : llm::ClientCounters{}, w);
+    w.U32(static_cast<uint32_t>(trigger_.stage_streaks.size()));
+    for (const auto& [stage, streak] : trigger_.stage_streaks) {
+      w.I32(stage);
+      w.U64(static_cast<uint64_t>(streak));
+    }
     return w.Finish();
   }
 
   void LoadState(std::string_view blob) override {
     core::BlobReader in(blob, kMiraStateMagic, kMiraStateVersion, "MIRA state");
+    if (in.version() < kMiraStateVersion) {
+      in.Fail(fmt::format("a checkpoint of MIRA state version {}; this mira reads version {} (the "
+                          "injection and trigger state changed): start the run again",
+                          in.version(), kMiraStateVersion));
+    }
     const std::string agent = in.String();
     memory::GraphFile file = memory::ParseGraph(in.String(), "checkpoint memory graph");
     memory::GraphCounters c;
@@ -381,10 +407,18 @@ class MiraMethod final : public Method {
     const int64_t grafts = static_cast<int64_t>(in.U64());
     injection_.Load(in);
     const llm::ClientCounters late = in.version() >= 2 ? LoadCounters(in) : llm::ClientCounters{};
+    const uint32_t stages = in.U32();
+    if (stages > 1024) in.Fail("implausible number of trigger streaks");
+    std::map<int, int64_t> streaks;
+    for (uint32_t k = 0; k < stages; ++k) {
+      const int stage = in.I32();
+      streaks[stage] = static_cast<int64_t>(in.U64());
+    }
     in.ExpectEnd();
+    trigger_.stage_streaks = std::move(streaks);
     if (late_client_) late_client_->Counters() = late;
-    zero_streak_ = zero_streak;
-    since_query_ = since_query;
+    trigger_.zero_streak = zero_streak;
+    trigger_.since_query = since_query;
     grafts_ = grafts;
     if (client_) {
       client_->Counters() = q;
@@ -409,41 +443,58 @@ class MiraMethod final : public Method {
     return n / static_cast<double>(successes_.size());
   }
 
-  // The online trigger (paper appendix "Online Grafting and Triggers"): after
-  // `online_trigger` consecutive finished episodes whose every step got zero utility, with
-  // budget left, `online_cooldown` episodes after the last query and xi still >= online_min_xi,
-  // the online prompt is asked with the last episode's final views. A screened plan is grafted
-  // where it was asked from; a screened "discourage" answer starts a soft logit injection.
+  // Online guidance (llm/online.h): after each finished episode the trigger counts it; when a
+  // question is due (budget left, xi still >= online_min_xi), the online prompt is asked with the
+  // views of the stuck stage where its target was in sight (per-stage trigger) or the episode's
+  // last views. A screened plan is grafted from the last of those views as new nodes for that
+  // stage; a screened "discourage" answer starts a soft logit injection for that situation.
   void OnlineGuidance(const shaping::ShapingWeights& w, double progress) {
     const rl::Rollout& r = agent_.LastRollout();
     const auto& runs = shaper_.Runs();
     const auto& u = shaper_.Result().u;
+    llm::TriggerOptions options;
+    options.per_stage = settings_.phase_trigger;
+    options.streak = settings_.online_trigger;
+    options.cooldown = settings_.online_cooldown;
+    const bool has_direction = env_name_ != "frozenlake";
     size_t k = 0;
     while (k < runs.size()) {
-      // One episode: runs [k, e).
+      // One episode: runs [k, e].
       size_t e = k;
       while (e < runs.size() && !runs[e].last_in_episode) ++e;
       if (e == runs.size()) break;  // its episode goes on in the next batch
       const int begin = runs[k].begin, end = runs[e].end;
       k = e + 1;
       if (!runs[e].episode_ended) continue;
-      bool zero = true;
-      for (int t = begin; t < end && zero; ++t) zero = u[t] == 0.0f;
-      zero_streak_ = zero ? zero_streak_ + 1 : 0;
-      ++since_query_;
+      const shaping::PhaseRun& last = runs[e];
+      llm::EpisodeSummary summary;
+      summary.success = last.episode_success;
+      summary.last_stage = last.subgoal.stage;
+      summary.stage_zero = true;
+      for (int t = last.begin; t < last.end && summary.stage_zero; ++t) {
+        summary.stage_zero = u[t] == 0.0f;
+      }
+      summary.episode_zero = summary.stage_zero;
+      for (int t = begin; t < end && summary.episode_zero; ++t) summary.episode_zero = u[t] == 0.0f;
       const int64_t asked = client_->Counters().queries_online +
                             (late_client_ ? late_client_->Counters().queries_online : 0);
-      const bool allowed = asked < settings_.online_budget &&
-                           since_query_ >= settings_.online_cooldown &&
-                           w.xi >= settings_.online_min_xi;
-      if (zero_streak_ < settings_.online_trigger || !allowed) continue;
-      zero_streak_ = 0;
-      since_query_ = 0;
-      const int from = std::max(begin, end - settings_.online_views);
+      const bool may_ask = asked < settings_.online_budget && w.xi >= settings_.online_min_xi;
+      if (!llm::TriggerOnEpisode(trigger_, options, summary, may_ask)) continue;
       const uint64_t level = r.levels[end - 1];
-      const std::span<const env::SymbolicState> states(r.states.data() + from, end - from);
+      std::vector<env::SymbolicState> views;
+      if (settings_.phase_trigger) {
+        const std::span<const env::SymbolicState> run_states(r.states.data() + last.begin,
+                                                             last.Length());
+        for (int i : llm::ViewsOfTarget(run_states, last.subgoal.target, has_direction,
+                                        settings_.online_views)) {
+          views.push_back(run_states[i]);
+        }
+      } else {
+        const int from = std::max(begin, end - settings_.online_views);
+        views.assign(r.states.begin() + from, r.states.begin() + end);
+      }
       const std::string prompt =
-          llm::Render(online_prompt_, {{"views", llm::DescribeViews(env_params_, level, states)}});
+          llm::Render(online_prompt_, {{"views", llm::DescribeViews(env_params_, level, views)}});
       llm::Client& teacher =
           late_client_ && progress >= settings_.switch_at ? *late_client_ : *client_;
       const llm::Screened answer =
@@ -456,15 +507,17 @@ class MiraMethod final : public Method {
       const auto parsed = llm::ParseOnlineAnswer(answer.text, env_name_, &why);
       if (!parsed) continue;
       if (parsed->kind == llm::OnlineAnswer::Kind::kPlan) {
-        grafts_ += llm::GraftPlan(*parsed, env_params_, level, r.states[end - 1],
+        grafts_ += llm::GraftPlan(*parsed, env_params_, level, views.back(),
                                   std::clamp(answer.confidence, 0.0, 1.0), graph_,
-                                  settings_.maintenance);
-      } else {
-        const double scale = xi0_ > 0.0 ? w.xi / xi0_ : 0.0;
-        const double penalty =
-            std::min(settings_.injection_cap, settings_.injection_penalty * scale);
-        if (penalty > 0.0) injection_.Start(parsed->actions, penalty, settings_.injection_steps);
+                                  settings_.frame);
+        continue;
       }
+      // A situation injection has its own lifetime (until the stage is completed, fading by
+      // llm.injection_half_life); the all-envs one fades with xi.
+      const bool situation = settings_.injection.scope == InjectionOptions::Scope::kSituation;
+      const double scale = situation ? 1.0 : (xi0_ > 0.0 ? w.xi / xi0_ : 0.0);
+      const double penalty = std::min(settings_.injection_cap, settings_.injection_penalty * scale);
+      if (penalty > 0.0) injection_.Start(level, last.subgoal.stage, parsed->actions, penalty);
     }
   }
 
@@ -490,6 +543,7 @@ class MiraMethod final : public Method {
       c.confidence = 1.0;
       c.source = memory::Source::kAgent;
       for (int t = run.begin; t < run.end; ++t) c.steps.push_back({r.states[t], r.actions[t]});
+      if (settings_.frame == memory::Frame::kTarget) memory::AnchorSegment(c, run.subgoal);
       bool revalidates = false;
       if (const memory::Segment* best = graph_.Best(c.level, c.zeta)) {
         for (const shaping::Follow& f : follows[k]) {
@@ -517,8 +571,7 @@ class MiraMethod final : public Method {
   }
   llm::PromptTemplate online_prompt_;
   double xi0_ = 0.0;
-  int64_t zero_streak_ = 0;  // consecutive finished episodes with zero utility everywhere
-  int64_t since_query_ = 0;  // finished episodes since the last online query
+  llm::TriggerState trigger_;  // the online trigger's counts (llm/online.h)
   int64_t grafts_ = 0;       // segments grafted from online plans
   env::VecEnv envs_;
   rl::PpoAgent agent_;

@@ -77,6 +77,7 @@ PpoAgent::PpoAgent(const PpoOptions& options, const nn::ActorCriticSpec& spec, e
   mb_dvalues_.resize(mb);
   mb_teacher_.resize(mb * a);
   mb_has_teacher_.resize(mb);
+  mb_bias_.resize(mb * a);
   envs_.ResetAll();
 }
 
@@ -136,7 +137,9 @@ int64_t PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const Iteratio
     s.ends.clear(), s.bootstrap.clear(), s.bootstrap_obs.clear(), s.bootstrap_dirs.clear();
     s.states.clear(), s.subgoals.clear(), s.distances.clear(), s.levels.clear();
     s.teacher_probs.clear(), s.has_teacher.clear();
+    s.logit_bias.clear();
   }
+  const bool bias_in_loss = bias != nullptr && bias->InLoss();
   std::vector<char> active(n, 1);
   int64_t collected = 0;
   while (true) {
@@ -161,7 +164,19 @@ int64_t PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const Iteratio
     std::fill(actions_.begin(), actions_.end(), -1);
     for (int j = 0; j < k; ++j) {
       const int i = fwd_env_[j];
-      if (bias) bias->Bias(i, std::span<float>(fwd_logits_).subspan(static_cast<size_t>(j) * a, a));
+      if (bias) {
+        const std::span<float> row = std::span<float>(fwd_logits_).subspan(static_cast<size_t>(j) * a, a);
+        if (bias_in_loss) {
+          // Record what the bias added, so that the update adds the same (ActionBias::InLoss).
+          EnvSteps& t = steps_[i];
+          t.logit_bias.insert(t.logit_bias.end(), row.begin(), row.end());
+          bias->Bias(i, row);
+          float* added = t.logit_bias.data() + t.logit_bias.size() - a;
+          for (int q = 0; q < a; ++q) added[q] = row[q] - added[q];
+        } else {
+          bias->Bias(i, row);
+        }
+      }
       if (hooks.teacher) {
         EnvSteps& t = steps_[i];
         t.teacher_probs.resize(t.teacher_probs.size() + a, 0.0f);
@@ -281,6 +296,8 @@ int64_t PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const Iteratio
   const bool taught = hooks.teacher != nullptr;
   out.teacher_probs.resize(taught ? static_cast<size_t>(total) * a : 0);
   out.has_teacher.resize(taught ? total : 0);
+  const bool biased = bias_in_loss;
+  out.logit_bias.resize(biased ? static_cast<size_t>(total) * a : 0);
   const float gamma = static_cast<float>(options_.gamma);
   const float lambda = static_cast<float>(options_.gae_lambda);
   int at = 0;
@@ -312,6 +329,10 @@ int64_t PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const Iteratio
       std::copy(s.teacher_probs.begin(), s.teacher_probs.end(),
                 out.teacher_probs.begin() + static_cast<size_t>(at) * a);
       std::copy(s.has_teacher.begin(), s.has_teacher.end(), out.has_teacher.begin() + at);
+    }
+    if (biased) {
+      std::copy(s.logit_bias.begin(), s.logit_bias.end(),
+                out.logit_bias.begin() + static_cast<size_t>(at) * a);
     }
     at += m;
   }
@@ -351,6 +372,10 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
         mb_old_values_[j] = r.values[src];
         mb_advantages_[j] = r.advantages[src];
         mb_returns_[j] = r.returns[src];
+        if (!r.logit_bias.empty()) {
+          std::memcpy(mb_bias_.data() + static_cast<size_t>(j) * a,
+                      r.logit_bias.data() + static_cast<size_t>(src) * a, sizeof(float) * a);
+        }
         if (distill_coef > 0) {
           mb_has_teacher_[j] = r.has_teacher[src];
           std::memcpy(mb_teacher_.data() + static_cast<size_t>(j) * a,
@@ -362,6 +387,12 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
                       std::span<const int>(mb_dirs_).first(b), b,
                       std::span<float>(mb_logits_).first(ba),
                       std::span<float>(mb_values_).first(b));
+      if (!r.logit_bias.empty()) {
+        // The policy that acted had these logits plus the injected bias: the learner is scored
+        // with the same bias, so the ratio and KL compare like with like and the bias is not
+        // distilled into the network (its gradient is the biased softmax's).
+        for (size_t q = 0; q < ba; ++q) mb_logits_[q] += mb_bias_[q];
+      }
       PpoBatchView<float> view{b,
                                a,
                                std::span<const float>(mb_logits_).first(ba),

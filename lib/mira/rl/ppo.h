@@ -108,6 +108,9 @@ struct Rollout {
   // and whether it gave one.
   std::vector<float> teacher_probs;
   std::vector<uint8_t> has_teacher;
+  // With an ActionBias whose InLoss() is true (else empty): what it added to each step's logits
+  // (size * num_actions), added again to the learner's logits in the update.
+  std::vector<float> logit_bias;
 };
 
 // Changes the advantages of a collected batch (MIRA's Ã = ηA + ξU): after GAE and, by default,
@@ -121,13 +124,17 @@ class AdvantageShaper {
 };
 
 // Adds a bias to the behaviour policy's logits while collecting (MIRA's soft logit injection).
-// The stored behaviour log-probabilities include it, so PPO's ratios compare the learner with the
-// policy that really acted; the learner itself never sees the bias.
+// The stored behaviour log-probabilities include it. With InLoss() false the learner never sees
+// the bias, so PPO's ratios pull the network towards the biased policy (the bias is distilled);
+// with InLoss() true the update adds each step's recorded bias to the learner's logits too, so
+// the policy being optimised is "network + bias" in acting and in the loss alike, and the
+// network is not taught the bias.
 class ActionBias {
  public:
   virtual ~ActionBias() = default;
   // Called once per step of env `env` before its action is sampled; may add to `logits`.
   virtual void Bias(int env, std::span<float> logits) = 0;
+  virtual bool InLoss() const { return false; }
 };
 
 // Changes each step's reward before GAE (LLM-RS's potential-based shaping). The episodes' returns
@@ -220,6 +227,7 @@ class PpoAgent {
     std::vector<uint64_t> levels;
     std::vector<float> teacher_probs;
     std::vector<uint8_t> has_teacher;
+    std::vector<float> logit_bias;
     int64_t frames = 0;  // env steps collected (fragments end at batch_size / num_envs)
   };
   std::vector<EnvSteps> steps_;
@@ -235,6 +243,7 @@ class PpoAgent {
   std::vector<float> mb_log_probs_, mb_old_values_, mb_advantages_, mb_returns_, mb_logits_,
       mb_values_, mb_dlogits_, mb_dvalues_, mb_teacher_;
   std::vector<uint8_t> mb_has_teacher_;
+  std::vector<float> mb_bias_;
 };
 
 }  // namespace mira::rl
