@@ -146,10 +146,13 @@ TEST_CASE("the simulated teacher plans a walk to the key it sees, and the plan r
     memory::Graph g;
     const int added = GraftPlan(*answer, p, level, start, 0.9, g, memory::Frame::kTarget);
     CHECK(added >= 1);
+    // The walk ends with the key picked up: its first piece makes progress on stage 0.
+    REQUIRE(!g.Segments().empty());
+    CHECK(g.Segments().front().r_hat > 0.0);
     for (const memory::Segment& s : g.Segments()) {
       CHECK(s.frame == memory::Frame::kTarget);
       CHECK(s.source == memory::Source::kOnlineLlm);
-      CHECK(s.r_hat > 0.0);
+      CHECK(s.r_hat >= 0.0);
     }
   }
   // The key is in the first view on some levels, and the teacher plans a walk there each time

@@ -659,14 +659,15 @@ TEST_CASE("an unreliable teacher's online answers are sometimes misaligned, and 
             CHECK(answer->actions == std::vector<int>{env::kForward});
             continue;
           }
-          // Misaligned: what the right answer plans is discouraged, or the reverse.
+          // Misaligned: the action the right plan ends with (on its object: pickup, toggle, the
+          // step onto the goal) is discouraged, or a discouraged move is planned.
           const auto& planned =
               answer->kind == OnlineAnswer::Kind::kPlan ? answer->actions : want->actions;
           const auto& discouraged =
               answer->kind == OnlineAnswer::Kind::kPlan ? want->actions : answer->actions;
           if (std::string(name) == "frozenlake" || want->kind == OnlineAnswer::Kind::kPlan) {
-            CHECK(std::find(discouraged.begin(), discouraged.end(), planned.front()) !=
-                  discouraged.end());
+            const int useful = std::string(name) == "frozenlake" ? planned.front() : planned.back();
+            CHECK(std::find(discouraged.begin(), discouraged.end(), useful) != discouraged.end());
           }
         }
         e->Step(2);  // forward (MiniGrid), right (FrozenLake)

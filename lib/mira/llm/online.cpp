@@ -111,7 +111,8 @@ int GraftPlan(const OnlineAnswer& plan, const env::EnvParams& params, uint64_t l
   }
   int added = 0;
   for (const memory::Segment& piece : scratch.Segments()) {
-    if (piece.r_hat <= 0.0) continue;  // no progress on its phase: nothing to guide with
+    // Kept even without progress (r̂ 0: it then adds no utility and is pruned in time), so the
+    // graph shows every answer that came through.
     graph.AddNode(piece);
     ++added;
   }
