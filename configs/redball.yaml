@@ -1,15 +1,17 @@
-# RedBall (BabyAI-GoToRedBall-v0: 7 distractors; BabyAI's own 64-step limit applies, as it is
-# below the paper's 300), the paper's RedBall table row.
+# RedBall (BabyAI-GoToRedBall-v0: 7 distractors) at the paper's horizon 300 for every MiniGrid
+# task (BabyAI's own limit is 64 steps; `--set env.max_steps=0` gives it back), the paper's
+# RedBall table row, and its 4 offline answers.
 extends: base/paper_minigrid.yaml
 experiment: redball
 env:
   name: redball
   num_dists: 7
-  max_steps: 0
 train:
   batch_size: 512
 ppo:
   learning_rate: 2e-4
   gae_lambda: 0.95
+llm:
+  offline_queries: 4
 shaping:
   xi: {start: 0.2}

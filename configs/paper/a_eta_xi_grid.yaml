@@ -4,7 +4,7 @@
 sweep: a_eta_xi_grid
 base: ../doorkey.yaml
 runs_root: runs/paper
-seeds: 3
+seeds: 5
 set:
   shaping.delta: 0.95
   shaping.eta: {kind: constant, start: 0.5}

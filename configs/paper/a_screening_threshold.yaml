@@ -6,7 +6,7 @@
 sweep: a_screening_threshold
 base: ../doorkey.yaml
 runs_root: runs/paper
-seeds: 3
+seeds: 5
 set:
   llm.profile: full
   llm.wrong_action_rate: 0.02

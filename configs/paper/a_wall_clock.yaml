@@ -5,7 +5,7 @@
 sweep: a_wall_clock
 base: ../doorkey.yaml
 runs_root: runs/paper
-seeds: 3
+seeds: 5
 set: {llm.latency_ms: 1500, llm.cache_mode: "off"}
 variants:
   - {name: ppo, set: {method: ppo}}

@@ -3,7 +3,7 @@
 sweep: q3_distracted_doorkey
 base: ../distracted_doorkey.yaml
 runs_root: runs/paper
-seeds: 3
+seeds: 5
 variants:
   - {name: mira}
   - {name: mira_online10, set: {llm.offline_queries: 7, llm.profile: accurate_segmented, llm.online_budget: 10, llm.online_cooldown: 10}}

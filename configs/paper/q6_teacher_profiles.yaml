@@ -4,7 +4,7 @@
 sweep: q6_teacher_profiles
 base: ../doorkey.yaml
 runs_root: runs/paper
-seeds: 3
+seeds: 5
 grid:
   llm.profile: [accurate_segmented, full, wasteful, unreliable]
 set:
