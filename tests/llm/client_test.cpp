@@ -34,9 +34,10 @@ struct ProviderLog {
 // probability p between two punctuation tokens (which screening leaves out).
 struct Scripted {
   std::string text;
-  double p = 0.0;           // 0 = no log-probabilities
-  bool fail = false;        // the request fails
-  bool no_choices = false;  // the response has no choices
+  double p = 0.0;                // 0 = no log-probabilities
+  bool fail = false;             // the request fails
+  bool no_choices = false;       // the response has no choices
+  bool always_logprobs = false;  // log-probabilities even when the request asks for none
 };
 
 class FakeProvider final : public Provider {
@@ -65,7 +66,7 @@ class FakeProvider final : public Provider {
     Choice c;
     c.text = s.text;
     c.finish_reason = "stop";
-    if (s.p > 0.0 && request.logprobs) {
+    if (s.p > 0.0 && (request.logprobs || s.always_logprobs)) {
       c.tokens = {"{\"", s.text, "\"}"};
       c.logprobs = {std::log(0.2), std::log(s.p), std::log(0.3)};
     }
@@ -158,6 +159,186 @@ TEST_CASE("token confidence just above tau passes and just below fails", "[llm][
   strict.tau = 0.95;
   Setup s = Make({{0, {"ok:A", 0.9}}}, strict);
   CHECK_FALSE(Ask(*s.client).accepted);
+}
+
+TEST_CASE("token confidence exactly at tau passes", "[llm][client][screening]") {
+  // One answer token of probability p has the confidence exp(ln p / 1). With tau computed the
+  // same way the confidence equals tau to the last bit, and "at least tau" accepts it.
+  for (const double p : {0.65, 0.5, 0.9}) {
+    INFO("p = " << p);
+    ClientOptions o;
+    o.tau = std::exp(std::log(p));
+    Setup s = Make({{0, {"ok:A", p}}}, o);
+    const Screened r = Ask(*s.client);
+    CHECK(r.accepted);
+    CHECK(r.confidence == o.tau);
+    CHECK(r.reason.empty());
+    CHECK(s.client->Counters().screened_out == 0);
+    // The next double above tau refuses it.
+    ClientOptions above = o;
+    above.tau = std::nextafter(o.tau, 1.0);
+    Setup t = Make({{0, {"ok:A", p}}}, above);
+    CHECK_FALSE(Ask(*t.client).accepted);
+  }
+  // Certainty (ln 1 = 0, exp 0 = 1 exactly) at tau 1.
+  ClientOptions one;
+  one.tau = 1.0;
+  Setup s = Make({{0, {"ok:A", 1.0}}}, one);
+  CHECK(Ask(*s.client).accepted);
+}
+
+TEST_CASE("agreement exactly at the threshold passes and just under it fails",
+          "[llm][client][screening]") {
+  // 2 of 3 is 2/3; a threshold written with 12 digits (0.666666666667, 3e-13 above 2/3) is
+  // meant as 2/3 and accepts it; one 1e-6 above 2/3 refuses it.
+  const std::map<uint64_t, Scripted> two_of_three = {{0, {"ok:A"}}, {1, {"ok:A"}}, {2, {"ok:B"}}};
+  ClientOptions rounded;
+  rounded.agreement = 0.666666666667;
+  Setup s = Make(two_of_three, rounded);
+  const Screened r = Ask(*s.client);
+  CHECK(r.accepted);
+  CHECK(r.confidence == 2.0 / 3.0);
+  ClientOptions stricter;
+  stricter.agreement = 2.0 / 3.0 + 1e-6;
+  Setup t = Make(two_of_three, stricter);
+  const Screened refused = Ask(*t.client);
+  CHECK_FALSE(refused.accepted);
+  CHECK_THAT(refused.reason, Catch::Contains("agreement"));
+  CHECK(t.client->Counters().screened_out == 1);
+  // 2 of 4 at exactly 1/2.
+  ClientOptions half;
+  half.samples = 4;
+  half.agreement = 0.5;
+  Setup h = Make({{0, {"ok:A"}}, {1, {"ok:B"}}, {2, {"ok:A"}}, {3, {"ok:C"}}}, half);
+  const Screened at_half = Ask(*h.client);
+  CHECK(at_half.accepted);
+  CHECK(at_half.confidence == 0.5);
+}
+
+// AskSamples with OkCanonical as the parser; each sample is its own request (seed = index).
+std::vector<std::string> AskSamples(Client& c, int n, const std::string& prompt = "Plan level 1.") {
+  std::vector<std::string> out;
+  REQUIRE_NOTHROW(out = c.AskSamples(prompt, kHash, false, n, OkCanonical));
+  return out;
+}
+
+json LastLogLine(const fs::path& path) {
+  const std::vector<std::string> lines = Lines(ReadText(path));
+  REQUIRE_FALSE(lines.empty());
+  REQUIRE(json::accept(lines.back()));
+  return json::parse(lines.back());
+}
+
+TEST_CASE("AskSamples with log-probabilities keeps the samples at or above tau",
+          "[llm][client][samples]") {
+  TempDir dir;
+  ClientOptions o;
+  o.tau = std::exp(std::log(0.65));  // sample 2's confidence exactly
+  // Samples 0 and 2 reach tau (0.9, exactly tau); 1 and 3 do not (0.3, 0.64); 4 is confident
+  // but does not parse.
+  const std::map<uint64_t, Scripted> script = {{0, {"ok:A", 0.9}},
+                                               {1, {"ok:B", 0.3}},
+                                               {2, {"ok:C", 0.65}},
+                                               {3, {"ok:D", 0.64}},
+                                               {4, {"garbage", 0.99}}};
+  SECTION("screening on: two kept, two below tau, one unparsable") {
+    Setup s = Make(script, o);
+    s.client->SetCallLog(dir / "calls.jsonl");
+    const std::vector<std::string> kept = AskSamples(*s.client, 5);
+    CHECK(kept == std::vector<std::string>{"ok:A", "ok:C"});
+    CHECK(s.log->calls == 5);
+    for (uint64_t k = 0; k < 5; ++k) CHECK(s.log->requests[k].seed == k);
+    CHECK(s.client->Counters().queries_offline == 1);
+    CHECK(s.client->Counters().completions == 5);
+    CHECK(s.client->Counters().screened_out == 0);
+    const json line = LastLogLine(dir / "calls.jsonl");
+    CHECK(line["result"] == "accepted");
+    CHECK(line["samples"] == 5);
+    CHECK(line["usable"] == 2);
+    CHECK(line["low_confidence"] == 2);
+    CHECK(line["completions"] == 5);
+    CHECK_FALSE(line.contains("reason"));
+  }
+  SECTION("screening off: every parsable sample is kept") {
+    ClientOptions off = o;
+    off.screening = false;
+    Setup s = Make(script, off);
+    s.client->SetCallLog(dir / "calls.jsonl");
+    const std::vector<std::string> kept = AskSamples(*s.client, 5);
+    CHECK(kept == std::vector<std::string>{"ok:A", "ok:B", "ok:C", "ok:D"});
+    CHECK(s.client->Counters().screened_out == 0);
+    const json line = LastLogLine(dir / "calls.jsonl");
+    CHECK(line["result"] == "accepted");
+    CHECK(line["usable"] == 4);
+    CHECK_FALSE(line.contains("low_confidence"));
+  }
+  SECTION("every sample below tau: the question is screened out") {
+    Setup s = Make({{0, {"ok:A", 0.3}}, {1, {"ok:B", 0.64}}, {2, {"ok:C", 0.1}}}, o);
+    s.client->SetCallLog(dir / "calls.jsonl");
+    CHECK(AskSamples(*s.client, 3).empty());
+    CHECK(s.client->Counters().screened_out == 1);
+    const json line = LastLogLine(dir / "calls.jsonl");
+    CHECK(line["result"] == "screened_out");
+    CHECK(line["usable"] == 0);
+    CHECK(line["low_confidence"] == 3);
+    CHECK(line["reason"] == "too few usable samples");
+  }
+  SECTION("one sample above tau is enough") {
+    // Token confidences screen each sample; no share of the n is needed then.
+    Setup s = Make({{0, {"ok:A", 0.3}}, {1, {"ok:B", 0.3}}, {2, {"ok:C", 0.95}}}, o);
+    CHECK(AskSamples(*s.client, 3) == std::vector<std::string>{"ok:C"});
+    CHECK(s.client->Counters().screened_out == 0);
+  }
+}
+
+TEST_CASE("AskSamples without log-probabilities needs agreement's share of usable samples",
+          "[llm][client][samples]") {
+  TempDir dir;
+  ClientOptions o;  // agreement 2/3
+  SECTION("2 of 3 usable: kept") {
+    Setup s = Make({{0, {"ok:A"}}, {1, {"no"}}, {2, {"ok:B"}}}, o);
+    CHECK(AskSamples(*s.client, 3) == std::vector<std::string>{"ok:A", "ok:B"});
+    CHECK(s.client->Counters().screened_out == 0);
+  }
+  SECTION("1 of 3 usable: nothing kept, screened out with the parser's reason") {
+    Setup s = Make({{0, {"no"}}, {1, {"ok:A"}}, {2, {"no"}}}, o);
+    s.client->SetCallLog(dir / "calls.jsonl");
+    CHECK(AskSamples(*s.client, 3).empty());
+    CHECK(s.client->Counters().screened_out == 1);
+    const json line = LastLogLine(dir / "calls.jsonl");
+    CHECK(line["result"] == "screened_out");
+    CHECK(line["usable"] == 0);
+    CHECK(line["reason"] == "not an ok answer");
+  }
+  SECTION("screening off: 1 of 3 usable is kept") {
+    ClientOptions off = o;
+    off.screening = false;
+    Setup s = Make({{0, {"no"}}, {1, {"ok:A"}}, {2, {"no"}}}, off);
+    CHECK(AskSamples(*s.client, 3) == std::vector<std::string>{"ok:A"});
+    CHECK(s.client->Counters().screened_out == 0);
+  }
+  SECTION("logprobs off ignores low token probabilities and counts the share") {
+    ClientOptions no_lp = o;
+    no_lp.logprobs = LogprobsMode::kOff;
+    // The server sends log-probabilities unasked (as a cache filled with them would).
+    Scripted a{"ok:A", 0.1}, b{"ok:B", 0.1}, bad{"no", 0.1};
+    a.always_logprobs = b.always_logprobs = bad.always_logprobs = true;
+    Setup s = Make({{0, a}, {1, b}, {2, bad}}, no_lp);
+    CHECK(AskSamples(*s.client, 3) == std::vector<std::string>{"ok:A", "ok:B"});
+    for (const ChatRequest& req : s.log->requests) CHECK_FALSE(req.logprobs);
+    CHECK(s.client->Counters().screened_out == 0);
+    // 1 of 3 usable is too few then.
+    Setup one = Make({{0, a}, {1, bad}, {2, bad}}, no_lp);
+    CHECK(AskSamples(*one.client, 3).empty());
+  }
+  SECTION("a failed sample is not usable and is counted") {
+    Scripted fail;
+    fail.fail = true;
+    Setup s = Make({{0, {"ok:A"}}, {1, fail}, {2, fail}}, o);
+    CHECK(AskSamples(*s.client, 3).empty());
+    CHECK(s.client->Counters().errors == 2);
+    CHECK(s.client->Counters().screened_out == 1);
+  }
 }
 
 TEST_CASE("a confident answer that does not parse fails screening with the parser's reason",
