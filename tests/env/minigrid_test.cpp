@@ -153,6 +153,32 @@ TEST_CASE("a locked door opens only with a key of its colour and never re-locks"
   CHECK(env.Carrying().type == kEmpty);
 }
 
+TEST_CASE("left and right turn a quarter each way and forward moves along the facing",
+          "[env][minigrid]") {
+  // Directions 0 east, 1 south, 2 west, 3 north: left is dir + 3 mod 4, right dir + 1 mod 4.
+  MiniGridEnv env = Loaded(Parse(Task::kDoorKey, {"WWWWWWWWWW",  //
+                                                  "WW      WW",  //
+                                                  "WW  >>  WW",  //
+                                                  "WW      WW",  //
+                                                  "WWWWWWWWWW"}));
+  CHECK(env.Direction() == 0);
+  env.Step(kLeft);
+  CHECK(env.Direction() == 3);  // north
+  env.Step(kForward);
+  CHECK(env.AgentPos() == Pos{2, 1});
+  env.Step(kLeft);
+  CHECK(env.Direction() == 2);  // west
+  env.Step(kRight);
+  env.Step(kRight);
+  CHECK(env.Direction() == 0);  // east again
+  env.Step(kRight);
+  CHECK(env.Direction() == 1);  // south
+  env.Step(kForward);
+  CHECK(env.AgentPos() == Pos{2, 2});
+  for (int i = 0; i < 4; ++i) env.Step(kRight);
+  CHECK(env.Direction() == 1);  // a full turn
+}
+
 TEST_CASE("pickup, drop and box toggling follow MiniGrid", "[env][minigrid]") {
   MiniGridEnv env = Loaded(Parse(Task::kDoorKey, {"WWWWWWWWWW",  //
                                                   "WW>>AB  WW",  //
