@@ -48,17 +48,25 @@ int RunTrain(const TrainArgs& args, const GlobalOptions& global) {
                                  : args.resume  ? core::RunOpenMode::kResume
                                                 : core::RunOpenMode::kNew;
   core::RunDir dir = core::RunDir::Open(dir_path, mode);
+  methods::CheckSameConfig(x, dir);  // a resumed or finished run must have this config
   if (dir.Finished()) {
-    spdlog::info("run {} is already finished; nothing to do (--overwrite starts it again)",
+    spdlog::info("run {} is already finished with this config; nothing to do (--overwrite "
+                 "starts it again)",
                  dir_path.string());
     return kExitOk;
   }
   spdlog::info("{} run {} ({} on {}, seed {})", dir.Resuming() ? "resuming" : "starting",
                dir_path.string(), x.method, x.env.name, x.seed);
-  if (!explicit_dir) {
-    // runs/latest names the most recent run, so `mira eval` finds it without arguments.
-    core::ReplaceSymlink(fs::relative(dir_path, args.runs_root),
-                         fs::path(args.runs_root) / "latest");
+  // RUNS_ROOT/latest names the run started last (wherever its folder is), so a bare `mira eval`
+  // evaluates it.
+  const fs::path latest = fs::path(args.runs_root) / "latest";
+  try {
+    core::CreateDirectories(args.runs_root);
+    core::ReplaceSymlink(
+        dir_path.is_absolute() ? dir_path : fs::relative(dir_path, args.runs_root), latest);
+  } catch (const std::exception& e) {  // core::RuntimeError, or filesystem_error from relative()
+    spdlog::warn("{} does not point at this run ({}); give `mira eval` its folder", latest.string(),
+                 e.what());
   }
 
   TerminalProgress progress(global.progress);
@@ -89,6 +97,11 @@ void RegisterTrain(CLI::App& app, const GlobalOptions& global, VerbRun& run) {
   cmd->add_option("--runs-root", args->runs_root, "Folder that holds the run folders")
       ->capture_default_str()
       ->excludes(dir);
+  cmd->footer(
+      "RUNS_ROOT/latest points at the run started last, also one given with --run-dir, so a "
+      "bare `mira eval` evaluates it. A folder that holds files but no meta.json written by "
+      "mira is never used, not even with --overwrite. --resume on a finished run does nothing "
+      "when its config is the same and is refused (exit 2, naming the keys) when it differs.");
   auto* resume = cmd->add_flag("--resume", args->resume,
                                "Continue an unfinished run (a finished one is left as it is)");
   cmd->add_flag("--overwrite", args->overwrite, "Delete an existing run folder's contents first")

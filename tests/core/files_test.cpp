@@ -132,7 +132,7 @@ TEST_CASE("run folder: a new folder is created and locked", "[files][rundir]") {
 TEST_CASE("run folder: an unfinished run needs --resume or --overwrite", "[files][rundir]") {
   TempDir dir;
   const fs::path run = dir / "r";
-  WriteText(run / "meta.json", "{}");
+  WriteText(run / "meta.json", "{\"format\": \"mira-meta-v1\"}");
   WriteText(run / "progress.csv", "a\n1\n");
   CHECK(mira::core::InspectRunDir(run) == RunState::kUnfinished);
   CHECK_THROWS_AS(RunDir::Open(run, RunOpenMode::kNew), mira::core::UsageError);
@@ -155,6 +155,7 @@ TEST_CASE("run folder: a finished run needs --overwrite, and --resume leaves it 
           "[files][rundir]") {
   TempDir dir;
   const fs::path run = dir / "r";
+  WriteText(run / "meta.json", "{\"format\": \"mira-meta-v1\"}");
   WriteText(run / "summary.json", "{}");
   CHECK(mira::core::InspectRunDir(run) == RunState::kFinished);
   CHECK_THROWS_WITH(RunDir::Open(run, RunOpenMode::kNew),
@@ -167,6 +168,39 @@ TEST_CASE("run folder: a finished run needs --overwrite, and --resume leaves it 
   RunDir fresh = RunDir::Open(run, RunOpenMode::kOverwrite);
   CHECK_FALSE(fresh.Finished());
   CHECK_FALSE(fs::exists(run / "summary.json"));
+}
+
+TEST_CASE("run folder: a folder that is not a mira run is never emptied or written", "[files][rundir]") {
+  TempDir dir;
+  const fs::path thesis = dir / "thesis";
+  WriteText(thesis / "thesis.tex", "\\documentclass{book}");
+  WriteText(thesis / "summary.json", "{}");  // not ours either: no meta.json
+  CHECK(mira::core::InspectRunDir(thesis) == RunState::kNotARun);
+  for (const RunOpenMode mode : {RunOpenMode::kNew, RunOpenMode::kResume, RunOpenMode::kOverwrite}) {
+    CHECK_THROWS_AS(RunDir::Open(thesis, mode), mira::core::UsageError);
+    CHECK_THROWS_WITH(RunDir::Open(thesis, mode),
+                      Catch::Contains("is not a mira run folder (no meta.json") &&
+                          Catch::Contains("nothing was deleted") &&
+                          !Catch::Contains("unfinished"));
+  }
+  CHECK(ReadText(thesis / "thesis.tex") == "\\documentclass{book}");
+  CHECK_FALSE(fs::exists(thesis / ".lock"));
+  // A meta.json that mira did not write does not make a run either.
+  WriteText(dir / "other/meta.json", "{\"title\": \"my data\"}");
+  CHECK(mira::core::InspectRunDir(dir / "other") == RunState::kNotARun);
+  CHECK_THROWS_WITH(RunDir::Open(dir / "other", RunOpenMode::kOverwrite),
+                    Catch::Contains("no \"format\": \"mira-meta-v1\""));
+  CHECK(fs::exists(dir / "other/meta.json"));
+  // An empty folder is fine, and so is one a run left while writing its first meta.json.
+  fs::create_directories(dir / "empty");
+  CHECK(mira::core::InspectRunDir(dir / "empty") == RunState::kAbsent);
+  WriteText(dir / "killed/meta.json.tmp.123.0", "{\"form");
+  {
+    RunDir opened = RunDir::Open(dir / "killed", RunOpenMode::kResume);
+    CHECK(opened.StateFound() == RunState::kAbsent);
+    CHECK(opened.TemporariesRemoved() == 1);
+  }
+  CHECK_FALSE(fs::exists(dir / "killed/meta.json.tmp.123.0"));
 }
 
 TEST_CASE("run folder: a path that is a file is refused", "[files][rundir]") {

@@ -253,7 +253,7 @@ TEST_CASE("run folder states: refuse, resume, overwrite", "[e2e]") {
   CHECK(mismatch.exit_code == 2);
   CHECK_THAT(mismatch.err, Catch::Contains("mira: error: run/config.yaml: ") &&
                                Catch::Contains("different config") &&
-                               Catch::Contains("batch_size: 1000"));
+                               Catch::Contains("train.batch_size (run: 1000, now: 500)"));
 
   // --overwrite starts again with the new config.
   auto overwrite = changed;
@@ -269,6 +269,75 @@ TEST_CASE("run folder states: refuse, resume, overwrite", "[e2e]") {
   CHECK(RunMira(both, dir.path()).exit_code == 2);
 }
 
+TEST_CASE("a folder that is not a mira run is never emptied, not even with --overwrite", "[e2e]") {
+  TempDir dir;
+  WriteText(dir / "tiny.yaml", kSmallConfig);
+  WriteText(dir / "thesis/thesis.tex", "\\chapter{One}\n");
+  WriteText(dir / "thesis/data.csv", "x,y\n1,2\n");
+  for (const char* flag : {"--overwrite", "--resume", ""}) {
+    INFO("flag " << flag);
+    std::vector<std::string> args = {"train", "tiny.yaml", "--run-dir", "thesis"};
+    if (*flag) args.push_back(flag);
+    const auto r = RunMira(args, dir.path());
+    CHECK(r.exit_code == 2);
+    CHECK_THAT(r.err, Catch::Contains("run folder thesis is not a mira run folder (no meta.json; "
+                                      "it holds data.csv, thesis.tex); nothing was deleted"));
+    CHECK_THAT(r.err, !Catch::Contains("unfinished run"));
+  }
+  CHECK(ReadText(dir / "thesis/thesis.tex") == "\\chapter{One}\n");
+  CHECK(ReadText(dir / "thesis/data.csv") == "x,y\n1,2\n");
+  size_t entries = 0;
+  for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir / "thesis")) ++entries;
+  CHECK(entries == 2);  // nothing written there either
+  // An empty folder is used as a new run folder; a mira run is still emptied by --overwrite.
+  fs::create_directories(dir / "empty");
+  REQUIRE(RunMira({"train", "tiny.yaml", "--run-dir", "empty"}, dir.path()).exit_code == 0);
+  CHECK(fs::exists(dir / "empty/summary.json"));
+  REQUIRE(RunMira({"train", "tiny.yaml", "--run-dir", "empty", "--overwrite"}, dir.path())
+              .exit_code == 0);
+}
+
+TEST_CASE("resume on a finished run: a no-op with its config, refused with another", "[e2e]") {
+  TempDir dir;
+  WriteText(dir / "tiny.yaml", kSmallConfig);
+  const std::vector<std::string> resume = {"train", "tiny.yaml", "--run-dir", "run", "--resume"};
+  REQUIRE(RunMira(resume, dir.path()).exit_code == 0);
+  const std::string meta = ReadText(dir / "run/meta.json");
+  // The same command again (a sweep submitted twice) does nothing.
+  const auto same = RunMira(resume, dir.path());
+  CHECK(same.exit_code == 0);
+  CHECK_THAT(same.err, Catch::Contains("already finished with this config; nothing to do"));
+  // A changed config is refused, naming every key that differs.
+  auto changed = resume;
+  changed.insert(changed.end(), {"--set", "train.total_frames=8000", "--set", "seed=5"});
+  const auto refused = RunMira(changed, dir.path());
+  CHECK(refused.exit_code == 2);
+  CHECK_THAT(refused.err,
+             Catch::Contains("run/config.yaml: the finished run was made with a different config "
+                             "(keys that differ: seed (run: 3, now: 5), train.total_frames (run: "
+                             "6000, now: 8000))") &&
+                 Catch::Contains("--overwrite"));
+  CHECK(ReadText(dir / "run/meta.json") == meta);  // left as it was
+}
+
+TEST_CASE("runs/latest follows the run started last, also one given with --run-dir", "[e2e]") {
+  TempDir dir;
+  WriteText(dir / "tiny.yaml", kSmallConfig);
+  REQUIRE(RunMira({"train", "tiny.yaml"}, dir.path()).exit_code == 0);
+  CHECK(fs::equivalent(dir / "runs/latest", dir / "runs/tiny/random/seed3"));
+  REQUIRE(RunMira({"train", "tiny.yaml", "--run-dir", "elsewhere/mine"}, dir.path()).exit_code == 0);
+  CHECK(fs::equivalent(dir / "runs/latest", dir / "elsewhere/mine"));
+  CHECK(fs::read_symlink(dir / "runs/latest").is_relative());
+  const fs::path absolute = dir / "abs";
+  REQUIRE(RunMira({"train", "tiny.yaml", "--run-dir", absolute.string()}, dir.path()).exit_code ==
+          0);
+  CHECK(fs::equivalent(dir / "runs/latest", absolute));
+  // A finished run resumed as a no-op starts nothing: latest stays where it is.
+  REQUIRE(RunMira({"train", "tiny.yaml", "--run-dir", "elsewhere/mine", "--resume"}, dir.path())
+              .exit_code == 0);
+  CHECK(fs::equivalent(dir / "runs/latest", absolute));
+}
+
 TEST_CASE("a runtime failure exits 1, names the problem and marks the run failed", "[e2e]") {
   TempDir dir;
   WriteText(dir / "tiny.yaml", kSmallConfig);
@@ -277,6 +346,10 @@ TEST_CASE("a runtime failure exits 1, names the problem and marks the run failed
   CHECK(r.exit_code == 1);
   CHECK_THAT(r.err, Catch::Contains("mira: error: run folder occupied exists but is not a folder"));
   // A run whose log cannot be written: progress.csv is a folder.
+  REQUIRE(RunMira({"train", "tiny.yaml", "--run-dir", "run"}, dir.path()).exit_code == 0);
+  fs::remove(dir / "run/summary.json");
+  fs::remove_all(dir / "run/checkpoints");
+  fs::remove(dir / "run/progress.csv");
   fs::create_directories(dir / "run/progress.csv");
   const auto broken = RunMira({"train", "tiny.yaml", "--run-dir", "run", "--resume"}, dir.path());
   CHECK(broken.exit_code == 1);

@@ -4,11 +4,14 @@
 #include <sys/file.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <nlohmann/json.hpp>
 #include <vector>
 
 #include "mira/core/error.h"
 #include "mira/core/fs.h"
+#include "mira/core/json_depth.h"
 
 namespace mira::core {
 namespace fs = std::filesystem;
@@ -16,6 +19,46 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr const char* kLockName = ".lock";
+constexpr const char* kMetaFormat = "mira-meta-v1";  // methods/train.cpp writes it
+
+// Temporaries of meta.json's first atomic write: a run killed while it started leaves only these.
+bool IsMetaTemporary(const fs::path& p) {
+  return p.filename().string().rfind("meta.json.tmp.", 0) == 0;
+}
+
+// Why `path`/meta.json is not one mira wrote ("" when it is).
+std::string NotOurMeta(const fs::path& meta) {
+  std::error_code ec;
+  if (!fs::is_regular_file(meta, ec)) return "no meta.json";
+  std::string text;
+  try {
+    text = ReadFile(meta);
+  } catch (const RuntimeError& e) {
+    return e.what();
+  }
+  if (JsonNestingDepth(text) > kMaxJsonDepth) return "its meta.json is not mira's (nested too deeply)";
+  const nlohmann::json doc = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (doc.is_discarded()) return "its meta.json is not JSON";
+  if (!doc.is_object() || doc.value("format", nlohmann::json()) != kMetaFormat) {
+    return std::string("its meta.json has no \"format\": \"") + kMetaFormat + "\"";
+  }
+  return "";
+}
+
+// A few of the names in `path` (for the "not a run folder" message).
+std::string SomeNames(const fs::path& path) {
+  std::error_code ec;
+  std::vector<std::string> names;
+  for (const auto& entry : fs::directory_iterator(path, ec)) {
+    if (entry.path().filename() == kLockName) continue;
+    names.push_back(entry.path().filename().string());
+  }
+  std::sort(names.begin(), names.end());
+  std::string out;
+  for (size_t i = 0; i < names.size() && i < 3; ++i) out += (i ? ", " : "") + names[i];
+  if (names.size() > 3) out += ", ... (" + std::to_string(names.size()) + " entries)";
+  return out;
+}
 
 }  // namespace
 
@@ -24,6 +67,7 @@ const char* RunStateName(RunState state) {
     case RunState::kAbsent: return "absent";
     case RunState::kUnfinished: return "unfinished";
     case RunState::kFinished: return "finished";
+    case RunState::kNotARun: return "not a run";
   }
   return "?";
 }
@@ -34,9 +78,15 @@ RunState InspectRunDir(const fs::path& path) {
   if (!fs::is_directory(path, ec)) {
     throw RuntimeError("run folder " + path.string() + " exists but is not a folder");
   }
-  if (fs::exists(path / "summary.json", ec)) return RunState::kFinished;
+  if (NotOurMeta(path / "meta.json").empty()) {
+    return fs::exists(path / "summary.json", ec) ? RunState::kFinished : RunState::kUnfinished;
+  }
+  // Without mira's meta.json (written first of all) the folder is ours only when it holds
+  // nothing but our lock and what a kill during that first write left.
   for (const auto& entry : fs::directory_iterator(path, ec)) {
-    if (entry.path().filename() != kLockName) return RunState::kUnfinished;
+    if (entry.path().filename() != kLockName && !IsMetaTemporary(entry.path())) {
+      return RunState::kNotARun;
+    }
   }
   return RunState::kAbsent;
 }
@@ -55,6 +105,11 @@ RunDir::~RunDir() {
 
 RunDir RunDir::Open(const fs::path& path, RunOpenMode mode) {
   const RunState found = InspectRunDir(path);
+  if (found == RunState::kNotARun) {
+    throw UsageError("run folder " + path.string() + " is not a mira run folder (" +
+                     NotOurMeta(path / "meta.json") + "; it holds " + SomeNames(path) +
+                     "); nothing was deleted; use a new or empty folder");
+  }
   if (found == RunState::kUnfinished && mode == RunOpenMode::kNew) {
     throw UsageError("run folder " + path.string() +
                      " holds an unfinished run; pass --resume to continue it or --overwrite to "
@@ -84,6 +139,17 @@ RunDir RunDir::Open(const fs::path& path, RunOpenMode mode) {
       if (ec) throw RuntimeError("cannot remove " + entry.path().string() + ": " + ec.message());
     }
     dir.found_ = RunState::kAbsent;
+  }
+  if (dir.found_ == RunState::kAbsent) {
+    // A run killed during its first write of meta.json: its half-written temporaries go.
+    std::error_code ec;
+    std::vector<fs::path> leftovers;
+    for (const auto& entry : fs::directory_iterator(path, ec)) {
+      if (IsMetaTemporary(entry.path())) leftovers.push_back(entry.path());
+    }
+    for (const fs::path& p : leftovers) {
+      if (fs::remove(p, ec)) ++dir.temporaries_removed_;
+    }
   }
   if (dir.found_ == RunState::kUnfinished) {
     std::error_code ec;

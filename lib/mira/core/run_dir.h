@@ -9,14 +9,15 @@ namespace mira::core {
 // What is in a run folder now.
 enum class RunState {
   kAbsent,      // no folder, or an empty one
-  kUnfinished,  // started (meta.json or other files) but no summary.json
-  kFinished,    // summary.json exists: the run is done
+  kUnfinished,  // a mira run (its meta.json) without summary.json
+  kFinished,    // a mira run with summary.json: the run is done
+  kNotARun,     // files, but no meta.json written by mira: never emptied, never written into
 };
 
 // What the user asked for when the folder exists.
 enum class RunOpenMode { kNew, kResume, kOverwrite };
 
-// "absent", "unfinished", "finished".
+// "absent", "unfinished", "finished", "not a run".
 const char* RunStateName(RunState state);
 
 // Reads the state of the folder at `path`.
@@ -27,6 +28,7 @@ class RunDir {
  public:
   // Opens `path` according to `mode`:
   //   absent -> created (any mode);
+  //   not a run -> a UsageError in every mode (nothing is deleted or written);
   //   unfinished -> kResume continues it, kOverwrite empties it, kNew is a UsageError;
   //   finished -> kOverwrite empties it, kResume opens it with Finished() true (nothing to do),
   //               kNew is a UsageError.

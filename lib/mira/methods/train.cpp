@@ -2,9 +2,13 @@
 
 #include <spdlog/spdlog.h>
 
+#include <yaml-cpp/yaml.h>
+
 #include <deque>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <set>
 #include <sstream>
 
 #include "mira/core/blob.h"
@@ -162,6 +166,49 @@ std::string FirstDifference(const std::string& a, const std::string& b) {
   }
 }
 
+// Every key of a resolved config (YAML nested by section) with its value as flow YAML.
+void FlattenYaml(const YAML::Node& node, const std::string& prefix,
+                 std::map<std::string, std::string>& out) {
+  if (node.IsMap()) {
+    for (const auto& kv : node) {
+      const std::string key = kv.first.as<std::string>();
+      FlattenYaml(kv.second, prefix.empty() ? key : prefix + "." + key, out);
+    }
+    return;
+  }
+  YAML::Emitter e;
+  e << YAML::Flow << node;
+  out[prefix] = e.c_str();
+}
+
+// "train.batch_size (run: 1000, now: 500), seed (run: 3, now: 4)": the keys whose values differ
+// between two resolved configs; "" when both read alike (or either does not parse).
+std::string DifferingKeys(const std::string& old_yaml, const std::string& new_yaml) {
+  std::map<std::string, std::string> a, b;
+  try {
+    FlattenYaml(YAML::Load(old_yaml), "", a);
+    FlattenYaml(YAML::Load(new_yaml), "", b);
+  } catch (const YAML::Exception&) {
+    return "";
+  }
+  std::vector<std::string> diffs;
+  const auto value = [](const std::map<std::string, std::string>& m, const std::string& k) {
+    const auto it = m.find(k);
+    return it == m.end() ? std::string("(not set)") : it->second;
+  };
+  std::set<std::string> keys;
+  for (const auto& [k, v] : a) keys.insert(k);
+  for (const auto& [k, v] : b) keys.insert(k);
+  for (const std::string& k : keys) {
+    const std::string va = value(a, k), vb = value(b, k);
+    if (va != vb) diffs.push_back(k + " (run: " + va + ", now: " + vb + ")");
+  }
+  std::string out;
+  for (size_t i = 0; i < diffs.size() && i < 10; ++i) out += (i ? ", " : "") + diffs[i];
+  if (diffs.size() > 10) out += fmt::format(" and {} more", diffs.size() - 10);
+  return out;
+}
+
 constexpr std::string_view kCheckpointMagic = "miraCKP1";
 constexpr uint32_t kCheckpointVersion = 1;
 
@@ -243,9 +290,29 @@ CheckpointInfo ReadCheckpointInfo(const fs::path& checkpoint) {
   return {c.stats.iterations, c.stats.total_timesteps};
 }
 
+void CheckSameConfig(const Experiment& x, const core::RunDir& dir) {
+  if (!dir.Resuming() && !dir.Finished()) return;
+  const fs::path old_config = dir.File("config.yaml");
+  if (!fs::exists(old_config)) return;  // killed before it was written
+  const std::string old_yaml = core::ReadFile(old_config);
+  const std::string config_yaml = x.config.ToYaml();
+  if (old_yaml == config_yaml) return;
+  std::string keys = DifferingKeys(old_yaml, config_yaml);
+  keys = keys.empty() ? FirstDifference(old_yaml, config_yaml) : "keys that differ: " + keys;
+  if (dir.Finished()) {
+    throw core::ConfigError(old_config.string() +
+                            ": the finished run was made with a different config (" + keys +
+                            "); --resume leaves a finished run as it is: use --overwrite to run "
+                            "it again with this config, or another run folder");
+  }
+  throw core::ConfigError(old_config.string() + ": the run was started with a different config (" +
+                          keys + "); use --overwrite to start it again with this one");
+}
+
 TrainOutcome Train(const Experiment& x, core::RunDir& dir, const TrainOptions& options) {
   TrainOutcome outcome;
   const std::string config_yaml = x.config.ToYaml();
+  CheckSameConfig(x, dir);
   if (dir.Finished()) {
     outcome.status = TrainOutcome::Status::kAlreadyDone;
     return outcome;
@@ -254,24 +321,13 @@ TrainOutcome Train(const Experiment& x, core::RunDir& dir, const TrainOptions& o
     spdlog::info("removed {} half-written temporary file(s) the killed run left in {}",
                  dir.TemporariesRemoved(), dir.Path().string());
   }
-  if (dir.Resuming()) {
-    const fs::path old_config = dir.File("config.yaml");
-    if (fs::exists(old_config)) {
-      const std::string old_yaml = core::ReadFile(old_config);
-      if (old_yaml != config_yaml) {
-        throw core::ConfigError(old_config.string() +
-                                ": the run was started with a different config (" +
-                                FirstDifference(old_yaml, config_yaml) +
-                                "); use --overwrite to start it again with this one");
-      }
-    }
-  }
+  // meta.json first: it is what marks the folder as a mira run (core/run_dir.h).
+  MetaFile meta(dir.File("meta.json"), x, options, dir.Resuming());
+  meta.SetStatus("running");
   for (const char* sub : {"eval", "memory", "llm", "checkpoints"}) {
     core::CreateDirectories(dir.File(sub));
   }
   core::WriteFileAtomic(dir.File("config.yaml"), config_yaml);
-  MetaFile meta(dir.File("meta.json"), x, options, dir.Resuming());
-  meta.SetStatus("running");
 
   try {
     auto method = MakeMethod(x);

@@ -77,6 +77,10 @@ struct CheckpointInfo {
 };
 CheckpointInfo ReadCheckpointInfo(const std::filesystem::path& checkpoint);
 
+// For a run being resumed or already finished: throws core::ConfigError naming the keys whose
+// values differ between `experiment` and the run's config.yaml. Nothing for a new run.
+void CheckSameConfig(const Experiment& experiment, const core::RunDir& dir);
+
 // Runs `experiment` in `dir`. A resumed run must have been started with the same config.
 // Throws core::ConfigError (config differs from the run's), core::RuntimeError (I/O).
 TrainOutcome Train(const Experiment& experiment, core::RunDir& dir, const TrainOptions& options);
