@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 
@@ -10,10 +11,12 @@
 #include "mira/core/csv.h"
 #include "mira/core/error.h"
 #include "mira/core/fs.h"
+#include "mira/core/hash.h"
 #include "mira/methods/hrl.h"
 #include "mira/methods/method.h"
 #include "mira/methods/sole_llm.h"
 #include "mira/methods/train.h"
+#include "mira/report/report.h"
 #include "mira/rl/evaluate.h"
 
 namespace mira::app {
@@ -49,6 +52,22 @@ std::vector<uint64_t> Levels(const methods::Experiment& x, const std::string& wh
     }
   }
   throw core::UsageError("--seeds: expected unseen, train or a range A-B, got '" + which + "'");
+}
+
+// The checkpoint's part of an evaluation's protocol: last or best (also when given as the run's
+// own file), else file-<stem>-<first 8 hex digits of its SHA-256>.
+std::string CheckpointName(const fs::path& run, const std::string& asked, const fs::path& file) {
+  if (asked == "last" || asked == "best") return asked;
+  std::error_code ec;
+  for (const char* own : {"last", "best"}) {
+    if (fs::equivalent(file, run / "checkpoints" / (std::string(own) + ".ckpt"), ec)) return own;
+  }
+  std::string stem = file.stem().string();
+  for (char& c : stem) {
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '.' && c != '-') c = '-';
+  }
+  const std::string hash = fs::exists(file, ec) ? core::Sha256Hex(core::ReadFile(file)) : "";
+  return "file-" + stem + (hash.empty() ? "" : "-" + hash.substr(0, 8));
 }
 
 int RunEval(const EvalArgs& args) {
@@ -101,8 +120,17 @@ int RunEval(const EvalArgs& args) {
     sum_sq += e.episode_return * e.episode_return;
     wins += e.success ? 1 : 0;
   }
+  // Every protocol (levels, episodes, greedy/sampled, checkpoint) has its own file, so one
+  // evaluation never replaces another of a different kind (mira report picks one protocol).
+  report::EvalProtocol protocol;
+  protocol.seeds = args.seeds == "unseen" || args.seeds == "train"
+                       ? args.seeds
+                       : fmt::format("{}-{}", levels.front(), levels.back());
+  protocol.episodes = options.episodes;
+  protocol.mode = x.method == "sole_llm" ? "plans" : options.greedy ? "greedy" : "sampled";
+  protocol.checkpoint = CheckpointName(run, args.checkpoint, checkpoint);
   core::CreateDirectories(run / "eval");
-  const fs::path out = run / "eval" / fmt::format("{}_{}.csv", args.seeds, info.total_timesteps);
+  const fs::path out = run / "eval" / protocol.FileName(info.total_timesteps);
   core::WriteFileAtomic(out, csv);
 
   const double n = static_cast<double>(episodes.size());
@@ -136,6 +164,11 @@ void RegisterEval(CLI::App& app, const GlobalOptions&, VerbRun& run) {
   cmd->add_option("--episodes", args->episodes, "Episodes (default: the config's eval.episodes)")
       ->check(CLI::Range(1, 10'000'000));
   cmd->add_flag("--greedy", args->greedy, "Take the most likely action instead of sampling");
+  cmd->footer(
+      "Writes RUN_DIR/eval/<seeds>_<episodes>ep_<sampled|greedy|plans>_<checkpoint>_<frames>.csv "
+      "(e.g. eval/unseen_100ep_sampled_last_1000448.csv): every protocol has its own file, so a "
+      "greedy 20-episode evaluation never replaces a sampled 100-episode one. `mira report` uses "
+      "the protocol a plain `mira eval --seeds unseen` writes unless told otherwise (--eval).");
   cmd->callback([args, &run] { run = [args] { return RunEval(*args); }; });
 }
 

@@ -20,6 +20,7 @@ struct ReportArgs {
   std::vector<std::string> compare;
   double threshold = 0.9;
   double return_threshold = 0.5;
+  std::string eval;
   std::string out;
 };
 
@@ -42,10 +43,13 @@ int RunReport(const ReportArgs& a) {
   }
   o.threshold = a.threshold;
   o.return_threshold = a.return_threshold;
+  o.eval_protocol = a.eval;
   std::vector<report::RunData> runs;
   for (const auto& dir : report::FindRuns(a.runs)) runs.push_back(report::LoadRun(dir));
   const report::Report r = report::BuildReport(runs, o);
   std::string text = a.format == "csv" ? report::FormatCsv(r) : report::FormatMarkdown(r);
+  // A CSV has no room for prose: which evaluation the unseen columns use goes to stderr.
+  if (a.format == "csv" && report::UsesEval(r)) std::fprintf(stderr, "%s\n", r.eval_note.c_str());
   if (a.compare.size() == 2) {
     text += "\n" + report::FormatComparison(r, a.compare[0], a.compare[1]);
   }
@@ -90,6 +94,10 @@ void RegisterReport(CLI::App& app, const GlobalOptions&, VerbRun& run) {
       ->capture_default_str();
   cmd->add_option("--return-threshold", args->return_threshold, "Return for time_to_return")
       ->capture_default_str();
+  cmd->add_option("--eval", args->eval,
+                  "Evaluation protocol of the unseen columns, as eval/*.csv names it, e.g. "
+                  "unseen_20ep_greedy_last (default: the one a plain `mira eval --seeds unseen` "
+                  "writes for these runs); one protocol for every run, never a mix");
   cmd->add_option("-o,--output", args->out, "Write here (atomically) instead of stdout");
   cmd->callback([args, &run] { run = [args] { return RunReport(*args); }; });
 }

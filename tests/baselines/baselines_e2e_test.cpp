@@ -170,7 +170,9 @@ TEST_CASE("each LLM baseline trains, logs its columns, repeats with its seed and
     CHECK_THAT(e.out, Catch::Contains("10 episodes"));
     const double frames = ReadCsv(dir / "a/progress.csv").Numbers("time/total_timesteps").back();
     const fs::path out =
-        dir / "a/eval" / ("unseen_" + std::to_string(static_cast<int64_t>(frames)) + ".csv");
+        dir / "a/eval" /
+        ("unseen_10ep_" + std::string(method == "sole_llm" ? "plans" : "sampled") + "_last_" +
+         std::to_string(static_cast<int64_t>(frames)) + ".csv");
     REQUIRE(fs::exists(out));
     const Csv eval = ReadCsv(out);
     CHECK(eval.rows.size() == 10);

@@ -66,7 +66,7 @@ TEST_CASE("PPO training fills every train column and evaluates on unseen levels"
   const auto e = RunMira({"eval", "--seeds", "unseen"}, dir.path());
   REQUIRE(e.exit_code == 0);
   CHECK_THAT(e.out, Catch::Contains("20 episodes (sampled) on 10 unseen levels at 4096 frames"));
-  const auto eval_rows = Lines(ReadText(run / "eval/unseen_4096.csv"));
+  const auto eval_rows = Lines(ReadText(run / "eval/unseen_20ep_sampled_last_4096.csv"));
   REQUIRE(eval_rows.size() == 21);
   CHECK(eval_rows[0] == "episode,level,return,length,success,terminated,truncated");
   CHECK(mira::core::ParseCsvLine(eval_rows[1])[1] == "5000");
@@ -76,6 +76,49 @@ TEST_CASE("PPO training fills every train column and evaluates on unseen levels"
   CHECK_THAT(greedy.out, Catch::Contains("6 episodes (greedy) on 3 3-5 levels"));
   const auto bad = RunMira({"eval", run.string(), "--seeds", "sometimes"});
   CHECK(bad.exit_code == 2);
+}
+
+TEST_CASE("every evaluation protocol has its own file, and report uses one protocol and says which",
+          "[e2e][ppo][report]") {
+  TempDir dir;
+  WriteText(dir / "ppo.yaml", kPpoConfig);  // eval.episodes: 20, sampled
+  REQUIRE(RunMira({"train", "ppo.yaml", "--run-dir", "run"}, dir.path()).exit_code == 0);
+  REQUIRE(RunMira({"eval", "run", "--seeds", "unseen"}, dir.path()).exit_code == 0);
+  const fs::path sampled = dir / "run/eval/unseen_20ep_sampled_last_4096.csv";
+  REQUIRE(fs::exists(sampled));
+  const std::string sampled_text = ReadText(sampled);
+  // A greedy evaluation with other episodes, and one from the best checkpoint, replace nothing.
+  REQUIRE(RunMira({"eval", "run", "--greedy", "--episodes", "5"}, dir.path()).exit_code == 0);
+  REQUIRE(RunMira({"eval", "run", "--checkpoint", "best", "--episodes", "5"}, dir.path())
+              .exit_code == 0);
+  CHECK(ReadText(sampled) == sampled_text);
+  CHECK(fs::exists(dir / "run/eval/unseen_5ep_greedy_last_4096.csv"));
+  size_t files = 0;
+  for (const auto& e : fs::directory_iterator(dir / "run/eval")) files += e.is_regular_file();
+  CHECK(files == 3);
+
+  // report's unseen columns use the default protocol's file and say so, whatever came later.
+  double mean = 0;
+  const auto rows = Lines(sampled_text);
+  for (size_t i = 1; i < rows.size(); ++i) mean += std::stod(mira::core::ParseCsvLine(rows[i])[2]);
+  mean /= static_cast<double>(rows.size() - 1);
+  const auto r = RunMira({"report", "run", "--metric", "eval_return", "--format", "csv"},
+                         dir.path());
+  REQUIRE(r.exit_code == 0);
+  CHECK_THAT(r.err, Catch::Contains("evaluation protocol unseen_20ep_sampled_last (unseen "
+                                    "levels, 20 episodes, sampled actions, last checkpoint") &&
+                        Catch::Contains("1 of 1 runs have one"));
+  const auto cells = mira::core::ParseCsvLine(Lines(r.out).at(1));
+  CHECK(std::stod(cells.at(cells.size() - 5)) == Approx(mean));  // ..., mean, std, iqm, low, high
+  // --eval chooses another protocol; a protocol no run has leaves the columns empty.
+  const auto greedy = RunMira({"report", "run", "--eval", "unseen_5ep_greedy_last"}, dir.path());
+  REQUIRE(greedy.exit_code == 0);
+  CHECK_THAT(greedy.out, Catch::Contains("protocol unseen_5ep_greedy_last (unseen levels, 5 "
+                                         "episodes, greedy actions"));
+  const auto none = RunMira({"report", "run", "--eval", "train_7ep_sampled_last"}, dir.path());
+  REQUIRE(none.exit_code == 0);
+  CHECK_THAT(none.out, Catch::Contains("0 of 1 runs have one"));
+  CHECK(RunMira({"report", "run", "--eval", "greedy"}, dir.path()).exit_code == 2);
 }
 
 TEST_CASE("PPO with the same seed and thread count writes identical rows", "[e2e][ppo]") {
@@ -89,7 +132,8 @@ TEST_CASE("PPO with the same seed and thread count writes identical rows", "[e2e
   // The final policies act alike (checkpoints themselves also hold wall-clock time).
   REQUIRE(RunMira({"eval", "a", "--episodes", "10"}, dir.path()).exit_code == 0);
   REQUIRE(RunMira({"eval", "b", "--episodes", "10"}, dir.path()).exit_code == 0);
-  CHECK(ReadText(dir / "a/eval/unseen_4096.csv") == ReadText(dir / "b/eval/unseen_4096.csv"));
+  CHECK(ReadText(dir / "a/eval/unseen_10ep_sampled_last_4096.csv") ==
+        ReadText(dir / "b/eval/unseen_10ep_sampled_last_4096.csv"));
 }
 
 TEST_CASE("a PPO run killed with SIGKILL and resumed matches an uninterrupted one", "[e2e][ppo]") {
@@ -115,8 +159,8 @@ TEST_CASE("a PPO run killed with SIGKILL and resumed matches an uninterrupted on
   CHECK(ReadText(dir / "killed/episodes.csv") == ReadText(dir / "whole/episodes.csv"));
   REQUIRE(RunMira({"eval", "killed", "--episodes", "10"}, dir.path()).exit_code == 0);
   REQUIRE(RunMira({"eval", "whole", "--episodes", "10"}, dir.path()).exit_code == 0);
-  CHECK(ReadText(dir / "killed/eval/unseen_30720.csv") ==
-        ReadText(dir / "whole/eval/unseen_30720.csv"));
+  CHECK(ReadText(dir / "killed/eval/unseen_10ep_sampled_last_30720.csv") ==
+        ReadText(dir / "whole/eval/unseen_10ep_sampled_last_30720.csv"));
   // No temporary file is left under a final name, and meta.json is whole.
   CHECK(json::parse(ReadText(dir / "killed/meta.json"))["status"] == "done");
 }

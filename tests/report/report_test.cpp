@@ -45,6 +45,53 @@ const MetricSummary& Metric(const Report& r, const std::string& label, const std
 
 }  // namespace
 
+TEST_CASE("report's unseen columns use one evaluation protocol, never a mix", "[report]") {
+  TempDir dir;
+  const std::string header = "episode,level,return,length,success,terminated,truncated\n";
+  WriteRun(dir / "a0", "ppo", 0, {{"1000", "0.1", "0.2", "1"}});
+  WriteRun(dir / "a1", "ppo", 1, {{"1000", "0.1", "0.2", "1"}});
+  // a0: the default protocol (100 sampled episodes, last checkpoint) and, later, a greedy one.
+  WriteText(dir / "a0/eval/unseen_100ep_sampled_last_1000.csv", header + "1,5,0.4,9,1,1,0\n");
+  WriteText(dir / "a0/eval/unseen_20ep_greedy_last_1000.csv", header + "1,5,0.9,9,1,1,0\n");
+  WriteText(dir / "a0/eval/unseen_20ep_greedy_best_1000.csv", header + "1,5,0.7,9,1,1,0\n");
+  // a1: only the greedy one, and a file of an older build whose protocol is unknown.
+  WriteText(dir / "a1/eval/unseen_20ep_greedy_last_1000.csv", header + "1,5,0.8,9,1,1,0\n");
+  WriteText(dir / "a1/eval/unseen_1000.csv", header + "1,5,0.1,9,1,1,0\n");
+  std::vector<RunData> runs;
+  for (const auto& d : FindRuns({dir.path().string()})) runs.push_back(LoadRun(d));
+  REQUIRE(runs.size() == 2);
+  CHECK(runs[0].default_eval == "unseen_100ep_sampled_last");
+  ReportOptions o;
+  o.by = {"method"};
+  o.metrics = {"eval_return"};
+  const Report r = BuildReport(runs, o);
+  const MetricSummary& def = Metric(r, "ppo", "eval_return");
+  CHECK(def.n == 1);  // a1 has no evaluation under the default protocol: not filled from another
+  CHECK(def.mean == Approx(0.4));
+  CHECK_THAT(FormatMarkdown(r),
+             Catch::Contains("evaluation protocol unseen_100ep_sampled_last (unseen levels, 100 "
+                             "episodes, sampled actions, last checkpoint") &&
+                 Catch::Contains("1 of 2 runs have one") &&
+                 Catch::Contains("1 run(s) have only evaluation files from before"));
+  o.eval_protocol = "unseen_20ep_greedy_last";
+  const Report greedy = BuildReport(runs, o);
+  CHECK(Metric(greedy, "ppo", "eval_return").n == 2);
+  CHECK(Metric(greedy, "ppo", "eval_return").mean == Approx(0.85));
+  o.eval_protocol = "unseen_20";
+  CHECK_THROWS_AS(BuildReport(runs, o), mira::core::UsageError);
+
+  // Protocol names read back; the default follows the config.
+  const auto p = ParseEvalProtocol("3-5_6ep_greedy_best");
+  REQUIRE(p);
+  CHECK(p->seeds == "3-5");
+  CHECK(p->episodes == 6);
+  CHECK(p->FileName(4096) == "3-5_6ep_greedy_best_4096.csv");
+  CHECK_FALSE(ParseEvalProtocol("unseen_0ep_greedy_last"));
+  CHECK_FALSE(ParseEvalProtocol("unseen_5ep_lucky_last"));
+  CHECK(DefaultEvalProtocol("sole_llm", 100, false).Name() == "unseen_100ep_plans_last");
+  CHECK(DefaultEvalProtocol("ppo", 50, true).Name() == "unseen_50ep_greedy_last");
+}
+
 TEST_CASE("report metrics read the rows the way the paper defines them", "[report]") {
   TempDir dir;
   // Seed 0 reaches 90% success at 2000 frames (return 0.8 then) and ends at 0.9 return.
@@ -57,9 +104,9 @@ TEST_CASE("report metrics read the rows the way the paper defines them", "[repor
   WriteRun(dir / "a1", "mira", 1,
            {{"1000", "", "", "1", "7", "0"}, {"3000", "0.3", "0.5", "2", "7", "3"}}, true);
   WriteRun(dir / "b0", "ppo", 0, {{"1000", "0.0", "0.0", "1"}, {"3000", "0.1", "0.2", "2"}});
-  WriteText(dir / "a0" / "eval" / "unseen_2000.csv",
+  WriteText(dir / "a0" / "eval" / "unseen_100ep_sampled_last_2000.csv",
             "episode,level,return,length,success,terminated,truncated\n1,5,0.5,9,1,1,0\n");
-  WriteText(dir / "a0" / "eval" / "unseen_3000.csv",
+  WriteText(dir / "a0" / "eval" / "unseen_100ep_sampled_last_3000.csv",
             "episode,level,return,length,success,terminated,truncated\n1,5,0.9,9,1,1,0\n"
             "2,6,0,300,0,0,1\n");
   std::vector<RunData> runs;
@@ -85,10 +132,10 @@ TEST_CASE("report metrics read the rows the way the paper defines them", "[repor
   CHECK(RunMetric(runs[0], "return_per_query", o) == Approx(0.09));
   CHECK(std::isnan(RunMetric(runs[2], "return_per_query", o)));  // PPO asks nothing
   CHECK(Metric(r, "ppo", "queries").mean == 0.0);
-  // The latest unseen evaluation counts.
-  CHECK(runs[0].eval_return.value() == Approx(0.45));
-  CHECK(runs[0].eval_success.value() == Approx(0.5));
-  CHECK_FALSE(runs[1].eval_return.has_value());
+  // The latest unseen evaluation of the default protocol counts.
+  CHECK(RunMetric(runs[0], "eval_return", o) == Approx(0.45));
+  CHECK(RunMetric(runs[0], "eval_success", o) == Approx(0.5));
+  CHECK(std::isnan(RunMetric(runs[1], "eval_return", o)));
   // Markdown shows reached counts; CSV one row per group and metric.
   const std::string md = FormatMarkdown(r);
   CHECK(md.find("| mira | 2 |") != std::string::npos);

@@ -2,17 +2,22 @@
 
 #include <fmt/format.h>
 #include <glob.h>
+#include <yaml-cpp/yaml.h>
 
 #include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <set>
 #include <sstream>
+#include <tuple>
+#include <variant>
 
 #include "mira/core/csv.h"
 #include "mira/core/error.h"
 #include "mira/core/fs.h"
 #include "mira/core/json_depth.h"
+#include "mira/methods/experiment.h"
 
 namespace mira::report {
 
@@ -49,30 +54,14 @@ std::vector<std::string> Lines(const std::string& text) {
   return out;
 }
 
-// Mean return and success of the latest unseen-level evaluation, if there is one.
-void ReadEval(const fs::path& dir, RunData& run) {
-  const fs::path eval = dir / "eval";
-  if (!fs::is_directory(eval)) return;
-  long long best = -1;
-  fs::path chosen;
-  for (const auto& entry : fs::directory_iterator(eval)) {
-    const std::string name = entry.path().filename().string();
-    long long frames = 0;
-    if (name.rfind("unseen_", 0) != 0 || entry.path().extension() != ".csv") continue;
-    try {
-      frames = std::stoll(name.substr(7));
-    } catch (const std::exception&) {
-      continue;
-    }
-    if (frames > best) best = frames, chosen = entry.path();
-  }
-  if (chosen.empty()) return;
-  const std::vector<std::string> lines = Lines(core::ReadFile(chosen));
-  if (lines.empty()) throw FileError(chosen, "empty evaluation file");
+// An evaluation file's mean return and success; throws naming the file.
+void ReadEvalFile(const fs::path& file, EvalResult& out) {
+  const std::vector<std::string> lines = Lines(core::ReadFile(file));
+  if (lines.empty()) throw FileError(file, "empty evaluation file");
   const std::vector<std::string> header = core::ParseCsvLine(lines[0]);
   const auto col = [&](const char* name) {
     const auto it = std::find(header.begin(), header.end(), name);
-    if (it == header.end()) throw FileError(chosen, std::string("no column '") + name + "'");
+    if (it == header.end()) throw FileError(file, std::string("no column '") + name + "'");
     return static_cast<size_t>(it - header.begin());
   };
   const size_t ret = col("return"), success = col("success");
@@ -81,16 +70,66 @@ void ReadEval(const fs::path& dir, RunData& run) {
   for (size_t i = 1; i < lines.size(); ++i) {
     const std::vector<std::string> cells = core::ParseCsvLine(lines[i]);
     if (cells.size() != header.size()) {
-      throw FileError(chosen, fmt::format("line {}: {} cells, the header has {}", i + 1,
-                                          cells.size(), header.size()));
+      throw FileError(file, fmt::format("line {}: {} cells, the header has {}", i + 1,
+                                        cells.size(), header.size()));
     }
     sum += Cell(cells[ret]);
     wins += Cell(cells[success]);
     ++n;
   }
-  if (n == 0) return;
-  run.eval_return = sum / n;
-  run.eval_success = wins / n;
+  out.episodes = n;
+  out.mean_return = n > 0 ? sum / n : kNan;
+  out.success = n > 0 ? wins / n : kNan;
+}
+
+// Every evaluation file of a run (eval/<protocol>_<frames>.csv) and the protocol a plain
+// `mira eval --seeds unseen` writes for it (from its config.yaml; the schema's defaults where
+// it has none).
+void ReadEvals(const fs::path& dir, RunData& run) {
+  const core::Schema& schema = methods::ExperimentSchema();
+  int64_t episodes = std::get<int64_t>(*schema.Find("eval.episodes")->value);
+  bool greedy = std::get<bool>(*schema.Find("eval.greedy")->value);
+  if (const fs::path config = dir / "config.yaml"; fs::exists(config)) {
+    try {
+      const YAML::Node doc = YAML::Load(core::ReadFile(config));
+      if (doc["eval"] && doc["eval"]["episodes"]) episodes = doc["eval"]["episodes"].as<int64_t>();
+      if (doc["eval"] && doc["eval"]["greedy"]) greedy = doc["eval"]["greedy"].as<bool>();
+    } catch (const YAML::Exception& e) {
+      throw FileError(config, std::string("not a readable config (") + e.what() + ")");
+    }
+  }
+  run.default_eval = DefaultEvalProtocol(run.keys.at("method"), episodes, greedy).Name();
+  const fs::path eval = dir / "eval";
+  if (!fs::is_directory(eval)) return;
+  for (const auto& entry : fs::directory_iterator(eval)) {
+    if (entry.path().extension() != ".csv") continue;
+    const std::string stem = entry.path().stem().string();
+    const size_t cut = stem.rfind('_');
+    if (cut == std::string::npos) continue;
+    int64_t frames = 0;
+    try {
+      size_t used = 0;
+      frames = std::stoll(stem.substr(cut + 1), &used);
+      if (used != stem.size() - cut - 1) continue;
+    } catch (const std::exception&) {
+      continue;
+    }
+    const std::optional<EvalProtocol> p = ParseEvalProtocol(stem.substr(0, cut));
+    if (!p) {
+      // eval/unseen_<frames>.csv: written before every protocol had its own file name.
+      if (stem.find('_') == cut) ++run.legacy_evals;
+      continue;
+    }
+    EvalResult r;
+    r.protocol = p->Name();
+    r.frames = frames;
+    r.file = entry.path();
+    ReadEvalFile(entry.path(), r);
+    if (r.episodes > 0) run.evals.push_back(std::move(r));
+  }
+  std::sort(run.evals.begin(), run.evals.end(), [](const EvalResult& a, const EvalResult& b) {
+    return std::tie(a.protocol, a.frames) < std::tie(b.protocol, b.frames);
+  });
 }
 
 bool HasGlob(const std::string& s) { return s.find_first_of("*?[") != std::string::npos; }
@@ -130,6 +169,61 @@ std::string Shown(const std::string& metric, double v) {
 }
 
 }  // namespace
+
+std::string EvalProtocol::Name() const {
+  return fmt::format("{}_{}ep_{}_{}", seeds, episodes, mode, checkpoint);
+}
+
+std::string EvalProtocol::Describe() const {
+  const std::string levels = seeds == "unseen" ? "unseen levels"
+                             : seeds == "train" ? "training levels"
+                                                : "levels " + seeds;
+  const std::string actions = mode == "plans" ? "the LLM's plans" : mode + " actions";
+  const std::string from = checkpoint == "last" || checkpoint == "best"
+                               ? checkpoint + " checkpoint"
+                               : "checkpoint " + checkpoint;
+  return fmt::format("{}, {} episodes, {}, {}", levels, episodes, actions, from);
+}
+
+std::string EvalProtocol::FileName(int64_t frames) const {
+  return fmt::format("{}_{}.csv", Name(), frames);
+}
+
+std::optional<EvalProtocol> ParseEvalProtocol(const std::string& name) {
+  std::vector<std::string> parts;
+  std::stringstream in(name);
+  for (std::string part; std::getline(in, part, '_');) parts.push_back(part);
+  if (parts.size() != 4 || name.empty() || name.back() == '_') return std::nullopt;
+  EvalProtocol p;
+  p.seeds = parts[0];
+  const bool range = std::regex_match(p.seeds, std::regex("[0-9]+-[0-9]+"));
+  if (p.seeds != "unseen" && p.seeds != "train" && !range) return std::nullopt;
+  if (!std::regex_match(parts[1], std::regex("[1-9][0-9]{0,8}ep"))) return std::nullopt;
+  p.episodes = std::stoll(parts[1]);
+  p.mode = parts[2];
+  if (p.mode != "sampled" && p.mode != "greedy" && p.mode != "plans") return std::nullopt;
+  p.checkpoint = parts[3];
+  if (p.checkpoint != "last" && p.checkpoint != "best" &&
+      !std::regex_match(p.checkpoint, std::regex("file-[A-Za-z0-9.-]+"))) {
+    return std::nullopt;
+  }
+  return p;
+}
+
+EvalProtocol DefaultEvalProtocol(const std::string& method, int64_t episodes, bool greedy) {
+  EvalProtocol p;
+  p.episodes = episodes;
+  p.mode = method == "sole_llm" ? "plans" : greedy ? "greedy" : "sampled";
+  return p;
+}
+
+const EvalResult* RunData::Eval(const std::string& protocol) const {
+  const EvalResult* best = nullptr;
+  for (const EvalResult& e : evals) {
+    if (e.protocol == protocol && (best == nullptr || e.frames > best->frames)) best = &e;
+  }
+  return best;
+}
 
 int RunData::Column(const std::string& name) const {
   const auto it = std::find(columns.begin(), columns.end(), name);
@@ -183,7 +277,7 @@ RunData LoadRun(const fs::path& dir) {
   for (const char* c : {"time/total_timesteps", "rollout/ep_rew_mean", "rollout/success_rate"}) {
     if (run.Column(c) < 0) throw FileError(progress, std::string("no column '") + c + "'");
   }
-  ReadEval(dir, run);
+  ReadEvals(dir, run);
   return run;
 }
 
@@ -295,8 +389,11 @@ double RunMetric(const RunData& run, const std::string& m, const ReportOptions& 
     const double q = queries();
     return q > 0 ? last[static_cast<size_t>(ret)] / q : kNan;
   }
-  if (m == "eval_return") return run.eval_return.value_or(kNan);
-  if (m == "eval_success") return run.eval_success.value_or(kNan);
+  if (m == "eval_return" || m == "eval_success") {
+    const EvalResult* e = run.Eval(o.eval_protocol.empty() ? run.default_eval : o.eval_protocol);
+    if (e == nullptr) return kNan;
+    return m == "eval_return" ? e->mean_return : e->success;
+  }
   throw core::UsageError("unknown metric '" + m + "'");
 }
 
@@ -320,6 +417,47 @@ Report BuildReport(const std::vector<RunData>& runs, const ReportOptions& option
       throw core::UsageError("--metric " + m + ": expected one of " + all);
     }
   }
+  // One evaluation protocol for every run: the one asked for, or the runs' default.
+  if (!report.options.eval_protocol.empty()) {
+    if (!ParseEvalProtocol(report.options.eval_protocol)) {
+      throw core::UsageError("--eval " + report.options.eval_protocol +
+                             ": expected a protocol such as unseen_100ep_sampled_last "
+                             "(<seeds>_<N>ep_<sampled|greedy|plans>_<checkpoint>, as in the "
+                             "names of eval/*.csv)");
+    }
+  } else {
+    std::map<std::string, int> defaults;
+    for (const RunData& run : runs) ++defaults[run.default_eval];
+    int most = 0;
+    for (const auto& [name, n] : defaults) {
+      if (n > most) most = n, report.options.eval_protocol = name;
+    }
+    if (defaults.size() > 1) {
+      std::string all;
+      for (const auto& [name, n] : defaults) all += fmt::format("{}{} ({} runs)", all.empty() ? "" : ", ", name, n);
+      report.eval_note = "The runs' configs differ in their default evaluation (" + all +
+                         "); the most common is used for every run (--eval chooses). ";
+    }
+  }
+  {
+    const std::string& chosen = report.options.eval_protocol;
+    int have = 0, legacy = 0;
+    for (const RunData& run : runs) {
+      if (run.Eval(chosen) != nullptr) ++have;
+      else if (run.legacy_evals > 0) ++legacy;
+    }
+    const std::optional<EvalProtocol> p = ParseEvalProtocol(chosen);
+    report.eval_note += fmt::format(
+        "Unseen columns: evaluation protocol {} ({}; each run's file with the most frames): "
+        "{} of {} runs have one.",
+        chosen, p ? p->Describe() : "?", have, runs.size());
+    if (legacy > 0) {
+      report.eval_note += fmt::format(
+          " {} run(s) have only evaluation files from before protocols had their own names "
+          "(eval/<seeds>_<frames>.csv), which are not used: run `mira eval` on them again.",
+          legacy);
+    }
+  }
   std::map<std::string, Group> groups;
   for (const RunData& run : runs) {
     const std::string label = Label(run.keys, options.by);
@@ -334,7 +472,7 @@ Report BuildReport(const std::vector<RunData>& runs, const ReportOptions& option
       s.total = static_cast<int>(g.runs.size());
       std::map<std::string, std::vector<double>> by_env;  // strata for the bootstrap
       for (const RunData* run : g.runs) {
-        const double v = RunMetric(*run, m, options);
+        const double v = RunMetric(*run, m, report.options);
         if (std::isnan(v)) continue;
         s.values.push_back(v);
         by_env[run->keys.at("env")].push_back(v);
@@ -351,6 +489,11 @@ Report BuildReport(const std::vector<RunData>& runs, const ReportOptions& option
     report.groups.push_back(std::move(g));
   }
   return report;
+}
+
+bool UsesEval(const Report& r) {
+  return std::find(r.metrics.begin(), r.metrics.end(), "eval_return") != r.metrics.end() ||
+         std::find(r.metrics.begin(), r.metrics.end(), "eval_success") != r.metrics.end();
 }
 
 std::string FormatMarkdown(const Report& r) {
@@ -391,6 +534,7 @@ std::string FormatMarkdown(const Report& r) {
                           : fmt::format("{} [{}, {}]", Shown(m, s.iqm), Shown(m, s.iqm_ci.low),
                                         Shown(m, s.iqm_ci.high));
         });
+  if (UsesEval(r)) out += "\n" + r.eval_note + "\n";
   return out;
 }
 

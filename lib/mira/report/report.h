@@ -16,14 +16,48 @@
 
 namespace mira::report {
 
+// How an evaluation was played: which levels, how many episodes, how actions were chosen and
+// from which checkpoint. `mira eval` writes each protocol to its own file,
+// eval/<seeds>_<episodes>ep_<mode>_<checkpoint>_<frames>.csv, e.g.
+// eval/unseen_100ep_sampled_last_1000448.csv.
+struct EvalProtocol {
+  std::string seeds = "unseen";     // unseen, train or A-B
+  int64_t episodes = 100;           // episodes played
+  std::string mode = "sampled";     // sampled, greedy, or plans (sole_llm: the LLM's plans)
+  std::string checkpoint = "last";  // last, best, or file-<stem>-<hash> for a checkpoint file
+  // "unseen_100ep_sampled_last".
+  std::string Name() const;
+  // "unseen levels, 100 episodes, sampled actions, last checkpoint".
+  std::string Describe() const;
+  // The file name for an evaluation at `frames` training frames.
+  std::string FileName(int64_t frames) const;
+};
+// Reads a protocol name ("unseen_100ep_sampled_last"); nullopt when it is not one.
+std::optional<EvalProtocol> ParseEvalProtocol(const std::string& name);
+// What a plain `mira eval --seeds unseen` plays for a run of `method` (eval.episodes,
+// eval.greedy).
+EvalProtocol DefaultEvalProtocol(const std::string& method, int64_t episodes, bool greedy);
+
+// One evaluation file of a run.
+struct EvalResult {
+  std::string protocol;  // EvalProtocol::Name()
+  int64_t frames = 0;    // training frames of the checkpoint evaluated
+  std::filesystem::path file;
+  int episodes = 0;
+  double mean_return = 0.0, success = 0.0;
+};
+
 // One run folder as the report reads it.
 struct RunData {
   std::filesystem::path dir;
   std::map<std::string, std::string> keys;  // experiment, variant, method, env, seed, status
   std::vector<std::string> columns;         // progress.csv header
   std::vector<std::vector<double>> rows;    // progress.csv rows (NaN for empty cells)
-  std::optional<double> eval_return;        // the latest eval/unseen_<frames>.csv, if any
-  std::optional<double> eval_success;
+  std::vector<EvalResult> evals;            // every eval/<protocol>_<frames>.csv
+  std::string default_eval;                 // the protocol `mira eval --seeds unseen` writes
+  int legacy_evals = 0;                     // eval/<seeds>_<frames>.csv of older builds (unused)
+  // The evaluation under `protocol` with the most frames, or nullptr.
+  const EvalResult* Eval(const std::string& protocol) const;
   // The column's index, or -1.
   int Column(const std::string& name) const;
 };
@@ -47,12 +81,17 @@ struct ReportOptions {
   std::vector<std::string> metrics;                 // empty = MetricNames()
   double threshold = 0.9;         // success rate for frames_to_success and sr90_return
   double return_threshold = 0.5;  // return for time_to_return
+  // The evaluation protocol of eval_return and eval_success (a name such as
+  // "unseen_20ep_greedy_last"); "" = the one a default `mira eval --seeds unseen` writes for
+  // these runs (the most common when their configs differ). One protocol for every run.
+  std::string eval_protocol;
   int bootstrap = 2000;           // bootstrap resamples for the IQM interval
   uint64_t seed = 0;              // bootstrap stream
 };
 
 // The value of `metric` for one run; NaN when the run has none (e.g. never reached the
-// threshold, or asked no LLM queries for return per query).
+// threshold, asked no LLM queries for return per query, or has no evaluation under
+// options.eval_protocol; "" there = the run's own default protocol).
 double RunMetric(const RunData& run, const std::string& metric, const ReportOptions& options);
 
 struct MetricSummary {
@@ -71,7 +110,8 @@ struct Group {
 };
 
 struct Report {
-  ReportOptions options;
+  ReportOptions options;  // eval_protocol resolved: the protocol the unseen columns use
+  std::string eval_note;  // which protocol the unseen columns use, and how many runs have it
   std::vector<std::string> metrics;
   std::vector<Group> groups;  // in label order
 };
@@ -83,6 +123,8 @@ Report BuildReport(const std::vector<RunData>& runs, const ReportOptions& option
 // A markdown document: one table of mean ± std (with runs reached where some did not), one of
 // IQM [95% interval].
 std::string FormatMarkdown(const Report& report);
+// True when the report's metrics include the unseen-level columns (eval_return, eval_success).
+bool UsesEval(const Report& report);
 // One CSV row per group and metric: group keys, metric, n, total, mean, std, iqm, iqm_low,
 // iqm_high.
 std::string FormatCsv(const Report& report);
