@@ -13,6 +13,7 @@
 #include "mira/core/fs.h"
 #include "mira/memory/graph_file.h"
 #include "mira/memory/oracle.h"
+#include "mira/memory/segments.h"
 #include "mira/methods/experiment.h"
 
 namespace mira::app {
@@ -29,8 +30,25 @@ void Emit(const std::string& text, const std::string& out) {
   }
 }
 
-int RunShow(const std::string& file) {
-  const memory::GraphFile g = memory::LoadGraphFile(file);
+struct GraphShowArgs {
+  std::string file;
+  std::string config;
+  std::vector<std::string> sets;
+};
+
+// The file is read as training reads memory.init (the same parser: every field known, typed and
+// in range); with a config, also checked as training then checks it (the env must be the
+// config's, every segment replayed on its level) and shown as training would use it.
+int RunGraphShow(const GraphShowArgs& a) {
+  memory::GraphFile g = memory::LoadGraphFile(a.file);
+  if (!a.config.empty()) {
+    const methods::Experiment x = methods::LoadExperiment(a.config, a.sets);
+    if (g.env != x.env.name) {
+      throw core::ConfigError(a.file + ": a graph for env '" + g.env + "', the experiment trains on '" +
+                              x.env.name + "' (" + a.config + ")");
+    }
+    memory::PrepareGraph(g.graph, x.env, a.file);
+  }
   Emit(memory::GraphSummary(g.graph, g.env), "");
   return kExitOk;
 }
@@ -116,10 +134,20 @@ void RegisterGraph(CLI::App& app, const GlobalOptions&, VerbRun& run) {
   CLI::App* cmd = app.add_subcommand("graph", "Memory graph files: show, dot, stats, oracle");
   cmd->require_subcommand(1);
 
-  auto file = std::make_shared<std::string>();
-  CLI::App* show = cmd->add_subcommand("show", "A readable summary of a graph file");
-  show->add_option("file", *file, "Graph file (JSON)")->required()->check(CLI::ExistingFile);
-  show->callback([file, &run] { run = [file] { return RunShow(*file); }; });
+  auto show_args = std::make_shared<GraphShowArgs>();
+  CLI::App* show = cmd->add_subcommand(
+      "show",
+      "A readable summary of a graph file, checked as training checks memory.init (unknown "
+      "fields are refused)");
+  show->add_option("file", show_args->file, "Graph file (JSON)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  show->add_option("--config", show_args->config,
+                   "Also check it against this experiment, as training does: its env, and every "
+                   "segment replayed on its level")
+      ->check(CLI::ExistingFile);
+  show->add_option("--set", show_args->sets, "Config override key.path=value (repeatable)");
+  show->callback([show_args, &run] { run = [show_args] { return RunGraphShow(*show_args); }; });
 
   auto dot_file = std::make_shared<std::string>();
   auto dot_out = std::make_shared<std::string>();

@@ -273,6 +273,32 @@ TEST_CASE("graph commands name a missing or bad file and exit non-zero", "[e2e][
   CHECK(zeta.exit_code == 1);
   CHECK_THAT(zeta.err, Catch::Contains("zeta.json: segment #1: \"zeta\" names no goal or subgoal"));
 
+  // A misspelled field: show and training refuse it alike (before, both used c = 1).
+  json misspelled = WriteOracle(dir);
+  misspelled["segments"][0]["confidance"] = 0.2;
+  WriteText(dir / "typo.json", misspelled.dump(1));
+  const std::string where = "typo.json: segment " +
+                            std::to_string(misspelled["segments"][0]["id"].get<int>()) +
+                            ": unknown field \"confidance\"; did you mean \"confidence\"?";
+  const auto typo = RunMira({"graph", "show", "typo.json"}, dir.path());
+  CHECK(typo.exit_code == 1);
+  CHECK(typo.out.empty());
+  CHECK_THAT(typo.err, Catch::Contains(where));
+  const auto typo_train =
+      RunMira({"train", "doorkey.yaml", "--set", "method=mira", "--set", "memory.init=typo.json",
+               "--set", "train.total_frames=256", "--run-dir", "typo_run"},
+              dir.path());
+  CHECK(typo_train.exit_code == typo.exit_code);
+  CHECK_THAT(typo_train.err, Catch::Contains(where));
+  // With a config, show also checks what training checks next: the env.
+  CHECK(RunMira({"graph", "show", "prior.json", "--config", "doorkey.yaml"}, dir.path())
+            .exit_code == 0);
+  WriteText(dir / "lake.yaml", "method: ppo\nenv:\n  name: frozenlake\n");
+  const auto lake = RunMira({"graph", "show", "prior.json", "--config", "lake.yaml"}, dir.path());
+  CHECK(lake.exit_code == 2);
+  CHECK_THAT(lake.err, Catch::Contains("prior.json: a graph for env 'doorkey', the experiment "
+                                       "trains on 'frozenlake'"));
+
   // A folder that is not a MIRA run.
   fs::create_directories(dir / "notarun");
   const auto stats = RunMira({"graph", "stats", "notarun"}, dir.path());

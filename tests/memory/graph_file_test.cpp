@@ -320,6 +320,44 @@ TEST_CASE("files of another format or version are refused", "[memory][graph_file
   CheckRefused(json::array(), {"object"});
 }
 
+TEST_CASE("an unknown field is refused with the closest known name, naming file and node",
+          "[memory][graph_file]") {
+  json doc = BaseDocument();
+  doc["segments"][0]["confidance"] = 0.2;  // would have been ignored, leaving c = 1
+  CheckRefused(doc, {"prior.json: segment 4: unknown field \"confidance\"", "did you mean \"confidence\"?"});
+  doc = BaseDocument();
+  doc["segments"][0].erase("id");
+  doc["segments"][0]["rhat"] = 0.5;
+  CheckRefused(doc, {"segment #1: unknown field \"rhat\"; did you mean \"r_hat\"?"});
+  doc = BaseDocument();
+  doc["goals"][1]["subgoal"] = json::array();
+  CheckRefused(doc, {"goal 'k0': unknown field \"subgoal\"; did you mean \"subgoals\"?"});
+  doc = BaseDocument();
+  doc["goals"][0].erase("id");
+  doc["goals"][0]["idd"] = "g0";
+  CheckRefused(doc, {"goal #1: unknown field \"idd\"; did you mean \"id\"?"});
+  doc = BaseDocument();
+  doc["episode_clok"] = 3;
+  CheckRefused(doc, {"prior.json: unknown field \"episode_clok\"; did you mean \"episode_clock\"?"});
+  // Nothing close: the known names are listed instead.
+  doc = BaseDocument();
+  doc["segments"][0]["weather"] = "sunny";
+  CheckRefused(doc, {"unknown field \"weather\" (known: id, zeta, level"});
+  // Every field the writer uses reads back (snapshots included).
+  doc = BaseDocument();
+  doc["iteration"] = 3;
+  doc["total_timesteps"] = 300;
+  doc["next_id"] = 9;
+  doc["episode_clock"] = 2;
+  doc["level_clocks"] = {{"7", 2}};
+  doc["segments"][0]["accesses"] = 1;
+  doc["segments"][0]["last_access"] = 1;
+  doc["segments"][0]["created"] = 0;
+  doc["segments"][0]["carrying"] = "yellow key";
+  doc["segments"][0]["doors"] = {"locked"};
+  CHECK(ErrorOf(doc.dump()) == "");
+}
+
 TEST_CASE("text that is not JSON is refused", "[memory][graph_file]") {
   // 5e5555: a number no double holds, which nlohmann reports as out_of_range, not parse_error
   // (it escaped ParseGraph as a JSON exception; found by fuzzing).

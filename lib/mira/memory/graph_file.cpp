@@ -2,11 +2,14 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "mira/core/config.h"
 #include "mira/core/error.h"
 #include "mira/core/fs.h"
 #include "mira/core/json_depth.h"
@@ -19,6 +22,19 @@ using nlohmann::json;
 
 constexpr const char* kFormat = "mira-graph";
 constexpr std::array<const char*, 3> kDoorStates = {"open", "closed", "locked"};
+
+// Every field a graph document may hold, per object: anything else is refused (a misspelled
+// "confidance" must not silently become the default). A new field is one more name here.
+constexpr const char* kDocumentFields[] = {
+    "format", "version", "env", "iteration", "total_timesteps", "episode_clock", "next_id",
+    "level_clocks", "goals", "segments",
+};
+constexpr const char* kGoalFields[] = {"id", "text", "final", "tokens", "subgoals"};
+constexpr const char* kSegmentFields[] = {
+    "id", "zeta", "level", "source", "confidence", "r_hat", "accesses", "last_access", "created",
+    "carrying", "doors", "steps",
+    "frame", "anchor",
+};
 
 // Throws with the file name and where in the document.
 [[noreturn]] void Fail(const std::string& name, const std::string& where, const std::string& what) {
@@ -88,6 +104,32 @@ std::string StringField(const json& v, const std::string& name, const std::strin
   return v.get<std::string>();
 }
 
+// Refuses a field of `obj` that `known` does not list, suggesting the closest known name as
+// config keys do: "prior.json: segment 4: unknown field "confidance"; did you mean "confidence"?".
+template <size_t N>
+void CheckFields(const json& obj, const char* const (&known)[N], const std::string& name,
+                 const std::string& where) {
+  for (const auto& item : obj.items()) {
+    const std::string& key = item.key();
+    if (std::find_if(std::begin(known), std::end(known),
+                     [&](const char* k) { return key == k; }) != std::end(known)) {
+      continue;
+    }
+    std::string best;
+    size_t best_distance = std::string::npos;
+    for (const char* k : known) {
+      const size_t d = core::EditDistance(key, k);
+      if (d < best_distance) best_distance = d, best = k;
+    }
+    std::string all;
+    for (const char* k : known) all += (all.empty() ? "" : ", ") + std::string(k);
+    const std::string hint = best_distance <= std::max<size_t>(2, key.size() / 3)
+                                 ? "; did you mean \"" + best + "\"?"
+                                 : " (known: " + all + ")";
+    Fail(name, where, "unknown field " + json(key).dump() + hint);
+  }
+}
+
 // The document as a JSON object, depth-checked before parsing; throws naming `name`.
 json ParseDocument(std::string_view text, const std::string& name) {
   if (core::JsonNestingDepth(text) > core::kMaxJsonDepth) {
@@ -119,6 +161,7 @@ GraphFile ParseGraph(std::string_view text, const std::string& name) {
   if (format == doc.end() || *format != kFormat) {
     Fail(name, "", "not a mira graph file (\"format\" must be \"mira-graph\")");
   }
+  CheckFields(doc, kDocumentFields, name, "");
   const json& version = Field(doc, "version", name, "");
   if (!version.is_number_integer() || version.get<int64_t>() != kGraphFormatVersion) {
     Fail(name, "",
@@ -140,6 +183,10 @@ GraphFile ParseGraph(std::string_view text, const std::string& name) {
       const json& node = (*goals)[i];
       std::string where = fmt::format("goal #{}", i + 1);
       if (!node.is_object()) Fail(name, where, "expected an object");
+      if (const auto id = node.find("id"); id != node.end() && id->is_string()) {
+        where = "goal '" + id->get<std::string>() + "'";
+      }
+      CheckFields(node, kGoalFields, name, where);
       GoalNode gn;
       gn.id = StringField(Field(node, "id", name, where), name, where, "id");
       where = "goal '" + gn.id + "'";
@@ -192,6 +239,7 @@ GraphFile ParseGraph(std::string_view text, const std::string& name) {
         where = fmt::format("segment {}", s.id);
         if (!seen.insert(s.id).second) Fail(name, where, "duplicate id");
       }
+      CheckFields(node, kSegmentFields, name, where);
       s.zeta = StringField(Field(node, "zeta", name, where), name, where, "zeta");
       if (!ids.count(s.zeta))
         Fail(name, where, "\"zeta\" names no goal or subgoal: '" + s.zeta + "'");
@@ -202,6 +250,19 @@ GraphFile ParseGraph(std::string_view text, const std::string& name) {
         s.level = level.get<uint64_t>();
       } else {
         Fail(name, where, "\"level\" must be a level seed or \"any\"");
+      }
+      if (const auto f = node.find("frame"); f != node.end()) {
+        const std::string frame = StringField(*f, name, where, "frame");
+        const auto parsed_frame = ParseFrame(frame);
+        if (!parsed_frame) Fail(name, where, "unknown frame '" + frame + "' (expected level or target)");
+        s.frame = *parsed_frame;
+      }
+      if (s.frame == Frame::kTarget) {
+        const int64_t anchor = IntField(Field(node, "anchor", name, where), name, where, "anchor");
+        if (anchor < 0 || anchor > 64) Fail(name, where, "\"anchor\" must be a plan stage in [0, 64]");
+        s.anchor = static_cast<int>(anchor);
+      } else if (node.contains("anchor")) {
+        Fail(name, where, "\"anchor\" is only for segments with \"frame\": \"target\"");
       }
       const std::string source =
           StringField(Field(node, "source", name, where), name, where, "source");
@@ -260,8 +321,12 @@ GraphFile ParseGraph(std::string_view text, const std::string& name) {
         }
         const int64_t x = st[0].get<int64_t>(), y = st[1].get<int64_t>(),
                       dir = st[2].get<int64_t>();
-        if (x < 0 || y < 0 || x >= env::kMaxGridSide || y >= env::kMaxGridSide) {
-          Fail(name, sw, fmt::format("cell ({}, {}) is outside any level", x, y));
+        // Target-frame cells are offsets from the target, so they may be negative.
+        const int64_t lowest = s.frame == Frame::kTarget ? -env::kMaxGridSide : 0;
+        if (x < lowest || y < lowest || x >= env::kMaxGridSide || y >= env::kMaxGridSide) {
+          Fail(name, sw,
+               fmt::format("cell ({}, {}) is outside any level{}", x, y,
+                           s.frame == Frame::kTarget ? " (as an offset from its target)" : ""));
         }
         if (dir < 0 || dir > 3) Fail(name, sw, fmt::format("direction {} (expected 0-3)", dir));
         int action = -1;
@@ -356,6 +421,7 @@ std::string GraphToJson(const Graph& graph, const std::string& env, const Snapsh
     std::string line = fmt::format(
         "{{\"id\": {}, \"zeta\": {}, \"level\": {}, \"source\": \"{}\", ", s.id,
         json(s.zeta).dump(), s.level ? std::to_string(*s.level) : "\"any\"", SourceName(s.source));
+    if (s.frame == Frame::kTarget) line += fmt::format("\"frame\": \"target\", \"anchor\": {}, ", s.anchor);
     line += fmt::format("\"confidence\": {}, ", json(s.confidence).dump());
     // An r̂ still to be estimated is left out, as the file it came from left it out.
     if (s.r_hat != kRHatUnknown) line += fmt::format("\"r_hat\": {}, ", json(s.r_hat).dump());
@@ -436,11 +502,14 @@ std::string GraphSummary(const Graph& graph, const std::string& env) {
   out += "\nsegments by (sub)goal:";
   for (const auto& [k, v] : by_zeta) out += fmt::format(" {} {}", k, v);
   out += fmt::format("\nlevels with segments: {}\n", levels.size());
-  out += "   id  zeta  level  source       c     r_hat  len  accesses  last_access\n";
+  out += "   id  zeta  level  frame     source       c     r_hat  len  accesses  last_access\n";
   for (const Segment& s : graph.Segments()) {
-    out += fmt::format("{:>5}  {:<4}  {:>5}  {:<11}  {:.2f}  {:.3f}  {:>4}  {:>8}  {:>11}\n", s.id,
-                       s.zeta, s.level ? std::to_string(*s.level) : "any", SourceName(s.source),
-                       s.confidence, s.r_hat, s.steps.size(), s.accesses, s.last_access);
+    const std::string frame =
+        s.frame == Frame::kTarget ? fmt::format("stage {}", s.anchor) : std::string("level");
+    out += fmt::format("{:>5}  {:<4}  {:>5}  {:<8}  {:<11}  {:.2f}  {:.3f}  {:>4}  {:>8}  {:>11}\n",
+                       s.id, s.zeta, s.level ? std::to_string(*s.level) : "any", frame,
+                       SourceName(s.source), s.confidence, s.r_hat, s.steps.size(), s.accesses,
+                       s.last_access);
   }
   return out;
 }
