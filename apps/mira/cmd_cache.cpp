@@ -25,16 +25,39 @@ struct Scan {
   int64_t bytes = 0;
   int64_t with_logprobs = 0;
   std::map<std::string, int64_t> by_provider;
+  int64_t unchecked = 0;  // good entries written before entries carried a checksum
   std::vector<std::pair<fs::path, std::string>> bad;  // corrupt entries and why
   std::vector<fs::path> temporary;                    // leftovers of killed writers
 };
 
-Scan ScanCache(const std::string& dir) {
+// The files of a cache's entry folders (<2 hex digits>/), sorted; nothing else in `dir` is
+// looked at, so no verb ever counts, exports or removes a file the cache did not write there.
+std::vector<fs::path> CacheFiles(const std::string& dir) {
   if (!fs::is_directory(dir)) throw core::UsageError(dir + ": not a folder");
+  if (!llm::IsCacheFolder(dir)) {
+    throw core::UsageError(dir + ": not a mira LLM cache folder (no " +
+                           std::string(llm::kCacheMarker) +
+                           " marker and no entries <2 hex digits>/<key>.json); nothing was "
+                           "checked or changed");
+  }
+  std::vector<fs::path> files;
+  for (const auto& sub : fs::directory_iterator(dir)) {
+    const std::string name = sub.path().filename().string();
+    if (!sub.is_directory() || name.size() != 2 ||
+        name.find_first_not_of("0123456789abcdef") != std::string::npos) {
+      continue;
+    }
+    for (const auto& entry : fs::directory_iterator(sub.path())) {
+      if (entry.is_regular_file()) files.push_back(entry.path());
+    }
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+Scan ScanCache(const std::string& dir) {
   Scan scan;
-  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
-    if (!entry.is_regular_file()) continue;
-    const fs::path& p = entry.path();
+  for (const fs::path& p : CacheFiles(dir)) {
     const std::string name = p.filename().string();
     if (name.rfind(".tmp", 0) == 0) {
       scan.temporary.push_back(p);
@@ -53,6 +76,7 @@ Scan ScanCache(const std::string& dir) {
       continue;
     }
     ++scan.entries;
+    scan.unchecked += e->checked ? 0 : 1;
     scan.bytes += static_cast<int64_t>(text.size());
     scan.with_logprobs += e->choice.logprobs.empty() ? 0 : 1;
     const auto request = nlohmann::json::parse(e->request_json);
@@ -76,8 +100,11 @@ int RunStats(const std::string& dir) {
 int RunVerify(const std::string& dir) {
   const Scan s = ScanCache(dir);
   for (const auto& [path, why] : s.bad) std::printf("corrupt: %s: %s\n", path.c_str(), why.c_str());
-  std::printf("%s: %lld good, %zu corrupt\n", dir.c_str(), static_cast<long long>(s.entries),
-              s.bad.size());
+  // Entries older than checksums pass on their key alone: counted apart, not called corrupt.
+  std::printf("%s: %lld good, %zu corrupt, %lld unchecked (written before entries carried a "
+              "checksum: only their key was checked)\n",
+              dir.c_str(), static_cast<long long>(s.entries), s.bad.size(),
+              static_cast<long long>(s.unchecked));
   return s.bad.empty() ? kExitOk : kExitRuntime;
 }
 
@@ -107,12 +134,12 @@ int RunGc(const std::string& dir) {
 int RunExport(const std::string& dir, const std::string& out) {
   const Scan s = ScanCache(dir);
   std::vector<std::pair<std::string, std::string>> lines;
-  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
-    if (!entry.is_regular_file() || entry.path().extension() != ".json") continue;
+  for (const fs::path& p : CacheFiles(dir)) {
+    if (p.extension() != ".json") continue;
     std::string why;
-    const std::string text = core::ReadFile(entry.path());
+    const std::string text = core::ReadFile(p);
     const auto e = llm::ParseCacheEntry(text, &why);
-    if (!e || entry.path().stem().string() != e->key) continue;
+    if (!e || p.stem().string() != e->key) continue;
     lines.emplace_back(e->key, nlohmann::json::parse(text).dump());
   }
   std::sort(lines.begin(), lines.end());
@@ -167,8 +194,10 @@ void RegisterCache(CLI::App& app, const GlobalOptions&, VerbRun& run) {
   for (const char* verb : {"stats", "verify", "gc"}) {
     const std::string v = verb;
     const char* help = v == "stats"    ? "Entries, size and providers of a cache folder"
-                       : v == "verify" ? "Recompute every entry's key; list corrupt or truncated "
-                                         "entries (exit 1 if any)"
+                       : v == "verify" ? "Recompute every entry's key and checksum; list corrupt, "
+                                         "edited or truncated entries (exit 1 if any; exit 2 "
+                                         "for a folder that is not a cache). Entries written "
+                                         "before checksums are counted as unchecked"
                                        : "Remove corrupt entries and temporary files of killed "
                                          "writers";
     CLI::App* sub = cmd->add_subcommand(v, help);

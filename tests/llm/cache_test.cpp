@@ -53,12 +53,12 @@ CacheEntry Entry(const ChatRequest& request, const std::string& text, int sample
   return e;
 }
 
-// Every regular file under `dir`.
+// Every regular file under `dir` but the cache folder's marker.
 std::vector<fs::path> Files(const fs::path& dir) {
   std::vector<fs::path> out;
   if (!fs::exists(dir)) return out;
   for (const auto& e : fs::recursive_directory_iterator(dir)) {
-    if (e.is_regular_file()) out.push_back(e.path());
+    if (e.is_regular_file() && e.path().filename() != kCacheMarker) out.push_back(e.path());
   }
   return out;
 }
@@ -277,6 +277,64 @@ TEST_CASE("a truncated or corrupt entry file is a miss, not an error", "[llm][ca
   CHECK_FALSE(got);
 }
 
+TEST_CASE("an entry whose content was edited fails its checksum, one without a checksum is unchecked",
+          "[llm][cache]") {
+  TempDir dir;
+  const ResponseCache cache(dir / "cache", CacheMode::kReadWrite);
+  CHECK(fs::exists(dir / "cache" / kCacheMarker));  // the folder says what it is
+  CHECK(IsCacheFolder(dir / "cache"));
+  const CacheEntry e = Entry(Request(), "{\"plan\": [\"pick up the key\"]}");
+  cache.Put(e);
+  const fs::path where = cache.PathOf(e.key);
+  const json doc = json::parse(ReadText(where));
+  REQUIRE(doc.at("checksum").get<std::string>().rfind("sha256:", 0) == 0);
+  const auto fresh = cache.Get(e.key);
+  REQUIRE(fresh);  // a fresh cache reads back
+  CHECK(fresh->checked);
+  // The answer edited by hand (its key still matches its request).
+  json edited = doc;
+  edited["choice"]["text"] = "{\"plan\": [\"open the door\"]}";
+  std::string why;
+  CHECK_FALSE(ParseCacheEntry(edited.dump(1), &why));
+  CHECK_THAT(why, Catch::Contains("checksum does not match its content"));
+  fs::remove(where);
+  WriteText(where, edited.dump(1));
+  CHECK_FALSE(cache.Get(e.key));  // a miss, never the edited answer
+  json counts = doc;
+  counts["completion_tokens"] = 4;
+  CHECK_FALSE(ParseCacheEntry(counts.dump(), &why));
+  // An entry of an older build, without a checksum: read as it is, marked unchecked.
+  json old = doc;
+  old.erase("checksum");
+  fs::remove(where);
+  WriteText(where, old.dump(1));
+  const auto unchecked = cache.Get(e.key);
+  REQUIRE(unchecked);
+  CHECK_FALSE(unchecked->checked);
+  CHECK(unchecked->choice.text == e.choice.text);
+  // Stored again (e.g. by cache import), it gets its checksum.
+  const auto again = ParseCacheEntry(CacheEntryToJson(*unchecked), &why);
+  REQUIRE(again);
+  CHECK(again->checked);
+}
+
+TEST_CASE("a folder is a cache folder by its marker or its entries", "[llm][cache]") {
+  TempDir dir;
+  CHECK_FALSE(IsCacheFolder(dir / "absent"));
+  WriteText(dir / "home/notes.json", "{}");
+  WriteText(dir / "home/ab/notes.json", "{}");
+  CHECK_FALSE(IsCacheFolder(dir / "home"));
+  // A cache written before the marker existed: known by an entry file's name.
+  const std::string key(64, 'c');
+  WriteText(dir / "old" / "cc" / (key + ".json"), "{}");
+  CHECK(IsCacheFolder(dir / "old"));
+  // An opened cache is marked even before it holds an entry; a read-only one writes nothing.
+  const ResponseCache ro(dir / "ro", CacheMode::kReadOnly);
+  CHECK_FALSE(fs::exists(dir / "ro"));
+  const ResponseCache rw(dir / "rw", CacheMode::kReadWrite);
+  CHECK(IsCacheFolder(dir / "rw"));
+}
+
 TEST_CASE("an entry whose key does not match its request, or its file name, is a miss",
           "[llm][cache]") {
   TempDir dir;
@@ -285,8 +343,10 @@ TEST_CASE("an entry whose key does not match its request, or its file name, is a
   cache.Put(e);
   const fs::path where = cache.PathOf(e.key);
   json doc = json::parse(ReadText(where));
-  // The request edited after the fact: the key no longer hashes it.
+  // The request edited after the fact: the key no longer hashes it. (The checksum catches any
+  // edit first; without one, as in entries written before checksums, the key still does.)
   doc["request"]["model"] = "tampered";
+  doc.erase("checksum");
   std::string why;
   CHECK_FALSE(ParseCacheEntry(doc.dump(), &why));
   CHECK_THAT(why, Catch::Contains("key"));

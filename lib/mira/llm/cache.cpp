@@ -29,7 +29,38 @@ std::string UtcNow() {
   return buf;
 }
 
+constexpr const char* kChecksumPrefix = "sha256:";
+
+// The checksum of an entry document: SHA-256 of its compact dump without "checksum" (keys are
+// sorted, numbers written in their shortest exact form, so a parsed entry dumps to the same
+// text).
+std::string ContentChecksum(json doc) {
+  doc.erase("checksum");
+  return kChecksumPrefix + core::Sha256Hex(doc.dump());
+}
+
+bool IsHex(const std::string& s, size_t n) {
+  return s.size() == n && s.find_first_not_of("0123456789abcdef") == std::string::npos;
+}
+
 }  // namespace
+
+bool IsCacheFolder(const fs::path& dir) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return false;
+  if (fs::exists(dir / kCacheMarker, ec)) return true;
+  for (const auto& sub : fs::directory_iterator(dir, ec)) {
+    if (!sub.is_directory(ec) || !IsHex(sub.path().filename().string(), 2)) continue;
+    for (const auto& f : fs::directory_iterator(sub.path(), ec)) {
+      const std::string stem = f.path().stem().string();
+      if (f.path().extension() == ".json" && IsHex(stem, 64) &&
+          stem.compare(0, 2, sub.path().filename().string()) == 0) {
+        return true;
+      }
+    }
+  }
+  return false;
+}
 
 std::string CanonicalRequest(const std::string& provider_identity, const ChatRequest& request,
                              const std::string& template_hash, int sample) {
@@ -55,7 +86,17 @@ std::string CacheKey(const std::string& canonical_request) {
 }
 
 ResponseCache::ResponseCache(fs::path dir, CacheMode mode) : dir_(std::move(dir)), mode_(mode) {
-  if (mode_ == CacheMode::kReadWrite) core::CreateDirectories(dir_);
+  if (mode_ != CacheMode::kReadWrite) return;
+  core::CreateDirectories(dir_);
+  std::error_code ec;
+  if (fs::exists(dir_ / kCacheMarker, ec)) return;
+  try {
+    core::WriteFileAtomic(dir_ / kCacheMarker,
+                          "{\"format\": \"mira-llm-cache-dir-v1\", \"entries\": "
+                          "\"<first 2 hex digits>/<sha256 of the request>.json\"}\n");
+  } catch (const core::RuntimeError& e) {
+    spdlog::warn("LLM cache: could not mark {} as a cache: {}", dir_.string(), e.what());
+  }
 }
 
 fs::path ResponseCache::PathOf(const std::string& key) const {
@@ -118,7 +159,7 @@ std::string CacheEntryToJson(const CacheEntry& e) {
     choice["tokens"] = e.choice.tokens;
     choice["logprobs"] = e.choice.logprobs;
   }
-  const json doc = {{"format", "mira-llm-cache-v1"},
+  json doc = {{"format", "mira-llm-cache-v1"},
                     {"key", e.key},
                     {"request", json::parse(e.request_json)},
                     {"choice", choice},
@@ -127,6 +168,7 @@ std::string CacheEntryToJson(const CacheEntry& e) {
                     {"prompt_tokens", e.prompt_tokens},
                     {"completion_tokens", e.completion_tokens},
                     {"created", e.created.empty() ? UtcNow() : e.created}};
+  doc["checksum"] = ContentChecksum(doc);
   return doc.dump(1) + "\n";
 }
 
@@ -147,6 +189,13 @@ std::optional<CacheEntry> ParseCacheEntry(const std::string& text, std::string* 
       return fail("not a mira cache entry");
     }
     CacheEntry e;
+    if (const auto sum = doc.find("checksum"); sum != doc.end()) {
+      if (!sum->is_string() || sum->get<std::string>() != ContentChecksum(doc)) {
+        return fail("its checksum does not match its content (edited or damaged)");
+      }
+    } else {
+      e.checked = false;  // written before entries carried a checksum
+    }
     e.key = doc.at("key").get<std::string>();
     e.request_json = doc.at("request").dump();
     if (CacheKey(e.request_json) != e.key) return fail("its key does not match its request");

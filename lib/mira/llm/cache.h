@@ -3,7 +3,10 @@
 // prompt template hash, sample index; never an API key or a server address). Files are written
 // under a temporary name and linked into place, so several processes (a sweep) can share one
 // directory: a reader sees a whole entry or none, and two writers of one key both succeed.
-// A corrupt entry is a miss with a warning, never fatal.
+// A corrupt entry is a miss with a warning, never fatal. Each entry carries the SHA-256 of its
+// content ("checksum"), so an entry edited by hand is corrupt too; entries written before
+// checksums existed are read as they are (CacheEntry::checked false; `mira cache verify` counts
+// them as unchecked). A cache folder holds a marker file (kCacheMarker) saying what it is.
 #pragma once
 
 #include <cstdint>
@@ -27,7 +30,15 @@ struct CacheEntry {
   int64_t prompt_tokens = 0;
   int64_t completion_tokens = 0;
   std::string created;  // UTC time, ISO 8601
+  bool checked = true;  // false: read from an entry written before entries carried a checksum
 };
+
+// The file in a cache folder's top level that marks it as one (written when the cache is
+// opened read-write).
+inline constexpr const char* kCacheMarker = ".mira-cache";
+// True when `dir` is a mira cache folder: it holds kCacheMarker or, for a cache written before
+// the marker, at least one entry file (<2 hex digits>/<64 hex digits>.json).
+bool IsCacheFolder(const std::filesystem::path& dir);
 
 // The canonical request of sample `sample` (sorted-key JSON, no secrets) and its key.
 std::string CanonicalRequest(const std::string& provider_identity, const ChatRequest& request,
@@ -52,8 +63,8 @@ class ResponseCache {
   CacheMode mode_;
 };
 
-// Parses an entry file's text; nullopt with `why` when it is corrupt, truncated or its key does
-// not match its request.
+// Parses an entry file's text; nullopt with `why` when it is corrupt, truncated, its key does
+// not match its request or its checksum does not match its content.
 std::optional<CacheEntry> ParseCacheEntry(const std::string& text, std::string* why);
 std::string CacheEntryToJson(const CacheEntry& entry);
 
