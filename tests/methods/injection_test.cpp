@@ -362,7 +362,7 @@ class ConstantBias final : public rl::ActionBias {
   bool in_loss_;
 };
 
-TEST_CASE("a bias in the loss makes the ratios compare like with like; outside it, PPO distils it",
+TEST_CASE("a bias in the loss makes the ratios compare like with like, outside it PPO distils it",
           "[injection]") {
   env::EnvParams p;
   p.name = "doorkey";

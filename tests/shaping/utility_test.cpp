@@ -538,7 +538,7 @@ Subgoal WithTarget(Subgoal s, int x, int y) {
   return s;
 }
 
-TEST_CASE("unfold alignment credits the steps partway along a segment; tail alignment does not",
+TEST_CASE("unfold alignment credits the steps partway along a segment, tail alignment does not",
           "[shaping][utility]") {
   memory::Graph g = HandGraph();
   // Level 5, go to the key along row 1: c r_hat = 0.5.
