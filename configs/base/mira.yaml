@@ -11,8 +11,10 @@
 #   offered to the graph (the paper: segments that "introduce a novel segment for a known
 #   (sub)goal"), not only those of successful episodes; with the segmented prior (which starts
 #   after the key) it is what guides the agent to the key on every level once it has found one.
-# - shaping.sim_low 0: the Similarity Score's lowest level gives credit for any action on a
-#   stored cell whose direction is one turn off; 0 keeps credit for the stored action.
+# - shaping.sim_low 0 (the paper: 0.4): the lowest level gives credit for any action whose
+#   direction is one turn off the stored one; in the earlier design (tail alignment) 0.4 kept
+#   MIRA at return 0.00 on DoorKey and 0 learned. Not yet re-measured with unfold alignment,
+#   where it applies only on stored cells.
 # - shaping.order before_normalisation: U is scaled to the raw advantages, so it dominates the
 #   batch exactly when the critic has nothing to say (Theorem 1's regime), and the shaped
 #   advantages are normalised after; it learned faster than shaping after normalisation.
