@@ -419,6 +419,22 @@ RefResult RefUtility(const memory::Graph& g, const TraceData& d, const Similarit
   return out;
 }
 
+// Goals k0..k<n-1> (n drawn from [1, 5)) with random token sets drawn from `pool`; returns n.
+template <typename Uniform>
+int AddRandomGoals(memory::Graph& g, const std::vector<std::string>& pool, Uniform& uniform) {
+  const int num_goals = uniform(1, 5);
+  for (int k = 0; k < num_goals; ++k) {
+    memory::GoalNode n;
+    n.id = fmt::format("k{}", k);
+    n.text = n.id;
+    for (const std::string& t : pool) {
+      if (uniform(0, 3) == 0) n.tokens |= *memory::TokenBit(t);
+    }
+    g.AddGoal(n);
+  }
+  return num_goals;
+}
+
 TEST_CASE("ComputeUtility matches a brute-force reference on random graphs and traces",
           "[shaping][utility]") {
   const std::vector<Subgoal> plan = {MakeSubgoal(0, Entity::kKey, Phase::kNavigate),
@@ -433,16 +449,7 @@ TEST_CASE("ComputeUtility matches a brute-force reference on random graphs and t
     const auto uniform = [&](int lo, int hi) { return static_cast<int>(rng.UniformInt(lo, hi)); };
     // Goals with random token sets; segments may name one more goal than there is.
     memory::Graph g;
-    const int num_goals = uniform(1, 5);
-    for (int k = 0; k < num_goals; ++k) {
-      memory::GoalNode n;
-      n.id = fmt::format("k{}", k);
-      n.text = n.id;
-      for (const std::string& t : token_pool) {
-        if (uniform(0, 3) == 0) n.tokens |= *memory::TokenBit(t);
-      }
-      g.AddGoal(n);
-    }
+    const int num_goals = AddRandomGoals(g, token_pool, uniform);
     const int num_segments = uniform(0, 7);
     for (int k = 0; k < num_segments; ++k) {
       std::vector<Step> steps;
@@ -715,16 +722,7 @@ TEST_CASE("unfold ComputeUtility matches a brute-force reference with target-fra
                                        MakeSubgoal(2, Entity::kDoor, Phase::kNavigate, env::kRed),
                                        MakeSubgoal(3, Entity::kBall, Phase::kDrop)};
     memory::Graph g;
-    const int num_goals = uniform(1, 5);
-    for (int k = 0; k < num_goals; ++k) {
-      memory::GoalNode n;
-      n.id = fmt::format("k{}", k);
-      n.text = n.id;
-      for (const std::string& t : token_pool) {
-        if (uniform(0, 3) == 0) n.tokens |= *memory::TokenBit(t);
-      }
-      g.AddGoal(n);
-    }
+    const int num_goals = AddRandomGoals(g, token_pool, uniform);
     const int num_segments = uniform(0, 8);
     for (int k = 0; k < num_segments; ++k) {
       const bool in_target_frame = uniform(0, 2) == 0;
