@@ -203,11 +203,13 @@ TEST_CASE("Conv2d forward equals a direct convolution and backward matches finit
 }
 
 TEST_CASE("Float Conv2d kernels agree with double precision on the networks' shapes", "[nn]") {
-  // In float the SIMD width is 16 values, so these take the direct kernels the double tests
-  // above reach with other channel counts.
+  // A float vector holds twice the values of a double one (16 under AVX-512, 8 under AVX2),
+  // so these take the direct kernels the double tests above reach with other channel counts,
+  // with 1, 2 and 4 vectors of outputs on either target.
   const Conv2dShape shapes[] = {{{7, 7, 3}, 16, 2, 1, 0},  {{3, 3, 16}, 32, 2, 1, 0},
                                 {{2, 2, 32}, 64, 2, 1, 0}, {{56, 56, 3}, 16, 8, 8, 0},
-                                {{5, 5, 6}, 16, 2, 1, 0},  {{4, 4, 3}, 48, 2, 1, 0}};
+                                {{5, 5, 6}, 16, 2, 1, 0},  {{4, 4, 3}, 48, 2, 1, 0},
+                                {{5, 5, 3}, 8, 2, 1, 0},   {{16, 8, 3}, 8, 8, 8, 0}};
   Rng rng(6);
   for (const Conv2dShape& s : shapes) {
     INFO(fmt::format("{}x{}x{} -> {}, kernel {} stride {}", s.in.height, s.in.width, s.in.channels,

@@ -115,14 +115,31 @@ void Col2ImAdd(const Conv2dShape& s, int batch, const T* dcols, T* dx) {
 // block of outputs in vector registers: all out_channels of kP pixels for the forward pass, all
 // out_channels of a chunk of patch entries for the weight gradient.
 
-// 64 bytes of T as one GCC/Clang vector: one AVX-512 register under -march=native; the
-// compiler splits it into AVX2/SSE halves on other targets. Only ever used inside functions
-// (never passed by value) so the ABI does not depend on the target.
+// One vector register of the target as a GCC/Clang vector of T: 64 bytes under AVX-512, 32
+// under AVX/AVX2, 16 otherwise, with the number of such registers. A vector wider than the
+// target's registers is split by the compiler, but through the stack: on an AVX2 machine a
+// 64-byte vector made the direct kernels spill on every multiply-add and run several times
+// slower than Eigen's GEMM. Only ever used inside functions (never passed by value), so the ABI
+// does not depend on the target. Lanes are independent in every kernel below and each output
+// sums its terms in the same order at any width, so the width changes speed, not results (but
+// which shapes take a direct kernel depends on it).
+#if defined(__AVX512F__)
+constexpr int kVectorBytes = 64;
+constexpr int kVectorRegisters = 32;
+#elif defined(__AVX__)
+constexpr int kVectorBytes = 32;
+constexpr int kVectorRegisters = 16;
+#else
+constexpr int kVectorBytes = 16;
+constexpr int kVectorRegisters = 16;
+#endif
 template <typename T>
 struct Simd {
-  static constexpr int kLanes = 64 / static_cast<int>(sizeof(T));
-  typedef T V __attribute__((vector_size(64), aligned(alignof(T)), may_alias));
+  static constexpr int kLanes = kVectorBytes / static_cast<int>(sizeof(T));
+  typedef T V __attribute__((vector_size(kVectorBytes), aligned(alignof(T)), may_alias));
 };
+// Registers a kernel may hold accumulators and operands in.
+constexpr bool kManyRegisters = kVectorRegisters >= 32;
 
 // --- GEMM without heap allocation ----------------------------------------------------------
 // Eigen packs a product's operands into blocks of at most depth x rows and depth x cols values,
@@ -306,7 +323,9 @@ inline void DirectConvPixels(const T* const* corner, const int* koff, int k_size
 
 template <typename T, int kVecs, bool kRelu>
 void DirectConvForward(const Conv2dShape& s, int batch, const T* x, const T* w, const T* b, T* y) {
-  constexpr int kP = kVecs == 1 ? 8 : kVecs == 2 ? 6 : 4;  // accumulators: 8, 12, 16 registers
+  // Pixels per block: kP * kVecs accumulators + kVecs weights + 1 broadcast within the
+  // registers (8, 12, 16 accumulators with 32 registers; 8, 12, 8 with 16).
+  constexpr int kP = kVecs == 1 ? 8 : kVecs == 2 ? 6 : kManyRegisters ? 4 : 2;
   constexpr int kOut = kVecs * Simd<T>::kLanes;
   const int k_size = s.PatchSize();
   int koff[kMaxDirectPatch];
@@ -403,17 +422,19 @@ void DirectConvForwardDispatch(int vecs, const Conv2dShape& s, int batch, const 
 template <typename T>
 void DirectConvWeightGradDispatch(int vecs, const Conv2dShape& s, int batch, const T* x,
                                   const T* dy, T* dw, T* db) {
+  // Patch entries per pass: (kChunk + 1) * vecs accumulators + vecs gradients within the
+  // registers.
   const bool short_patch = s.PatchSize() <= 12;
   switch (vecs) {
     case 1:
-      if (short_patch) {
+      if (short_patch || !kManyRegisters) {
         DirectConvWeightGrad<T, 1, 12>(s, batch, x, dy, dw, db);
       } else {
         DirectConvWeightGrad<T, 1, 24>(s, batch, x, dy, dw, db);
       }
       return;
-    case 2: DirectConvWeightGrad<T, 2, 12>(s, batch, x, dy, dw, db); return;
-    case 4: DirectConvWeightGrad<T, 4, 6>(s, batch, x, dy, dw, db); return;
+    case 2: DirectConvWeightGrad<T, 2, kManyRegisters ? 12 : 5>(s, batch, x, dy, dw, db); return;
+    case 4: DirectConvWeightGrad<T, 4, kManyRegisters ? 6 : 2>(s, batch, x, dy, dw, db); return;
   }
   MIRA_CHECK(false, "no direct convolution kernel for this width");
 }
