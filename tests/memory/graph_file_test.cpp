@@ -111,7 +111,7 @@ Graph FullGraph() {
   }
   g.Insert(c);
 
-  g.SetClocks(42, {{7, 5}, {0, 9}});
+  g.SetClocks(42, {{7, 5}, {0, 9}}, {{0, 42}, {1, 30}, {3, 8}});
   g.SetNextId(12);
   return g;
 }
@@ -144,6 +144,7 @@ void CheckSameGraph(const Graph& a, const Graph& b) {
   }
   CHECK(a.EpisodeClock() == b.EpisodeClock());
   CHECK(a.LevelClocks() == b.LevelClocks());
+  CHECK(a.StageClocks() == b.StageClocks());
   CHECK(a.NextId() == b.NextId());
 }
 
@@ -350,12 +351,29 @@ TEST_CASE("an unknown field is refused with the closest known name, naming file 
   doc["next_id"] = 9;
   doc["episode_clock"] = 2;
   doc["level_clocks"] = {{"7", 2}};
+  doc["stage_clocks"] = {{"0", 2}, {"3", 1}};
   doc["segments"][0]["accesses"] = 1;
   doc["segments"][0]["last_access"] = 1;
   doc["segments"][0]["created"] = 0;
   doc["segments"][0]["carrying"] = "yellow key";
   doc["segments"][0]["doors"] = {"locked"};
   CHECK(ErrorOf(doc.dump()) == "");
+}
+
+TEST_CASE("stage clocks that are not a map of plan stages to counts are refused",
+          "[memory][graph_file]") {
+  json doc = BaseDocument();
+  doc["stage_clocks"] = json::array({1, 2});
+  CheckRefused(doc, {"\"stage_clocks\" must map plan stages to episode counts"});
+  doc = BaseDocument();
+  doc["stage_clocks"] = {{"door", 2}};
+  CheckRefused(doc, {"stage_clocks", "\"door\" is not a plan stage"});
+  doc = BaseDocument();
+  doc["stage_clocks"] = {{"-1", 2}};
+  CheckRefused(doc, {"\"-1\" is not a plan stage"});
+  doc = BaseDocument();
+  doc["stage_clocks"] = {{"2", "many"}};
+  CheckRefused(doc, {"stage_clocks"});
 }
 
 TEST_CASE("text that is not JSON is refused", "[memory][graph_file]") {

@@ -280,6 +280,61 @@ TEST_CASE("segments of any level age on every episode", "[memory][graph]") {
   CHECK(g.Prune(Window(3)) == 1);
 }
 
+// A target-frame segment anchored at plan stage `anchor`, recorded on level 0.
+Segment TargetSegment(const std::string& zeta, int anchor) {
+  Segment s = MakeSegment(0, zeta, 1.0, 1.0, Source::kOfflineLlm);
+  s.frame = Frame::kTarget;
+  s.anchor = anchor;
+  return s;
+}
+
+TEST_CASE("a target-frame segment ages only on episodes that reach its plan stage",
+          "[memory][graph]") {
+  Graph g = WithGoals();
+  g.AddNode(TargetSegment("k1", 3));  // opening the door: stage 3
+  // 200 episodes that never get past stage 2 (the key, not the door): nothing ages.
+  for (int e = 0; e < 200; ++e) g.CountEpisode(static_cast<uint64_t>(e % 7), 2);
+  CHECK(g.EpisodeClock() == 200);
+  CHECK(g.StageClock(2) == 200);
+  CHECK(g.StageClock(0) == 200);  // an episode that reached stage 2 passed 0 and 1
+  CHECK(g.StageClock(3) == 0);
+  CHECK(g.ClockFor(g.Segments()[0]) == 0);
+  CHECK(g.Prune(Window(100)) == 0);
+  // Episodes that reach stage 3 (or beyond) without using it do.
+  for (int e = 0; e < 99; ++e) g.CountEpisode(1, e % 2 == 0 ? 3 : 4);
+  CHECK(g.StageClock(3) == 99);
+  CHECK(g.Prune(Window(100)) == 0);
+  g.CountEpisode(1, 3);
+  CHECK(g.Prune(Window(100)) == 1);
+}
+
+TEST_CASE("a touch restarts a target-frame segment's window on its stage clock",
+          "[memory][graph]") {
+  Graph g = WithGoals();
+  g.AddNode(TargetSegment("k1", 1));
+  for (int e = 0; e < 4; ++e) g.CountEpisode(0, 1);
+  g.Touch(g.Segments()[0].id);
+  CHECK(g.Segments()[0].last_access == 4);
+  for (int e = 0; e < 4; ++e) g.CountEpisode(0, 1);
+  CHECK(g.Prune(Window(5)) == 0);
+  g.CountEpisode(0, 0);  // did not reach stage 1: no opportunity, no ageing
+  CHECK(g.Prune(Window(5)) == 0);
+  g.CountEpisode(0, 5);
+  CHECK(g.Prune(Window(5)) == 1);
+}
+
+TEST_CASE("with the episode clock a target-frame segment ages on every episode",
+          "[memory][graph]") {
+  Graph g = WithGoals();
+  g.SetTargetClock(Graph::TargetClock::kEpisode);
+  g.AddNode(TargetSegment("k1", 3));
+  for (int e = 0; e < 9; ++e) g.CountEpisode(static_cast<uint64_t>(e), 0);
+  CHECK(g.ClockFor(g.Segments()[0]) == 9);
+  CHECK(g.Prune(Window(10)) == 0);
+  g.CountEpisode(2);  // no stage known
+  CHECK(g.Prune(Window(10)) == 1);
+}
+
 TEST_CASE("a touch records the access on the segment's clock and restarts its window",
           "[memory][graph]") {
   Graph g = WithGoals();
@@ -368,6 +423,17 @@ TEST_CASE("the window prunes before the cap evicts", "[memory][graph]") {
   // The window takes 1; then the cap of 1 takes the lower score, 2.
   CHECK(g.Prune(Window(10, 1)) == 2);
   CHECK(Ids(g) == std::vector<uint64_t>{3});
+}
+
+TEST_CASE("SetClocks restores the stage clocks", "[memory][graph]") {
+  Graph g = WithGoals();
+  g.SetClocks(12, {{3, 5}}, {{0, 12}, {1, 9}, {2, 4}});
+  CHECK(g.StageClock(1) == 9);
+  CHECK(g.StageClock(3) == 0);
+  g.CountEpisode(3, 1);
+  CHECK(g.StageClocks() == std::map<int, int64_t>{{0, 13}, {1, 10}, {2, 4}});
+  g.AddNode(TargetSegment("k0", 2));
+  CHECK(g.Segments()[0].created == 4);
 }
 
 TEST_CASE("SetClocks restores the episode and level clocks", "[memory][graph]") {

@@ -464,10 +464,16 @@ TEST_CASE("AnchorToTargets re-expresses each phase relative to its target, and i
       CHECK(s.steps[k].action == old.steps[k].action);
     }
   }
-  // Level-frame segments serve only their level; target-frame ones count every episode.
+  // Level-frame segments serve only their level; target-frame ones count the episodes, on any
+  // level, that reach their stage.
   CHECK(g.ForLevel(0).empty());
-  g.CountEpisode(7);
-  CHECK(g.ClockFor(g.Segments().front()) == 1);
+  const Segment& first = g.Segments().front();
+  g.CountEpisode(7, first.anchor);
+  CHECK(g.ClockFor(first) == 1);
+  if (first.anchor > 0) {
+    g.CountEpisode(7, first.anchor - 1);
+    CHECK(g.ClockFor(first) == 1);
+  }
   // A drop has no target: nothing to anchor at.
   Segment drop;
   drop.steps.push_back({});

@@ -205,6 +205,57 @@ TEST_CASE("PhaseRuns cuts at episode and stage boundaries", "[shaping][utility]"
   }
 }
 
+TEST_CASE("EpisodeStages carries an episode's highest stage across batches",
+          "[shaping][utility]") {
+  const Subgoal s0 = MakeSubgoal(0, Entity::kKey, Phase::kNavigate);
+  const Subgoal s1 = MakeSubgoal(1, Entity::kKey, Phase::kPickup);
+  const Subgoal s3 = MakeSubgoal(3, Entity::kDoor, Phase::kToggle);
+  const Step any = MakeStep(1, 1, 0, 2);
+  EpisodeStages stages(3);
+  CHECK(stages.Reached() == std::vector<int>{-1, -1, -1});
+  // Batch 1. env 0: reaches stage 3, drops back to 1 and ends (its highest is 3); a new
+  // episode starts. env 1: stage 1, still running. env 2: no steps.
+  TraceData a;
+  a.Add(0, 0, 7, s0, any);
+  a.Add(0, 1, 7, s1, any);
+  a.Add(0, 2, 7, s3, any);
+  a.Add(0, 3, 7, s1, any, StepEnd::kTruncated);
+  a.Add(0, 0, 8, s0, any);
+  a.Add(1, 0, 9, s0, any);
+  a.Add(1, 1, 9, s1, any);
+  const AgentTrace ta = a.View();
+  const std::vector<PhaseRun> ra = PhaseRuns(ta);
+  std::vector<EpisodeStages::Ended> ended = stages.Add(ta, ra);
+  REQUIRE(ended.size() == 1);
+  CHECK(ended[0].level == 7);
+  CHECK(ended[0].stage == 3);
+  CHECK(stages.Reached() == std::vector<int>{0, 1, -1});
+  // Batch 2. env 0 goes on at stage 0 and ends (0); env 1 goes on at stage 0 (a key dropped)
+  // and ends: its highest, 1, was reached in the batch before.
+  TraceData b;
+  b.Add(0, 1, 8, s0, any, StepEnd::kTerminated);
+  b.Add(1, 2, 9, s0, any);
+  b.Add(1, 3, 9, s0, any, StepEnd::kTruncated);
+  b.Add(2, 0, 4, s3, any);
+  const AgentTrace tb = b.View();
+  ended = stages.Add(tb, PhaseRuns(tb));
+  REQUIRE(ended.size() == 2);
+  CHECK(ended[0].level == 8);
+  CHECK(ended[0].stage == 0);
+  CHECK(ended[1].level == 9);
+  CHECK(ended[1].stage == 1);
+  CHECK(stages.Reached() == std::vector<int>{-1, -1, 3});
+  // A restored tracker goes on where the saved one was.
+  EpisodeStages restored(3);
+  restored.Restore(stages.Reached());
+  TraceData c;
+  c.Add(2, 1, 4, s0, any, StepEnd::kTruncated);
+  const AgentTrace tc = c.View();
+  ended = restored.Add(tc, PhaseRuns(tc));
+  REQUIRE(ended.size() == 1);
+  CHECK(ended[0].stage == 3);
+}
+
 TEST_CASE("PhaseRuns of an empty trace is empty", "[shaping][utility]") {
   const TraceData d;
   CHECK(PhaseRuns(d.View()).empty());

@@ -145,9 +145,15 @@ void Graph::Touch(uint64_t id) {
   m.last_access = ClockFor(m);
 }
 
-void Graph::CountEpisode(uint64_t level) {
+void Graph::CountEpisode(uint64_t level, int stage_reached) {
   ++episode_clock_;
   ++level_clocks_[level];
+  for (int k = 0; k <= stage_reached; ++k) ++stage_clocks_[k];
+}
+
+int64_t Graph::StageClock(int stage) const {
+  const auto it = stage_clocks_.find(stage);
+  return it == stage_clocks_.end() ? 0 : it->second;
 }
 
 int64_t Graph::LevelClock(uint64_t level) const {
@@ -156,12 +162,17 @@ int64_t Graph::LevelClock(uint64_t level) const {
 }
 
 int64_t Graph::ClockFor(const Segment& s) const {
-  return s.level && s.frame == Frame::kLevel ? LevelClock(*s.level) : episode_clock_;
+  if (s.frame == Frame::kTarget) {
+    return target_clock_ == TargetClock::kStage ? StageClock(s.anchor) : episode_clock_;
+  }
+  return s.level ? LevelClock(*s.level) : episode_clock_;
 }
 
-void Graph::SetClocks(int64_t episode_clock, std::map<uint64_t, int64_t> level_clocks) {
+void Graph::SetClocks(int64_t episode_clock, std::map<uint64_t, int64_t> level_clocks,
+                      std::map<int, int64_t> stage_clocks) {
   episode_clock_ = episode_clock;
   level_clocks_ = std::move(level_clocks);
+  stage_clocks_ = std::move(stage_clocks);
 }
 
 int64_t Graph::Prune(const MaintenanceOptions& options) {

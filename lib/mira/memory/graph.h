@@ -122,16 +122,29 @@ class Graph {
 
   // Records that segment `id` contributed to the utility now.
   void Touch(uint64_t id);
-  // Episode clocks. Level-frame nodes are chosen by level, so such a segment's inactivity
-  // window counts the episodes played on its own level (those where it could have been used);
-  // segments of any level and target-frame segments (usable on every level) count every episode.
-  void CountEpisode(uint64_t level);
+  // Episode clocks: a segment's inactivity window counts the episodes in which it could have
+  // been used. Level-frame nodes are chosen by level, so such a segment counts the episodes
+  // played on its own level; segments of any level count every episode; target-frame segments
+  // apply on every level but only once an episode reaches their plan stage, so they count the
+  // episodes that reached it (TargetClock::kStage), or every episode (kEpisode, the earlier
+  // rule, under which a prior segment for a stage the agent does not reach yet, say opening
+  // the door, was pruned after 100 episodes, long before it could guide).
+  // `stage_reached` is the highest plan stage the episode reached (-1: none known).
+  void CountEpisode(uint64_t level, int stage_reached = -1);
   int64_t EpisodeClock() const { return episode_clock_; }
   int64_t LevelClock(uint64_t level) const;
+  // Episodes that reached plan stage `stage`.
+  int64_t StageClock(int stage) const;
   // The clock `s` is measured on.
   int64_t ClockFor(const Segment& s) const;
   const std::map<uint64_t, int64_t>& LevelClocks() const { return level_clocks_; }
-  void SetClocks(int64_t episode_clock, std::map<uint64_t, int64_t> level_clocks);
+  const std::map<int, int64_t>& StageClocks() const { return stage_clocks_; }
+  void SetClocks(int64_t episode_clock, std::map<uint64_t, int64_t> level_clocks,
+                 std::map<int, int64_t> stage_clocks = {});
+  enum class TargetClock : uint8_t { kStage, kEpisode };
+  // How target-frame segments are timed (a setting, not part of a graph file).
+  void SetTargetClock(TargetClock c) { target_clock_ = c; }
+  TargetClock GetTargetClock() const { return target_clock_; }
   // Removes segments neither touched nor created within the last W episodes of their clock,
   // except those serving a final goal; then evicts the lowest c·r̂ (final-goal segments last)
   // down to max_nodes. Returns how many went.
@@ -152,6 +165,8 @@ class Graph {
   uint64_t next_id_ = 1;
   int64_t episode_clock_ = 0;
   std::map<uint64_t, int64_t> level_clocks_;
+  std::map<int, int64_t> stage_clocks_;
+  TargetClock target_clock_ = TargetClock::kStage;
   GraphCounters counters_;
 };
 

@@ -27,7 +27,7 @@ constexpr std::array<const char*, 3> kDoorStates = {"open", "closed", "locked"};
 // "confidance" must not silently become the default). A new field is one more name here.
 constexpr const char* kDocumentFields[] = {
     "format", "version", "env", "iteration", "total_timesteps", "episode_clock", "next_id",
-    "level_clocks", "goals", "segments",
+    "level_clocks", "stage_clocks", "goals", "segments",
 };
 constexpr const char* kGoalFields[] = {"id", "text", "final", "tokens", "subgoals"};
 constexpr const char* kSegmentFields[] = {
@@ -374,7 +374,24 @@ GraphFile ParseGraph(std::string_view text, const std::string& name) {
       level_clocks[level] = IntField(count, name, "level_clocks", k.c_str());
     }
   }
-  g.SetClocks(clock, std::move(level_clocks));
+  std::map<int, int64_t> stage_clocks;
+  if (const auto v = doc.find("stage_clocks"); v != doc.end()) {
+    if (!v->is_object()) {
+      Fail(name, "", "\"stage_clocks\" must map plan stages to episode counts");
+    }
+    for (const auto& [k, count] : v->items()) {
+      int stage = -1;
+      try {
+        size_t used = 0;
+        stage = std::stoi(k, &used);
+        if (used != k.size() || stage < 0) throw std::invalid_argument(k);
+      } catch (const std::exception&) {
+        Fail(name, "stage_clocks", "\"" + k + "\" is not a plan stage (0, 1, 2, ...)");
+      }
+      stage_clocks[stage] = IntField(count, name, "stage_clocks", k.c_str());
+    }
+  }
+  g.SetClocks(clock, std::move(level_clocks), std::move(stage_clocks));
   if (const auto v = doc.find("next_id"); v != doc.end()) {
     const int64_t next = IntField(*v, name, "", "next_id");
     if (next > 0 && static_cast<uint64_t>(next) > g.NextId())
@@ -405,6 +422,9 @@ std::string GraphToJson(const Graph& graph, const std::string& env, const Snapsh
   json clocks = json::object();
   for (const auto& [level, count] : graph.LevelClocks()) clocks[std::to_string(level)] = count;
   out += "  \"level_clocks\": " + clocks.dump() + ",\n";
+  json stages = json::object();
+  for (const auto& [stage, count] : graph.StageClocks()) stages[std::to_string(stage)] = count;
+  out += "  \"stage_clocks\": " + stages.dump() + ",\n";
   out += "  \"goals\": [";
   for (size_t i = 0; i < graph.Goals().size(); ++i) {
     const GoalNode& g = graph.Goals()[i];

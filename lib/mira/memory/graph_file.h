@@ -14,7 +14,8 @@
 // the segment's starting inventory and door states (default: nothing carried, the level's own
 // doors); "level" is a level seed or "any"; "r_hat" may be left out, to be estimated from the
 // level (segments.h). Counters ("accesses", "last_access", "created"), the clocks they are
-// measured on ("episode_clock", "level_clocks": episodes per level seed) and a snapshot's
+// measured on ("episode_clock", "level_clocks": episodes per level seed, "stage_clocks":
+// episodes that reached each plan stage) and a snapshot's
 // "iteration" and "total_timesteps" are optional.
 #pragma once
 

@@ -167,7 +167,8 @@ void PrepareGraph(Graph& graph, const env::EnvParams& params, const std::string&
   const int num_actions = probe->NumActions();
   Graph out;
   for (const GoalNode& g : graph.Goals()) out.AddGoal(g);
-  out.SetClocks(graph.EpisodeClock(), graph.LevelClocks());
+  out.SetClocks(graph.EpisodeClock(), graph.LevelClocks(), graph.StageClocks());
+  out.SetTargetClock(graph.GetTargetClock());
   out.SetNextId(graph.NextId());
   out.Counters() = graph.Counters();
   for (const Segment& s : graph.Segments()) {
@@ -229,7 +230,8 @@ int AnchorToTargets(Graph& graph, const env::EnvParams& params) {
   const auto env = env::MakeEnv(ReplayParams(params));
   Graph out;
   for (const GoalNode& g : graph.Goals()) out.AddGoal(g);
-  out.SetClocks(graph.EpisodeClock(), graph.LevelClocks());
+  out.SetClocks(graph.EpisodeClock(), graph.LevelClocks(), graph.StageClocks());
+  out.SetTargetClock(graph.GetTargetClock());
   out.SetNextId(graph.NextId());
   out.Counters() = graph.Counters();
   int anchored = 0;

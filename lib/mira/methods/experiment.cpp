@@ -186,6 +186,10 @@ core::Schema BuildSchema() {
         "without a contribution before it is pruned; 0 = never");
   s.Int("memory.max_nodes", 0, Range{0.0, 1e9},
         "Cap on segments (lowest c*r_hat evicted first); 0 = no cap");
+  s.Enum("memory.prune_clock", "stage", {"stage", "episode"},
+         "The episodes a target-frame segment's prune window counts: those that reached its "
+         "plan stage (where it could have been used), or every episode (the earlier rule, which "
+         "pruned a prior segment for a stage the agent had not reached yet)");
   s.Float("memory.delta_c", 0.1, Range{0.0, 1.0}, "Confidence an agent re-validation adds");
   s.Enum("memory.agent_segments", "successful", {"successful", "completed", "off"},
          "Agent segments offered to the graph: completed subgoal phases of successful episodes, "

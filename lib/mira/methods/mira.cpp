@@ -35,13 +35,15 @@ namespace {
 namespace fs = std::filesystem;
 
 constexpr std::string_view kMiraStateMagic = "miraMIR1";
-// 2: the switched teacher's counters; 3: per-stage trigger streaks, situation injections.
-constexpr uint32_t kMiraStateVersion = 3;
+// 2: the switched teacher's counters; 3: per-stage trigger streaks, situation injections;
+// 4: the stage each env's episode has reached (stage clocks).
+constexpr uint32_t kMiraStateVersion = 4;
 
 enum class AgentSegments { kSuccessful, kCompleted, kOff };
 
 struct MiraSettings {
   memory::MaintenanceOptions maintenance;
+  memory::Graph::TargetClock target_clock = memory::Graph::TargetClock::kStage;
   shaping::UtilityOptions utility;
   memory::Frame frame = memory::Frame::kTarget;
   shaping::Schedule xi, eta;
@@ -73,6 +75,8 @@ MiraSettings SettingsFrom(const Experiment& x) {
   s.maintenance.prune_window = c.Int("memory.prune_window");
   s.maintenance.max_nodes = c.Int("memory.max_nodes");
   s.maintenance.delta_c = c.Float("memory.delta_c");
+  s.target_clock = c.Str("memory.prune_clock") == "episode" ? memory::Graph::TargetClock::kEpisode
+                                                            : memory::Graph::TargetClock::kStage;
   s.utility.similarity.high = c.Float("shaping.sim_high");
   s.utility.similarity.mid = c.Float("shaping.sim_mid");
   s.utility.similarity.low = c.Float("shaping.sim_low");
@@ -183,6 +187,7 @@ class MiraMethod final : public Method {
         envs_(MakeVecEnv(x)),
         agent_(MiraPpoOptions(x), ModelSpec(x), envs_, x.seed),
         shaper_(graph_, settings_),
+        stages_(envs_.NumEnvs()),
         injection_(envs_, settings_.injection) {
     env_params_ = x.env;
     xi0_ = std::max(0.0, settings_.xi.Value(0.0, NAN));
@@ -259,6 +264,7 @@ class MiraMethod final : public Method {
   // memory.frame target: the prior's segments, recorded on their levels, are re-expressed
   // relative to their phase's target so that they guide every level (memory/segments.h).
   void AnchorPrior(const char* what) {
+    graph_.SetTargetClock(settings_.target_clock);
     if (settings_.frame != memory::Frame::kTarget) return;
     const int n = memory::AnchorToTargets(graph_, env_params_);
     if (n > 0) {
@@ -315,8 +321,11 @@ class MiraMethod final : public Method {
     // The memory graph after the batch: contributions, agent segments, clocks, pruning.
     for (uint64_t id : shaper_.Result().contributors) graph_.Touch(id);
     if (settings_.agent_segments != AgentSegments::kOff) OfferAgentSegments();
+    for (const shaping::EpisodeStages::Ended& e :
+         stages_.Add(TraceOf(agent_.LastRollout()), shaper_.Runs())) {
+      graph_.CountEpisode(e.level, e.stage);
+    }
     for (const auto& e : episodes_) {
-      graph_.CountEpisode(e.level);
       successes_.push_back(e.terminated && e.episode_return > 0.0);
       if (successes_.size() > settings_.success_window) successes_.pop_front();
     }
@@ -378,6 +387,8 @@ class MiraMethod final : public Method {
       w.I32(stage);
       w.U64(static_cast<uint64_t>(streak));
     }
+    w.U32(static_cast<uint32_t>(stages_.Reached().size()));
+    for (int stage : stages_.Reached()) w.I32(stage);
     return w.Finish();
   }
 
@@ -414,7 +425,15 @@ class MiraMethod final : public Method {
       const int stage = in.I32();
       streaks[stage] = static_cast<int64_t>(in.U64());
     }
+    const uint32_t envs = in.U32();
+    if (envs != static_cast<uint32_t>(envs_.NumEnvs())) {
+      in.Fail(fmt::format("the stages reached of {} env(s); this run has {}", envs,
+                          envs_.NumEnvs()));
+    }
+    std::vector<int> reached(envs);
+    for (int& stage : reached) stage = in.I32();
     in.ExpectEnd();
+    stages_.Restore(std::move(reached));
     trigger_.stage_streaks = std::move(streaks);
     if (late_client_) late_client_->Counters() = late;
     trigger_.zero_streak = zero_streak;
@@ -428,6 +447,7 @@ class MiraMethod final : public Method {
     final_goal_ = final_goal;
     agent_.LoadState(agent);
     graph_ = std::move(file.graph);
+    graph_.SetTargetClock(settings_.target_clock);
     graph_.Counters() = c;
     frames_ = frames;
     successes_ = std::move(successes);
@@ -577,6 +597,7 @@ class MiraMethod final : public Method {
   rl::PpoAgent agent_;
   memory::Graph graph_;
   UtilityShaper shaper_;
+  shaping::EpisodeStages stages_;  // the stage each env's episode has reached
   Injection injection_;  // after envs_, which it steps with
   std::string final_goal_;
   std::vector<rl::FinishedEpisode> episodes_;

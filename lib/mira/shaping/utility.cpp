@@ -67,6 +67,24 @@ std::vector<PhaseRun> PhaseRuns(const AgentTrace& trace) {
   return runs;
 }
 
+std::vector<EpisodeStages::Ended> EpisodeStages::Add(const AgentTrace& trace,
+                                                     std::span<const PhaseRun> runs) {
+  std::vector<Ended> ended;
+  for (const PhaseRun& run : runs) {
+    const int env = trace.env_index[run.begin];
+    MIRA_CHECK(env >= 0 && static_cast<size_t>(env) < reached_.size(),
+               "EpisodeStages: an env index beyond the envs it was made for");
+    int& reached = reached_[static_cast<size_t>(env)];
+    if (trace.episode_step[run.begin] == 0) reached = -1;  // a new episode
+    reached = std::max(reached, run.subgoal.stage);
+    if (run.last_in_episode && run.episode_ended) {
+      ended.push_back({run.level, reached});
+      reached = -1;
+    }
+  }
+  return ended;
+}
+
 const char* AlignmentName(Alignment a) { return a == Alignment::kTail ? "tail" : "unfold"; }
 
 namespace {

@@ -85,6 +85,26 @@ struct PhaseRun {
 // Cuts the trace at episode and subgoal-phase boundaries.
 std::vector<PhaseRun> PhaseRuns(const AgentTrace& trace);
 
+// The highest plan stage each env's episode has reached so far, carried from batch to batch
+// (an episode may span several), for the memory graph's stage clocks.
+class EpisodeStages {
+ public:
+  struct Ended {
+    uint64_t level = 0;
+    int stage = 0;  // the highest stage the episode reached
+  };
+  explicit EpisodeStages(int num_envs = 0) : reached_(num_envs, -1) {}
+  // Reads one batch's runs (PhaseRuns of `trace`, in trace order) and returns the episodes
+  // that ended in it, in trace order.
+  std::vector<Ended> Add(const AgentTrace& trace, std::span<const PhaseRun> runs);
+  // Per env: the highest stage of its episode in progress (-1 before its first step).
+  const std::vector<int>& Reached() const { return reached_; }
+  void Restore(std::vector<int> reached) { reached_ = std::move(reached); }
+
+ private:
+  std::vector<int> reached_;
+};
+
 // How closely a run followed one segment.
 struct Follow {
   uint64_t segment = 0;
