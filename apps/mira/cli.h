@@ -6,6 +6,9 @@
 #include <string>
 #include <vector>
 
+#include "mira/core/error.h"
+#include "mira/env/env.h"
+
 namespace mira::app {
 
 // Exit codes of the mira binary.
@@ -21,6 +24,16 @@ struct GlobalOptions {
   std::string color = "auto";     // auto|always|never
   std::vector<std::string> argv;  // the whole command line, for meta.json
 };
+
+// Refuses an env name the registry does not have, naming the argument the user gave (a verb's
+// ENV positional, not the config key it becomes).
+inline void RequireKnownEnv(const std::string& name, const std::string& verb) {
+  if (env::FindEnv(name) != nullptr) return;
+  std::string known;
+  for (const env::EnvDescription& d : env::ListEnvs()) known += (known.empty() ? "" : ", ") + d.name;
+  throw core::UsageError(verb + ": unknown env '" + name + "' (known: " + known +
+                         "; see `mira envs list`)");
+}
 
 // A verb's body, run after parsing; returns the exit code.
 using VerbRun = std::function<int()>;

@@ -51,6 +51,7 @@ uint64_t RandomSteps(const env::EnvParams& params, env::ObsMode mode, int64_t st
 }
 
 int RunBenchEnv(const BenchEnvArgs& args) {
+  RequireKnownEnv(args.name, "mira bench env");
   const methods::Experiment x = methods::EnvOnlyExperiment(args.name, args.sets, args.obs);
 
   const int64_t per_thread = std::max<int64_t>(1, args.steps / args.threads);

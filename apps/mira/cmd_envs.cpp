@@ -39,6 +39,7 @@ struct ShowArgs {
 };
 
 int RunShow(const ShowArgs& args) {
+  RequireKnownEnv(args.name, "mira envs show");
   const methods::Experiment x = methods::EnvOnlyExperiment(args.name, args.sets);
   auto e = env::MakeEnv(x.env);
   e->Reset(args.level);
@@ -81,7 +82,9 @@ void RegisterEnvs(CLI::App& app, const GlobalOptions&, VerbRun& run) {
   CLI::App* show = cmd->add_subcommand("show", "Print one level as an ASCII picture");
   show->add_option("env", show_args->name, "Environment name (see `mira envs list`)")->required();
   show->add_option("--set", show_args->sets, "An env parameter: size=5 or env.size=5 (repeatable)");
-  show->add_option("--level", show_args->level, "Level seed")->capture_default_str();
+  show->add_option("--level", show_args->level, "Level seed")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   show->add_flag("--text", show_args->text,
                  "Also print the level and the agent's view in words, as LLM prompts get them");
   show->callback([show_args, &run] { run = [show_args] { return RunShow(*show_args); }; });

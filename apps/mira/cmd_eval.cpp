@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
@@ -141,12 +142,18 @@ int RunEval(const EvalArgs& args) {
   const double p = wins / n, z = 1.96, z2 = z * z;
   const double centre = (p + z2 / (2 * n)) / (1 + z2 / n);
   const double spread = z * std::sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / (1 + z2 / n);
+  // The interval lies in [0, 1]; clamping keeps rounding from printing -0.0% or 100.0...1%.
+  const double low = std::clamp(centre - spread, 0.0, 1.0);
+  const double high = std::clamp(centre + spread, 0.0, 1.0);
+  const std::string on = args.seeds == "unseen" || args.seeds == "train"
+                             ? fmt::format("{} {} levels", levels.size(), args.seeds)
+                             : fmt::format("{} levels (seeds {})", levels.size(), args.seeds);
   std::printf(
-      "eval %s: %d episodes (%s) on %zu %s levels at %lld frames: return %.3f +- %.3f, "
+      "eval %s: %d episodes (%s) on %s at %lld frames: return %.3f +- %.3f, "
       "success %.1f%% [%.1f%%, %.1f%%] (95%% intervals)\n",
-      run.string().c_str(), static_cast<int>(n), x.method == "sole_llm" ? "LLM plans" : options.greedy ? "greedy" : "sampled",
-      levels.size(), args.seeds.c_str(), static_cast<long long>(info.total_timesteps), mean, half,
-      100 * p, 100 * (centre - spread), 100 * (centre + spread));
+      run.string().c_str(), static_cast<int>(n),
+      x.method == "sole_llm" ? "LLM plans" : options.greedy ? "greedy" : "sampled", on.c_str(),
+      static_cast<long long>(info.total_timesteps), mean, half, 100 * p, 100 * low, 100 * high);
   spdlog::info("wrote {}", out.string());
   return kExitOk;
 }

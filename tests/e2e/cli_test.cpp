@@ -415,6 +415,21 @@ TEST_CASE("mira envs show draws a level, and the same seed draws the same level"
   const auto bad = RunMira({"envs", "show", "doorkey", "--set", "size=7"});
   CHECK(bad.exit_code == 2);
   CHECK_THAT(bad.err, Catch::Contains("--set env.size=7: key 'env.size'"));
+  // A negative level seed is refused, not wrapped round to 18446744073709551615.
+  const auto negative = RunMira({"envs", "show", "doorkey", "--level", "-1"});
+  CHECK(negative.exit_code == 2);
+  CHECK(negative.out.empty());
+  // An unknown env is named as the user gave it, not as a --set they never typed.
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"envs", "show", "pong"},
+        std::vector<std::string>{"bench", "env", "pong", "--steps", "10"}}) {
+    const auto unknown = RunMira(args);
+    INFO(unknown.err);
+    CHECK(unknown.exit_code == 2);
+    CHECK_THAT(unknown.err, Catch::Contains("unknown env 'pong'"));
+    CHECK_THAT(unknown.err, Catch::Contains("doorkey"));
+    CHECK_THAT(unknown.err, !Catch::Contains("--set"));
+  }
 }
 
 TEST_CASE("mira envs replay passes the golden traces and fails a corrupted one", "[e2e]") {

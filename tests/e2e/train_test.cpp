@@ -73,7 +73,12 @@ TEST_CASE("PPO training fills every train column and evaluates on unseen levels"
   const auto greedy = RunMira({"eval", run.string(), "--greedy", "--seeds", "3-5", "--episodes",
                                "6", "--checkpoint", "best"});
   REQUIRE(greedy.exit_code == 0);
-  CHECK_THAT(greedy.out, Catch::Contains("6 episodes (greedy) on 3 3-5 levels"));
+  CHECK_THAT(greedy.out, Catch::Contains("6 episodes (greedy) on 3 levels (seeds 3-5)"));
+  // A success interval never goes below 0% (rounding once printed [-0.0%, ...]).
+  for (const auto* printed : {&e, &greedy}) {
+    INFO(printed->out);
+    CHECK_THAT(printed->out, !Catch::Contains("[-"));
+  }
   const auto bad = RunMira({"eval", run.string(), "--seeds", "sometimes"});
   CHECK(bad.exit_code == 2);
 }

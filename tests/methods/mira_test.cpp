@@ -113,7 +113,7 @@ std::map<std::string, std::string> Snapshots(const fs::path& run) {
 
 const std::vector<std::string> kMiraColumns = {"shaping/xi",
                                                "shaping/eta",
-                                               "shaping/delta",
+                                               "shaping/xi_over_eta",
                                                "shaping/u_mean",
                                                "shaping/u_nonzero_frac",
                                                "shaping/adv_abs_mean",
@@ -168,7 +168,7 @@ TEST_CASE("MIRA with xi 0 and eta 1 writes the PPO run's rows and computes utili
   // The weights are the constants, and the prior did produce utility: it just had no weight.
   for (double xi : mira.Numbers("shaping/xi")) CHECK(xi == 0.0);
   for (double eta : mira.Numbers("shaping/eta")) CHECK(eta == 1.0);
-  for (double d : mira.Numbers("shaping/delta")) CHECK(d == 0.0);
+  for (double d : mira.Numbers("shaping/xi_over_eta")) CHECK(d == 0.0);
   const auto u = mira.Numbers("shaping/u_mean");
   CHECK(*std::max_element(u.begin(), u.end()) > 0.0);
   for (const auto& row : mira.rows) {
@@ -212,7 +212,7 @@ TEST_CASE("MIRA with xi above 0 shapes the advantages and keeps xi within delta 
 
   const auto xi = mira.Numbers("shaping/xi");
   const auto eta = mira.Numbers("shaping/eta");
-  const auto ratio = mira.Numbers("shaping/delta");
+  const auto ratio = mira.Numbers("shaping/xi_over_eta");
   const auto u = mira.Numbers("shaping/u_mean");
   const auto nonzero = mira.Numbers("shaping/u_nonzero_frac");
   CHECK(*std::max_element(u.begin(), u.end()) > 0.0);

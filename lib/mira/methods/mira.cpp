@@ -298,7 +298,7 @@ class MiraMethod final : public Method {
 
  public:
   std::vector<std::string> ExtraColumns() const override {
-    return {"shaping/xi",         "shaping/eta",     "shaping/delta",   "shaping/u_mean",
+    return {"shaping/xi",         "shaping/eta",     "shaping/xi_over_eta", "shaping/u_mean",
             "shaping/u_nonzero_frac", "shaping/adv_abs_mean", "memory/nodes", "memory/segments",
             "memory/added",       "memory/replaced", "memory/validated", "memory/pruned",
             "llm/queries_offline", "llm/queries_online", "llm/completions", "llm/cache_hits",
