@@ -13,9 +13,13 @@ file(GLOB_RECURSE MIRA_TEST_SOURCES CONFIGURE_DEPENDS
      ${CMAKE_CURRENT_SOURCE_DIR}/skills/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/baselines/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/report/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/conformance/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/e2e/*.cpp
-     ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp)
-add_executable(mira_tests ${MIRA_TEST_SOURCES} $<TARGET_OBJECTS:mira_catch_main>)
-target_include_directories(mira_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+     ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/apps/*.cpp)
+# The executable's own pieces with unit tests (the rest is tested through the binary).
+set(MIRA_APP_SOURCES_TESTED ${CMAKE_SOURCE_DIR}/apps/mira/progress.cpp)
+add_executable(mira_tests ${MIRA_TEST_SOURCES} ${MIRA_APP_SOURCES_TESTED}
+               $<TARGET_OBJECTS:mira_catch_main>)
+target_include_directories(mira_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+                           ${CMAKE_SOURCE_DIR}/apps/mira)
 # The heavy headers nearly every test includes, parsed once instead of once per file.
 target_precompile_headers(mira_tests PRIVATE <catch2/catch.hpp> <nlohmann/json.hpp>
                           <fmt/format.h> <filesystem> <map> <string> <vector>)
