@@ -73,7 +73,8 @@ void RegisterSweep(CLI::App& app, const GlobalOptions&, VerbRun& run) {
   cmd->add_option("--seeds", args->seeds, "Seeds 0..N-1 instead of the sweep file's")
       ->check(CLI::Range(1, 100000));
   cmd->add_option("--set", args->sets,
-                  "An override for every run, after the sweep's own (repeatable), e.g. "
+                  "An override for every run, after everything the sweep file sets (its set, "
+                  "variants and grid: the command line wins; repeatable), e.g. "
                   "--set train.total_frames=300000");
   cmd->add_option("--runs-root", args->runs_root, "Instead of the sweep file's runs_root");
   cmd->add_option("--mira", args->mira, "The mira command the jobs run (default: this binary)");

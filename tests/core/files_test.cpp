@@ -129,6 +129,26 @@ TEST_CASE("run folder: a new folder is created and locked", "[files][rundir]") {
                     Catch::Contains("in use by another mira process"));
 }
 
+TEST_CASE("run folder: a folder in use is said to be in use first, whatever it holds",
+          "[files][rundir]") {
+  TempDir dir;
+  const fs::path run = dir / "r";
+  RunDir first = RunDir::Open(run, RunOpenMode::kNew);
+  // The first process has written its meta.json: to anyone else the run looks unfinished, but
+  // the folder is busy, and that is what a second `train` (without --resume) hears, with the
+  // same exception type as a second `train --resume` or `--overwrite`.
+  WriteText(run / "meta.json", "{\"format\": \"mira-meta-v1\"}");
+  for (RunOpenMode mode : {RunOpenMode::kNew, RunOpenMode::kResume, RunOpenMode::kOverwrite}) {
+    CHECK_THROWS_AS(RunDir::Open(run, mode), mira::core::RuntimeError);
+    CHECK_THROWS_WITH(RunDir::Open(run, mode), Catch::Contains("in use by another mira process"));
+  }
+  CHECK(fs::exists(run / "meta.json"));  // nothing of the first run was touched
+  // Once it is released, the usual advice comes back.
+  { RunDir released = std::move(first); }
+  CHECK_THROWS_WITH(RunDir::Open(run, RunOpenMode::kNew),
+                    Catch::Contains("unfinished run; pass --resume"));
+}
+
 TEST_CASE("run folder: an unfinished run needs --resume or --overwrite", "[files][rundir]") {
   TempDir dir;
   const fs::path run = dir / "r";

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "mira/core/error.h"
+#include "mira/methods/experiment.h"
 #include "support/process.h"
 
 using mira::methods::JobCommands;
@@ -69,6 +70,40 @@ grid:
   CHECK(lines[0].rfind("'/opt/mira bin/mira' train ", 0) == 0);
   CHECK(lines[0].find(" --resume --progress none") != std::string::npos);
   CHECK(lines[0].find(" --runs-root runs ") != std::string::npos);
+}
+
+TEST_CASE("a --set on the command line wins over the sweep's set, variants and grid",
+          "[report][sweep]") {
+  TempDir dir;
+  const auto file = WriteSweep(dir, R"(sweep: demo
+base: base.yaml
+seeds: 2
+set: {ppo.epochs: 2}
+variants:
+  - {name: a, set: {ppo.learning_rate: 0.001}}
+  - {name: b}
+grid:
+  ppo.entropy_coef: [0.0, 0.01]
+)");
+  mira::methods::SweepOverrides o;
+  o.sets = {"ppo.epochs=3", "ppo.learning_rate=0.002", "ppo.entropy_coef=0.05"};
+  const auto s = LoadSweep(file, o);
+  REQUIRE(s.jobs.size() == 2 * 2 * 2);
+  for (const auto& job : s.jobs) {
+    INFO("job " << job.variant << " seed " << job.seed);
+    const mira::methods::Experiment x = mira::methods::LoadExperiment(s.base, job.sets);
+    CHECK(x.config.Int("ppo.epochs") == 3);
+    CHECK(x.config.Float("ppo.learning_rate") == 0.002);
+    CHECK(x.config.Float("ppo.entropy_coef") == 0.05);
+  }
+  // The seed belongs to the sweep: --seeds says how many.
+  o.sets = {"seed=4"};
+  try {
+    LoadSweep(file, o);
+    FAIL("a --set seed was accepted");
+  } catch (const mira::core::ConfigError& e) {
+    CHECK_THAT(e.what(), Catch::Contains("--seeds"));
+  }
 }
 
 TEST_CASE("a sweep without variants or grid is one run per seed", "[report][sweep]") {

@@ -104,6 +104,23 @@ RunDir::~RunDir() {
 }
 
 RunDir RunDir::Open(const fs::path& path, RunOpenMode mode) {
+  // Another mira process working in the folder is said first, whatever the folder holds (its
+  // state is that process's business, so advice on --resume or --overwrite would mislead).
+  const fs::path lock_path = path / kLockName;
+  int fd = -1;
+  struct Closer {
+    int& fd;
+    ~Closer() {
+      if (fd >= 0) ::close(fd);
+    }
+  } closer{fd};
+  const auto in_use = [&] {
+    return RuntimeError("run folder " + path.string() + " is in use by another mira process");
+  };
+  if (std::error_code ec; fs::exists(lock_path, ec)) {
+    fd = ::open(lock_path.c_str(), O_RDWR | O_CLOEXEC);
+    if (fd >= 0 && ::flock(fd, LOCK_EX | LOCK_NB) != 0) throw in_use();
+  }
   const RunState found = InspectRunDir(path);
   if (found == RunState::kNotARun) {
     throw UsageError("run folder " + path.string() + " is not a mira run folder (" +
@@ -120,16 +137,15 @@ RunDir RunDir::Open(const fs::path& path, RunOpenMode mode) {
                      " holds a finished run (summary.json); pass --overwrite to replace it");
   }
   CreateDirectories(path);
-  const fs::path lock_path = path / kLockName;
-  const int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (fd < 0) {
-    throw RuntimeError("cannot create " + lock_path.string() + ": " + ErrnoText(errno));
-  }
-  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
-    ::close(fd);
-    throw RuntimeError("run folder " + path.string() + " is in use by another mira process");
+    fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd < 0) {
+      throw RuntimeError("cannot create " + lock_path.string() + ": " + ErrnoText(errno));
+    }
+    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) throw in_use();
   }
   RunDir dir(path, found, fd);
+  fd = -1;  // the RunDir holds the lock now
   if (mode == RunOpenMode::kOverwrite && found != RunState::kAbsent) {
     // Remove what the old run wrote; the lock file stays (we hold it).
     std::error_code ec;

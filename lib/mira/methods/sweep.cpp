@@ -139,17 +139,28 @@ Sweep LoadSweep(const fs::path& file, const SweepOverrides& overrides) {
       seeds.clear();
       for (int k = 0; k < overrides.seeds; ++k) seeds.push_back(static_cast<unsigned long long>(k));
     }
-    auto common = Overrides(file, root["set"], "set");
+    const auto common = Overrides(file, root["set"], "set");
+    // The command line's --set comes after everything the file sets (its set, variants and
+    // grid), so it wins, as a --set does everywhere else.
+    std::vector<std::pair<std::string, std::string>> command_line;
     for (const std::string& set : overrides.sets) {
       const size_t eq = set.find('=');
       if (eq == std::string::npos || eq == 0) {
         throw core::ConfigError("--set " + set + ": expected key.path=value");
       }
-      common.emplace_back(set.substr(0, eq), set.substr(eq + 1));
+      const std::string key = set.substr(0, eq);
+      if (key == "seed" || key == "variant") {
+        throw core::ConfigError("--set " + set + ": '" + key + "' is set by the sweep itself" +
+                                (key == "seed" ? " (use --seeds N)" : ""));
+      }
+      command_line.emplace_back(key, set.substr(eq + 1));
     }
     // Runs go to <runs_root>/<sweep name>/<variant>/seed<k> unless `set` names the experiment.
     bool names_experiment = false;
     for (const auto& [k, value] : common) names_experiment = names_experiment || k == "experiment";
+    for (const auto& [k, value] : command_line) {
+      names_experiment = names_experiment || k == "experiment";
+    }
 
     // Named variants (one unnamed one when there are none).
     struct Variant {
@@ -215,6 +226,7 @@ Sweep LoadSweep(const fs::path& file, const SweepOverrides& overrides) {
           for (const auto& [k, value] : common) job.sets.push_back(k + "=" + value);
           for (const auto& [k, value] : v.sets) job.sets.push_back(k + "=" + value);
           for (const auto& [k, value] : combo) job.sets.push_back(k + "=" + value);
+          for (const auto& [k, value] : command_line) job.sets.push_back(k + "=" + value);
           if (!names_experiment) job.sets.push_back("experiment=" + FolderSafe(s.name));
           if (!name.empty()) job.sets.push_back("variant=" + name);
           job.sets.push_back("seed=" + std::to_string(seed));

@@ -42,7 +42,8 @@ struct Sweep {
 // budget for a laptop.
 struct SweepOverrides {
   int seeds = 0;                  // > 0: seeds 0..seeds-1 instead of the file's
-  std::vector<std::string> sets;  // key=value for every run, after the file's own
+  std::vector<std::string> sets;  // key=value for every run, after everything the file sets
+                                  // (set, variants, grid): the command line wins
   std::string runs_root;          // not empty: instead of the file's runs_root
 };
 
