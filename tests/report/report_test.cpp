@@ -153,6 +153,39 @@ TEST_CASE("report metrics read the rows the way the paper defines them", "[repor
   CHECK_THROWS_AS(FormatComparison(r, "mira", "sac"), mira::core::UsageError);
 }
 
+TEST_CASE("a tiny p-value is printed with its magnitude, not as 0.000", "[report]") {
+  TempDir dir;
+  const char* high[] = {"0.90", "0.92", "0.94"};
+  const char* low[] = {"0.00", "0.01", "0.02"};
+  for (int seed = 0; seed < 3; ++seed) {
+    WriteRun(dir / ("a" + std::to_string(seed)), "mira", seed, {{"1000", high[seed], "1", "1"}});
+    WriteRun(dir / ("b" + std::to_string(seed)), "ppo", seed, {{"1000", low[seed], "0", "1"}});
+  }
+  std::vector<RunData> runs;
+  for (const auto& d : FindRuns({dir.path().string()})) runs.push_back(LoadRun(d));
+  ReportOptions o;
+  o.by = {"method"};
+  const std::string cmp = FormatComparison(BuildReport(runs, o), "mira", "ppo");
+  INFO(cmp);
+  // Means 0.92 and 0.01, t about 70 on about 3 degrees of freedom: p is of the order of 1e-5,
+  // printed with two significant digits.
+  const size_t row = cmp.find("| final return |");
+  REQUIRE(row != std::string::npos);
+  const std::string line = cmp.substr(row, cmp.find('\n', row) - row);
+  std::vector<std::string> cells;
+  for (size_t at = 0, next; (next = line.find('|', at + 1)) != std::string::npos; at = next) {
+    cells.push_back(line.substr(at + 1, next - at - 1));
+  }
+  REQUIRE(cells.size() == 7);  // metric, mira, ppo, t, df, p, interval
+  const std::string p_cell = cells[5].substr(1, cells[5].size() - 2);
+  INFO("p: " << p_cell);
+  CHECK(p_cell.size() == 7);  // d.de-NN
+  CHECK(p_cell.find("e-0") == 3);
+  CHECK(std::stod(p_cell) > 0.0);
+  CHECK(std::stod(p_cell) < 0.001);
+  CHECK_THAT(line, !Catch::Contains("| 0.000 |"));
+}
+
 TEST_CASE("report refuses what is not a run, naming the file", "[report]") {
   TempDir dir;
   const auto error = [&](const std::filesystem::path& run) {

@@ -150,6 +150,14 @@ std::string Number(double v, int digits = 3) {
   return fmt::format("{:.{}f}", v, digits);
 }
 
+// A p-value: three decimals, or two significant digits below 0.001 (0.000 would read as
+// "impossible" and hide how small it is).
+std::string PValue(double p) {
+  if (std::isnan(p)) return "-";
+  if (p < 0.001) return fmt::format("{:.1e}", p);
+  return fmt::format("{:.3f}", p);
+}
+
 // Frames as 632k / 1.2M.
 std::string Frames(double v) {
   if (std::isnan(v)) return "-";
@@ -589,7 +597,7 @@ std::string FormatComparison(const Report& r, const std::string& a, const std::s
                                                                 Shown(m, w.ci95.high));
     out +=
         fmt::format("| {} | {} | {} | {} | {} | {} | {} |\n", MetricTitle(m, r.options.threshold),
-                    side(sa), side(sb), Number(w.t, 2), Number(w.df, 1), Number(w.p, 3), ci);
+                    side(sa), side(sb), Number(w.t, 2), Number(w.df, 1), PValue(w.p), ci);
   }
   return out;
 }
