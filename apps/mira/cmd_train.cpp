@@ -7,6 +7,7 @@
 #include "mira/core/error.h"
 #include "mira/core/fs.h"
 #include "mira/core/run_dir.h"
+#include "mira/methods/llm_setup.h"
 #include "mira/methods/train.h"
 #include "progress.h"
 
@@ -47,6 +48,12 @@ int RunTrain(const TrainArgs& args, const GlobalOptions& global) {
   const core::RunOpenMode mode = args.overwrite ? core::RunOpenMode::kOverwrite
                                  : args.resume  ? core::RunOpenMode::kResume
                                                 : core::RunOpenMode::kNew;
+  // The LLM settings (the key variable, the cache, prompt files) are checked before the run
+  // folder is made: a failed check leaves no folder for the next try to call an unfinished run.
+  // A finished run that --resume leaves as it is asks nothing, so it needs no key.
+  if (!(args.resume && core::InspectRunDir(dir_path) == core::RunState::kFinished)) {
+    methods::CheckLlmSetup(x);
+  }
   core::RunDir dir = core::RunDir::Open(dir_path, mode);
   methods::CheckSameConfig(x, dir);  // a resumed or finished run must have this config
   if (dir.Finished()) {

@@ -144,7 +144,8 @@ struct RunSettings {
   int samples = 2;
   double timeout_s = 2.0;
   double connect_timeout_s = 1.0;
-  std::string api_key_env = "MIRA_FAULTS_TEST_NO_KEY";
+  // "": no key (a loopback server needs none); a name: the variable must be set.
+  std::string api_key_env = "";
 };
 
 constexpr int kIterations = 8;         // 4096 frames in batches of 512
@@ -188,7 +189,7 @@ std::string FaultConfig(const RunSettings& r) {
        "  online_trigger: 2\n"
        "  online_cooldown: 2\n";
   c += "  base_url: " + r.base_url + "\n";
-  c += "  api_key_env: " + r.api_key_env + "\n";
+  c += "  api_key_env: \"" + r.api_key_env + "\"\n";
   c += "  offline_queries: " + std::to_string(r.offline_queries) + "\n";
   c += "  online_budget: " + std::to_string(r.online_budget) + "\n";
   c += "  max_retries: " + std::to_string(r.max_retries) + "\n";
@@ -312,17 +313,50 @@ std::string Nested(int depth) { return std::string(depth, '[') + std::string(dep
 
 }  // namespace
 
-TEST_CASE("MIRA training against a refused connection finishes and counts every question",
+TEST_CASE("MIRA training against a refused connection stops at the first question naming the URL",
           "[e2e][faults]") {
+  // Nothing listens there: retrying every question (about 17 s each at the default retries)
+  // would only waste the run.
   TempDir dir;
   RunSettings r;
   r.base_url = "http://127.0.0.1:" + std::to_string(ClosedPort()) + "/v1";
-  const Outcome o = TrainAndCheck(dir, r);
-  CheckAllErrors(o, dir / "run");
-  for (const json& c : o.calls) {
-    CHECK_THAT(c.value("reason", std::string()), Catch::Contains("after 1 retries"));
+  r.max_retries = 5;
+  WriteText(dir / "faults.yaml", FaultConfig(r));
+  const auto p = RunMira({"train", "faults.yaml", "--run-dir", "run", "--progress", "none"},
+                         dir.path(), {}, kKillAfterS);
+  INFO(p.err);
+  CHECK(p.exit_code == 2);
+  CHECK_THAT(p.err, Catch::Contains("llm.base_url " + r.base_url) &&
+                        Catch::Contains("nothing answers there"));
+  // Stopped before its first iteration.
+  if (fs::exists(dir / "run/progress.csv")) {
+    CHECK(Lines(ReadText(dir / "run/progress.csv")).size() <= 1);
   }
-  CHECK(o.Last("llm/queries_online") == r.online_budget);
+  CHECK(json::parse(ReadText(dir / "run/meta.json"))["status"] == "failed");
+}
+
+TEST_CASE("mira train refuses an unset API key variable before it makes the run folder",
+          "[e2e][faults]") {
+  // The variable named in the config but not exported: a config error (exit 2) that leaves
+  // no folder behind, so the next try, with the key exported, starts the run as a new one.
+  FaultServer server([](const Seen& s) { return Ok(GoodAnswer(s)); });
+  TempDir dir;
+  RunSettings r;
+  r.base_url = server.BaseUrl();
+  r.api_key_env = "MIRA_FAULTS_TEST_UNSET_KEY";
+  WriteText(dir / "faults.yaml", FaultConfig(r));
+  const auto refused = RunMira({"train", "faults.yaml", "--run-dir", "run", "--progress", "none"},
+                               dir.path(), {}, kKillAfterS);
+  INFO(refused.err);
+  CHECK(refused.exit_code == 2);
+  CHECK_THAT(refused.err,
+             Catch::Contains("llm.api_key_env") && Catch::Contains("MIRA_FAULTS_TEST_UNSET_KEY"));
+  CHECK_FALSE(fs::exists(dir / "run"));
+  CHECK(server.Requests().empty());
+  // Exported: the same command line runs.
+  const Outcome o = TrainAndCheck(dir, r, {"MIRA_FAULTS_TEST_UNSET_KEY=sk-now-set"});
+  CHECK(o.Last("llm/errors") == 0);
+  CHECK_FALSE(server.Requests().empty());
 }
 
 TEST_CASE("MIRA training against a server that hangs past the timeout ends within the timeouts",

@@ -63,21 +63,23 @@ bool IsCacheFolder(const fs::path& dir) {
 }
 
 std::string CanonicalRequest(const std::string& provider_identity, const ChatRequest& request,
-                             const std::string& template_hash, int sample) {
+                             const std::string& template_hash, int sample,
+                             std::optional<uint64_t> seed) {
   json messages = json::array();
   for (const ChatMessage& m : request.messages) {
     messages.push_back({{"content", m.content}, {"role", m.role}});
   }
   // nlohmann's json objects keep their keys sorted: the dump is canonical.
-  const json canonical = {{"format", "mira-llm-request-v1"},
-                          {"provider", provider_identity},
-                          {"model", request.model},
-                          {"messages", messages},
-                          {"temperature", request.temperature},
-                          {"max_tokens", request.max_tokens},
-                          {"logprobs", request.logprobs},
-                          {"template", template_hash},
-                          {"sample", sample}};
+  json canonical = {{"format", "mira-llm-request-v1"},
+                    {"provider", provider_identity},
+                    {"model", request.model},
+                    {"messages", messages},
+                    {"temperature", request.temperature},
+                    {"max_tokens", request.max_tokens},
+                    {"logprobs", request.logprobs},
+                    {"template", template_hash},
+                    {"sample", sample}};
+  if (seed) canonical["seed"] = *seed;
   return canonical.dump();
 }
 
@@ -135,9 +137,9 @@ void ResponseCache::Put(const CacheEntry& entry) const {
     core::CreateDirectories(path.parent_path());
     // A private temporary file, then link(2): the entry appears whole or not at all, and a
     // second writer of the same key finds it there (EEXIST) and leaves it.
-    const uint64_t tag = core::DeriveSeed(static_cast<uint64_t>(::getpid()),
-                                          entry.key, static_cast<uint64_t>(
-                                              std::chrono::steady_clock::now().time_since_epoch().count()));
+    const uint64_t tag = core::DeriveSeed(
+        static_cast<uint64_t>(::getpid()), entry.key,
+        static_cast<uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count()));
     const fs::path tmp = path.parent_path() / (".tmp." + std::to_string(tag));
     core::WriteFileAtomic(tmp, CacheEntryToJson(entry));
     if (::link(tmp.c_str(), path.c_str()) != 0 && errno != EEXIST) {
@@ -155,19 +157,20 @@ void ResponseCache::Put(const CacheEntry& entry) const {
 
 std::string CacheEntryToJson(const CacheEntry& e) {
   json choice = {{"text", e.choice.text}, {"finish_reason", e.choice.finish_reason}};
+  if (!e.choice.refusal.empty()) choice["refusal"] = e.choice.refusal;
   if (!e.choice.logprobs.empty()) {
     choice["tokens"] = e.choice.tokens;
     choice["logprobs"] = e.choice.logprobs;
   }
   json doc = {{"format", "mira-llm-cache-v1"},
-                    {"key", e.key},
-                    {"request", json::parse(e.request_json)},
-                    {"choice", choice},
-                    {"served_model", e.served_model},
-                    {"latency_ms", e.latency_ms},
-                    {"prompt_tokens", e.prompt_tokens},
-                    {"completion_tokens", e.completion_tokens},
-                    {"created", e.created.empty() ? UtcNow() : e.created}};
+              {"key", e.key},
+              {"request", json::parse(e.request_json)},
+              {"choice", choice},
+              {"served_model", e.served_model},
+              {"latency_ms", e.latency_ms},
+              {"prompt_tokens", e.prompt_tokens},
+              {"completion_tokens", e.completion_tokens},
+              {"created", e.created.empty() ? UtcNow() : e.created}};
   doc["checksum"] = ContentChecksum(doc);
   return doc.dump(1) + "\n";
 }
@@ -202,6 +205,7 @@ std::optional<CacheEntry> ParseCacheEntry(const std::string& text, std::string* 
     const json& c = doc.at("choice");
     e.choice.text = c.at("text").get<std::string>();
     e.choice.finish_reason = c.value("finish_reason", "");
+    e.choice.refusal = c.value("refusal", "");
     if (c.contains("logprobs")) {
       e.choice.tokens = c.at("tokens").get<std::vector<std::string>>();
       e.choice.logprobs = c.at("logprobs").get<std::vector<double>>();

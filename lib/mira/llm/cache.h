@@ -1,10 +1,12 @@
 // The response cache (`llm.cache_dir`): one JSON file per completion, content-addressed by the
 // SHA-256 of the canonical request (provider identity, model, messages, sampling settings,
-// prompt template hash, sample index; never an API key or a server address). Files are written
-// under a temporary name and linked into place, so several processes (a sweep) can share one
-// directory: a reader sees a whole entry or none, and two writers of one key both succeed.
-// A corrupt entry is a miss with a warning, never fatal. Each entry carries the SHA-256 of its
-// content ("checksum"), so an entry edited by hand is corrupt too; entries written before
+// prompt template hash, sample index and, for a provider that derives it from the run's seed,
+// the seed sent; never an API key or a server address). An entry keeps the answer's
+// finish_reason and refusal, so a truncated or refused answer read back fails screening again.
+// Files are written under a temporary name and linked into place, so several processes (a sweep)
+// can share one directory: a reader sees a whole entry or none, and two writers of one key both
+// succeed. A corrupt entry is a miss with a warning, never fatal. Each entry carries the SHA-256 of
+// its content ("checksum"), so an entry edited by hand is corrupt too; entries written before
 // checksums existed are read as they are (CacheEntry::checked false; `mira cache verify` counts
 // them as unchecked). A cache folder holds a marker file (kCacheMarker) saying what it is.
 #pragma once
@@ -40,9 +42,12 @@ inline constexpr const char* kCacheMarker = ".mira-cache";
 // the marker, at least one entry file (<2 hex digits>/<64 hex digits>.json).
 bool IsCacheFolder(const std::filesystem::path& dir);
 
-// The canonical request of sample `sample` (sorted-key JSON, no secrets) and its key.
+// The canonical request of sample `sample` (sorted-key JSON, no secrets) and its key. `seed`: the
+// seed sent when the provider derives it from the run's seed (Provider::SampleSeed), then a
+// field of its own; without one the key is what it always was.
 std::string CanonicalRequest(const std::string& provider_identity, const ChatRequest& request,
-                             const std::string& template_hash, int sample);
+                             const std::string& template_hash, int sample,
+                             std::optional<uint64_t> seed = std::nullopt);
 std::string CacheKey(const std::string& canonical_request);
 
 class ResponseCache {

@@ -1,6 +1,7 @@
 #include "mira/llm/client.h"
 
 #include <fcntl.h>
+#include <spdlog/spdlog.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -22,6 +23,20 @@ std::string LogLine(const json& entry) {
 }
 
 }  // namespace
+
+std::string UnusableReason(const Choice& choice) {
+  if (!choice.refusal.empty()) {
+    const std::string& r = choice.refusal;
+    return "the model refused: " + (r.size() > 300 ? r.substr(0, 300) + "..." : r);
+  }
+  if (choice.finish_reason == "length") {
+    return "truncated at the token limit (finish_reason length; raise llm.max_tokens)";
+  }
+  if (choice.finish_reason == "content_filter") {
+    return "withheld by the server's content filter (finish_reason content_filter)";
+  }
+  return "";
+}
 
 std::optional<double> TokenConfidence(const Choice& choice) {
   if (choice.logprobs.empty() || choice.logprobs.size() != choice.tokens.size()) {
@@ -72,8 +87,9 @@ std::optional<Choice> Client::Sample(const ChatRequest& request, const std::stri
   // question keys the same before and after the provider turned out to give none.
   ChatRequest keyed = request;
   keyed.logprobs = options_.logprobs != LogprobsMode::kOff;
+  const std::optional<uint64_t> seed = provider_->SampleSeed(sample);
   const std::string canonical =
-      CanonicalRequest(provider_->Identity(keyed), keyed, template_hash, sample);
+      CanonicalRequest(provider_->Identity(keyed), keyed, template_hash, sample, seed);
   const std::string key = CacheKey(canonical);
   if (cache_) {
     if (std::optional<CacheEntry> hit = cache_->Get(key)) {
@@ -88,9 +104,14 @@ std::optional<Choice> Client::Sample(const ChatRequest& request, const std::stri
   }
   ChatRequest one = request;
   one.n = 1;
-  one.seed = static_cast<uint64_t>(sample);
+  one.seed = seed.value_or(static_cast<uint64_t>(sample));
   ProviderError perr;
   std::optional<ChatResponse> response = provider_->Complete(one, &perr);
+  if (!response && perr.fatal) {
+    // Nothing can be asked (no server, a refused key, an unknown model): stop the run.
+    ++counters_.errors;
+    throw core::ConfigError(perr.message);
+  }
   if (!response || response->choices.empty()) {
     ++counters_.errors;
     *error = response ? "no choices in the response" : perr.message;
@@ -102,7 +123,10 @@ std::optional<Choice> Client::Sample(const ChatRequest& request, const std::stri
   counters_.latencies_ms.push_back(response->latency_ms);
   last_latency_ms_ += response->latency_ms;
   Choice choice = response->choices.front();
-  if (choice.logprobs.empty() && request.logprobs) logprobs_unavailable_ = true;
+  // A refused, filtered or cut answer says nothing about the server's log-probabilities.
+  if (choice.logprobs.empty() && request.logprobs && UnusableReason(choice).empty()) {
+    logprobs_unavailable_ = true;
+  }
   if (cache_) {
     CacheEntry entry;
     entry.key = key;
@@ -115,6 +139,16 @@ std::optional<Choice> Client::Sample(const ChatRequest& request, const std::stri
     cache_->Put(entry);
   }
   return choice;
+}
+
+void Client::WarnIfDeterministicAgreement() {
+  if (warned_deterministic_ || options_.temperature > 0.0) return;
+  warned_deterministic_ = true;
+  spdlog::warn(
+      "LLM answers are screened by k-sample agreement at llm.temperature 0: a deterministic "
+      "model gives the same answer every time, so agreement passes a wrong answer as readily "
+      "as a right one; set llm.temperature above 0 (e.g. 0.7), or use a server with token "
+      "log-probabilities (a server that ignores temperature and seed does the same)");
 }
 
 ChatRequest Client::Request(const std::string& prompt) const {
@@ -154,9 +188,16 @@ Screened Client::Ask(
     return out;
   }
   std::string why;
-  const std::optional<std::string> first_form = canonical(first->text, &why);
+  const std::string unusable = UnusableReason(*first);
+  const std::optional<std::string> first_form =
+      unusable.empty() ? canonical(first->text, &why) : std::nullopt;
   const std::optional<double> token_conf = TokenConfidence(*first);
-  if (!options_.screening) {
+  if (!unusable.empty()) {
+    // A refusal, a filtered or a truncated answer ends the question (screening on or off):
+    // more samples would meet the same limit or policy.
+    out.text = first->text;
+    out.reason = unusable;
+  } else if (!options_.screening) {
     // Screening off (the paper's ablation): any parsable answer goes in at full confidence.
     out.accepted = first_form.has_value();
     out.confidence = 1.0;
@@ -171,6 +212,7 @@ Screened Client::Ask(
                                 : "token confidence " + std::to_string(*token_conf) + " below tau";
   } else {
     // No log-probabilities: k samples and majority agreement over canonical answers.
+    WarnIfDeterministicAgreement();
     std::map<std::string, int> votes;
     std::map<std::string, std::string> text_of;
     if (first_form) {
@@ -181,7 +223,7 @@ Screened Client::Ask(
     for (int s = 1; s < k; ++s) {
       std::string e;
       const std::optional<Choice> c = Sample(request, template_hash, s, &e);
-      if (!c) continue;
+      if (!c || !UnusableReason(*c).empty()) continue;
       std::string w;
       if (const auto form = canonical(c->text, &w)) {
         ++votes[*form];
@@ -233,8 +275,8 @@ std::vector<std::string> Client::AskSamples(
       if (first_reason.empty()) first_reason = error;
       continue;
     }
-    std::string why;
-    if (!parse(c->text, &why)) {
+    std::string why = UnusableReason(*c);
+    if (!why.empty() || !parse(c->text, &why)) {
       if (first_reason.empty()) first_reason = why;
       continue;
     }
@@ -248,6 +290,7 @@ std::vector<std::string> Client::AskSamples(
     }
     usable.push_back(c->text);
   }
+  if (options_.screening && !had_logprobs) WarnIfDeterministicAgreement();
   const double share = static_cast<double>(usable.size()) / std::max(1, n);
   // Token confidences screen each sample; without them, enough samples must be usable.
   const bool accepted = !usable.empty() &&

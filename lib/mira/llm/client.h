@@ -7,7 +7,14 @@
 // punctuation is left out), and the answer passes when it parses and the confidence is at least
 // τ (`llm.tau`, 0.65). Without them, k samples (`llm.samples`, 3) are asked for and the answer
 // passes when a majority of the parsable samples agree (same canonical answer) with agreement
-// at least `llm.agreement` (2/3); its confidence is then the agreement.
+// at least `llm.agreement` (2/3); its confidence is then the agreement. Agreement needs samples
+// that can differ: at llm.temperature 0 (or from a server that ignores temperature and seed)
+// identical wrong samples agree, so the client warns once when it screens that way.
+//
+// A refused answer (message.refusal), one the server's content filter withheld and one cut at
+// the token limit (finish_reason content_filter, length) fail screening with that reason,
+// whether they come from the provider or the cache. A provider failure marked fatal (no server
+// at llm.base_url, a refused key or model at the first question) throws core::ConfigError.
 #pragma once
 
 #include <cstdint>
@@ -58,6 +65,10 @@ struct Screened {
   std::string reason;  // why it failed, when it did
 };
 
+// Why `choice` cannot be used whatever it says: a refusal, a content filter, a truncation; ""
+// when it can.
+std::string UnusableReason(const Choice& choice);
+
 // The geometric-mean token probability of `choice` over its answer tokens; nullopt without
 // log-probabilities.
 std::optional<double> TokenConfidence(const Choice& choice);
@@ -69,7 +80,8 @@ class Client {
 
   // Asks `prompt` (rendered from a template with hash `template_hash`) and screens the answer.
   // `canonical` maps an answer text to its canonical form, or nullopt when it does not parse
-  // (the parser's reason in the string pointer). Never throws for provider or answer failures.
+  // (the parser's reason in the string pointer). Never throws for answer failures, nor for
+  // provider failures but a fatal one (core::ConfigError).
   Screened Ask(
       const std::string& prompt, const std::string& template_hash, bool online,
       const std::function<std::optional<std::string>(const std::string&, std::string*)>& canonical);
@@ -78,8 +90,7 @@ class Client {
   // into plan probabilities) and returns the texts of the samples `parse` accepts (nullopt =
   // unusable, the reason in the string pointer). With screening on, a sample whose token
   // confidence is below τ is dropped; without log-probabilities, the question fails (no samples)
-  // when fewer than `llm.agreement` of the n samples are usable. Never throws for provider or
-  // answer failures.
+  // when fewer than `llm.agreement` of the n samples are usable. Throws as Ask does.
   std::vector<std::string> AskSamples(
       const std::string& prompt, const std::string& template_hash, bool online, int n,
       const std::function<std::optional<std::string>(const std::string&, std::string*)>& parse);
@@ -98,13 +109,16 @@ class Client {
   std::optional<Choice> Sample(const ChatRequest& request, const std::string& template_hash,
                                int sample, std::string* error);
   void Log(const std::string& line) const;
+  // Warns once when agreement screening runs at temperature 0.
+  void WarnIfDeterministicAgreement();
 
   std::unique_ptr<Provider> provider_;
   std::optional<ResponseCache> cache_;
   ClientOptions options_;
   ClientCounters counters_;
   bool logprobs_unavailable_ = false;  // learned from the provider's answers
-  double last_latency_ms_ = 0.0;       // provider time of the current question
+  bool warned_deterministic_ = false;
+  double last_latency_ms_ = 0.0;  // provider time of the current question
   std::filesystem::path call_log_;
   mutable std::vector<std::string> pending_log_;  // lines from before a log was set
 };

@@ -233,7 +233,10 @@ core::Schema BuildSchema() {
            "openai: server base URL (OpenAI, vLLM, llama.cpp server, Ollama's /v1)");
   s.String("llm.api_key_env", "OPENAI_API_KEY",
            "openai: environment variable holding the API key (never a file; a loopback "
-           "base_url needs none)");
+           "base_url needs none, unless the variable is named here: then it must be set)");
+  s.Enum("llm.token_limit_field", "auto", {"auto", "max_tokens", "max_completion_tokens"},
+         "openai: the request field of llm.max_tokens: auto = max_tokens (what local servers "
+         "read), max_completion_tokens once the model refuses it (OpenAI's o-series)");
   s.Float("llm.connect_timeout_s", 10.0, Range{0.0, 3600.0, true}, "openai: connect timeout");
   s.Float("llm.timeout_s", 120.0, Range{0.0, 36000.0, true}, "openai: total request timeout");
   s.Int("llm.max_retries", 5, Range{0.0, 100.0},
@@ -250,7 +253,9 @@ core::Schema BuildSchema() {
   s.Float("llm.latency_ms", 0.0, non_negative, "Simulated teacher: wait per request");
   s.Int("llm.teacher_seed", 0, Range{0.0, 9007199254740991.0}, "Simulated teacher's seed");
   s.String("llm.model", "", "Model name sent to the provider (part of the cache key)");
-  s.Float("llm.temperature", 0.7, Range{0.0, 2.0}, "Sampling temperature");
+  s.Float("llm.temperature", 0.7, Range{0.0, 2.0},
+          "Sampling temperature (k-sample agreement needs it above 0: at 0 identical samples "
+          "agree, right or wrong)");
   s.Int("llm.max_tokens", 1024, Range{1.0, 1e6}, "Completion token limit");
   s.Int("llm.samples", 3, Range{1.0, 32.0}, "k: samples for agreement when log-probs are missing");
   s.Enum("llm.logprobs", "auto", {"auto", "on", "off"},

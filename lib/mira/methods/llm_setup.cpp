@@ -13,9 +13,15 @@ namespace {
 // The replay provider: every answer must come from the cache.
 class ReplayProvider final : public llm::Provider {
  public:
-  explicit ReplayProvider(std::string identity) : identity_(std::move(identity)) {}
+  // `run_seed`: the run's seed when the replayed provider derived its sample seeds from it.
+  ReplayProvider(std::string identity, std::optional<uint64_t> run_seed)
+      : identity_(std::move(identity)), run_seed_(run_seed) {}
   std::string Name() const override { return "replay"; }
   std::string Identity(const llm::ChatRequest&) const override { return identity_; }
+  std::optional<uint64_t> SampleSeed(int sample) const override {
+    if (!run_seed_) return std::nullopt;
+    return llm::RunSampleSeed(*run_seed_, sample);
+  }
   std::optional<llm::ChatResponse> Complete(const llm::ChatRequest&,
                                             llm::ProviderError* error) override {
     error->message = "not in the cache (replay provider)";
@@ -24,6 +30,7 @@ class ReplayProvider final : public llm::Provider {
 
  private:
   std::string identity_;
+  std::optional<uint64_t> run_seed_;
 };
 
 llm::TeacherProfile ProfileFrom(const core::Config& c) {
@@ -39,16 +46,22 @@ llm::TeacherProfile ProfileFrom(const core::Config& c) {
   return p;
 }
 
-}  // namespace
-
-std::unique_ptr<llm::Client> MakeLlmClient(const Experiment& x) {
+// The provider llm.provider names; throws core::ConfigError (the key variable unset, ...).
+std::unique_ptr<llm::Provider> MakeProvider(const Experiment& x) {
   const core::Config& c = x.config;
-  std::unique_ptr<llm::Provider> provider;
   const std::string name = c.Str("llm.provider");
-  const auto openai = [&] {
+  if (name == "simulated") return std::make_unique<llm::SimulatedTeacher>(ProfileFrom(c));
+  if (name == "openai") {
     llm::OpenAiOptions o;
     o.base_url = c.Str("llm.base_url");
     o.api_key_env = c.Str("llm.api_key_env");
+    o.key_required = c.IsSet("llm.api_key_env");
+    const std::string field = c.Str("llm.token_limit_field");
+    o.token_limit_field = field == "max_tokens" ? llm::TokenLimitField::kMaxTokens
+                          : field == "max_completion_tokens"
+                              ? llm::TokenLimitField::kMaxCompletionTokens
+                              : llm::TokenLimitField::kAuto;
+    o.run_seed = x.seed;
     o.connect_timeout_s = c.Float("llm.connect_timeout_s");
     o.total_timeout_s = c.Float("llm.timeout_s");
     o.max_retries = static_cast<int>(c.Int("llm.max_retries"));
@@ -58,20 +71,33 @@ std::unique_ptr<llm::Client> MakeLlmClient(const Experiment& x) {
     } catch (const core::ConfigError& e) {
       throw c.ErrorAt("llm.api_key_env", e.what());
     }
-  };
-  if (name == "simulated") {
-    provider = std::make_unique<llm::SimulatedTeacher>(ProfileFrom(c));
-  } else if (name == "openai") {
-    provider = openai();
-  } else {
-    // Replay answers what the named provider once answered: the same identity, so the same keys.
-    llm::ChatRequest probe;
-    probe.model = c.Str("llm.model");
-    const std::string identity = c.Str("llm.replay_of") == "openai"
-                                     ? "openai:" + probe.model
-                                     : llm::SimulatedTeacher(ProfileFrom(c)).Identity(probe);
-    provider = std::make_unique<ReplayProvider>(identity);
   }
+  // Replay answers what the named provider once answered: the same identity and sample seeds,
+  // so the same keys.
+  llm::ChatRequest probe;
+  probe.model = c.Str("llm.model");
+  const bool of_openai = c.Str("llm.replay_of") == "openai";
+  const std::string identity =
+      of_openai ? "openai:" + probe.model : llm::SimulatedTeacher(ProfileFrom(c)).Identity(probe);
+  return std::make_unique<ReplayProvider>(
+      identity, of_openai ? std::optional<uint64_t>(x.seed) : std::nullopt);
+}
+
+// Refuses cache settings that cannot work.
+void CheckCacheSettings(const core::Config& c) {
+  if (c.Str("llm.cache_mode") != "off") {
+    if (c.Str("llm.cache_dir").empty()) throw c.ErrorAt("llm.cache_dir", "an empty folder name");
+  } else if (c.Str("llm.provider") == "replay") {
+    throw c.ErrorAt("llm.cache_mode", "the replay provider needs the cache");
+  }
+}
+
+}  // namespace
+
+std::unique_ptr<llm::Client> MakeLlmClient(const Experiment& x) {
+  const core::Config& c = x.config;
+  CheckCacheSettings(c);
+  std::unique_ptr<llm::Provider> provider = MakeProvider(x);
   llm::ClientOptions o;
   o.model = c.Str("llm.model");
   o.temperature = c.Float("llm.temperature");
@@ -88,11 +114,8 @@ std::unique_ptr<llm::Client> MakeLlmClient(const Experiment& x) {
   std::optional<llm::ResponseCache> cache;
   const std::string mode = c.Str("llm.cache_mode");
   if (mode != "off") {
-    if (c.Str("llm.cache_dir").empty()) throw c.ErrorAt("llm.cache_dir", "an empty folder name");
     cache.emplace(c.Str("llm.cache_dir"),
                   mode == "read_only" ? llm::CacheMode::kReadOnly : llm::CacheMode::kReadWrite);
-  } else if (c.Str("llm.provider") == "replay") {
-    throw c.ErrorAt("llm.cache_mode", "the replay provider needs the cache");
   }
   return std::make_unique<llm::Client>(std::move(provider), std::move(cache), o);
 }
@@ -125,6 +148,23 @@ std::vector<uint64_t> OfflineLevels(const Experiment& x) {
   const size_t n = std::min<size_t>(static_cast<size_t>(x.config.Int("llm.offline_queries")),
                                     x.train_levels.size());
   return std::vector<uint64_t>(x.train_levels.begin(), x.train_levels.begin() + n);
+}
+
+bool AsksLlm(const Experiment& x) {
+  if (x.method == "mira") {
+    return x.config.Int("llm.offline_queries") > 0 || x.config.Int("llm.online_budget") > 0;
+  }
+  return x.method == "hrl" || x.method == "sole_llm" || x.method == "llm_rs" ||
+         x.method == "llm4teach";
+}
+
+void CheckLlmSetup(const Experiment& x) {
+  if (!AsksLlm(x)) return;
+  CheckCacheSettings(x.config);
+  (void)MakeProvider(x);  // sends nothing: checks the key variable
+  for (const char* kind : {"offline", "online", "plan", "teach"}) {
+    if (!x.config.Str(std::string("llm.") + kind + "_prompt").empty()) (void)TemplateFor(x, kind);
+  }
 }
 
 }  // namespace mira::methods

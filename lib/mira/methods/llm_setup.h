@@ -9,8 +9,8 @@
 
 namespace mira::methods {
 
-// The provider (simulated teacher with its profile, or replay), the cache and the screening
-// settings of llm.*. Throws core::ConfigError for an unusable setting.
+// The provider (simulated teacher with its profile, an OpenAI-compatible server, or replay), the
+// cache and the screening settings of llm.*. Throws core::ConfigError for an unusable setting.
 std::unique_ptr<llm::Client> MakeLlmClient(const Experiment& x);
 // llm.offline_prompt, or the built-in offline template of the env.
 llm::PromptTemplate OfflineTemplate(const Experiment& x);
@@ -22,5 +22,12 @@ llm::PromptTemplate PlanTemplate(const Experiment& x);
 llm::PromptTemplate TeachTemplate(const Experiment& x);
 // The first llm.offline_queries training levels.
 std::vector<uint64_t> OfflineLevels(const Experiment& x);
+// True when the experiment's method asks an LLM (MIRA only with llm.offline_queries or
+// llm.online_budget).
+bool AsksLlm(const Experiment& x);
+// Checks, without creating a file or sending a request, what MakeLlmClient and the prompt
+// templates need: cache settings, the API key variable, the template files named. Throws
+// core::ConfigError; `mira train` calls it before it opens a run folder.
+void CheckLlmSetup(const Experiment& x);
 
 }  // namespace mira::methods

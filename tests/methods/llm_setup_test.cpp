@@ -1,0 +1,88 @@
+// The LLM set-up of an experiment's llm.* keys against a real HTTP server on 127.0.0.1: the
+// checks `mira train` makes before it opens a run folder, and a replay of an openai run's
+// answers keyed by that run's seed.
+#include "mira/methods/llm_setup.h"
+
+#include <catch2/catch.hpp>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "baselines/baseline_util.h"
+#include "mira/core/error.h"
+#include "support/http_server.h"
+#include "support/process.h"
+
+namespace mira::methods {
+namespace {
+
+using mira::test::ChatBody;
+using mira::test::HttpServer;
+using mira::test::TempDir;
+
+std::optional<std::string> AnyAnswer(const std::string& text, std::string*) { return text; }
+
+// LLM-RS (it always asks the LLM) with the openai provider at `server` and `sets` on top.
+Experiment OpenAiExperiment(const TempDir& dir, const HttpServer& server,
+                            std::vector<std::string> sets) {
+  sets.insert(sets.begin(), {"llm.provider=openai", "llm.base_url=" + server.BaseUrl(),
+                             "llm.model=test-model", "llm.max_retries=0"});
+  return test::ExperimentFrom(dir, test::BaselineYaml("llm_rs", "doorkey", 5), sets);
+}
+
+TEST_CASE("the LLM set-up check refuses a named key variable that is not set and asks nothing",
+          "[methods][llm]") {
+  HttpServer server({{200, {}, ChatBody("ok", true)}});
+  TempDir dir;
+  ::unsetenv("MIRA_SETUP_TEST_UNSET_KEY");
+  const Experiment named =
+      OpenAiExperiment(dir, server, {"llm.api_key_env=MIRA_SETUP_TEST_UNSET_KEY"});
+  CHECK_THROWS_AS(CheckLlmSetup(named), core::ConfigError);
+  CHECK_THROWS_WITH(CheckLlmSetup(named), Catch::Contains("llm.api_key_env") &&
+                                              Catch::Contains("MIRA_SETUP_TEST_UNSET_KEY"));
+  CHECK_THROWS_AS(MakeLlmClient(named), core::ConfigError);
+  CHECK(server.Requests().empty());
+  // The default variable, not named: a loopback server needs no key.
+  const Experiment unnamed = OpenAiExperiment(dir, server, {});
+  CHECK_NOTHROW(CheckLlmSetup(unnamed));
+  // A method that asks no LLM is not checked.
+  const Experiment ppo = test::ExperimentFrom(dir, test::BaselineYaml("ppo", "doorkey", 5));
+  CHECK_FALSE(AsksLlm(ppo));
+  CHECK_NOTHROW(CheckLlmSetup(ppo));
+  // A template file the config names must exist.
+  const Experiment missing =
+      OpenAiExperiment(dir, server, {"llm.plan_prompt=" + (dir / "no-such-prompt.txt").string()});
+  CHECK_THROWS_AS(CheckLlmSetup(missing), core::ConfigError);
+  CHECK(server.Requests().empty());
+}
+
+TEST_CASE("a replay of openai answers finds them under the seed of the run that asked them",
+          "[methods][llm]") {
+  HttpServer server({{200, {}, ChatBody("the answer", true)}});
+  TempDir dir;
+  const std::string cache = "llm.cache_dir=" + (dir / "cache").string();
+  const std::vector<std::string> cached = {"llm.cache_mode=read_write", cache};
+  auto asker = MakeLlmClient(OpenAiExperiment(dir, server, cached));
+  REQUIRE(asker->Ask("question", "hash", false, AnyAnswer).accepted);
+  REQUIRE(server.Requests().size() == 1);
+  const auto replay = [&](const std::string& seed) {
+    std::vector<std::string> sets = cached;
+    sets.insert(sets.end(), {"llm.provider=replay", "llm.replay_of=openai", "seed=" + seed});
+    return MakeLlmClient(OpenAiExperiment(dir, server, sets));
+  };
+  // The same run seed (BaselineYaml's 5): the answer, from the cache.
+  auto same = replay("5");
+  const auto replayed = same->Ask("question", "hash", false, AnyAnswer);
+  CHECK(replayed.accepted);
+  CHECK(replayed.text == "the answer");
+  CHECK(same->Counters().cache_hits == 1);
+  // Another run seed asked other samples: none in the cache.
+  auto other = replay("6");
+  const auto missed = other->Ask("question", "hash", false, AnyAnswer);
+  CHECK_FALSE(missed.accepted);
+  CHECK_THAT(missed.reason, Catch::Contains("not in the cache"));
+  CHECK(server.Requests().size() == 1);
+}
+
+}  // namespace
+}  // namespace mira::methods
