@@ -512,8 +512,8 @@ TEST_CASE("MIRA sections under another method are ignored with a warning naming 
             PpoConfig() + "memory:\n  prune_window: 50\nshaping:\n  delta: 0.5\n");
   const auto r = RunMira({"config", (dir / "ppo.yaml").string()});
   CHECK(r.exit_code == 0);
-  CHECK_THAT(r.err, Catch::Contains("method 'ppo' does not use memory.prune_window (ignored)") &&
-                        Catch::Contains("method 'ppo' does not use shaping.delta (ignored)"));
+  CHECK_THAT(r.err, Catch::Contains("method 'ppo' does not use memory.prune_window, "
+                                    "shaping.delta (ignored)"));
   CHECK_THAT(r.out, !Catch::Contains("memory:") && !Catch::Contains("shaping:"));
   // So a MIRA config with --set method=ppo is the PPO config.
   WriteText(dir / "plain.yaml", PpoConfig());
@@ -521,6 +521,18 @@ TEST_CASE("MIRA sections under another method are ignored with a warning naming 
   const auto as_ppo = RunMira({"config", (dir / "mira.yaml").string(), "--set", "method=ppo"});
   REQUIRE(as_ppo.exit_code == 0);
   CHECK_THAT(as_ppo.err, Catch::Contains("does not use memory.init (ignored)"));
+  // A MIRA config of the paper's kind sets many MIRA keys: one short line by section.
+  const auto doorkey = RunMira({"config", (mira::test::SourceDir() / "configs" / "doorkey.yaml").string(),
+                                "--set", "method=ppo"});
+  REQUIRE(doorkey.exit_code == 0);
+  const auto warnings = Lines(doorkey.err);
+  INFO(doorkey.err);
+  CHECK(std::count_if(warnings.begin(), warnings.end(), [](const std::string& l) {
+          return l.find("does not use") != std::string::npos;
+        }) == 1);
+  CHECK_THAT(doorkey.err, Catch::Contains("shaping.* (") && Catch::Contains("llm.* (") &&
+                              Catch::Contains(" keys)"));
+  for (const std::string& l : warnings) CHECK(l.size() < 200);
   CHECK(as_ppo.out == RunMira({"config", (dir / "plain.yaml").string()}).out);
   // The MIRA-only prior choices still exclude each other.
   const auto both =

@@ -583,19 +583,38 @@ Experiment ResolveExperiment(core::Config config) {
   }
   // Method sections: another method's keys are left out of the resolved config. When set they
   // are ignored with a warning, so one config serves several methods (`--set method=ppo`).
+  // One line for all of them: a few keys by name, more by section ("shaping.* (16 keys)");
+  // every key at debug level.
+  std::vector<std::string> ignored;
+  std::vector<std::pair<std::string, int>> by_section;
   for (const MethodSection& section : kMethodSections) {
     const auto& m = section.methods;
     if (std::find(m.begin(), m.end(), x.method) != m.end()) continue;
-    std::string set_keys;
+    int n = 0;
     for (const auto& spec : ExperimentSchema().Keys()) {
       if (spec.key.rfind(section.prefix, 0) != 0) continue;
-      if (c.IsSet(spec.key)) set_keys += (set_keys.empty() ? "" : ", ") + spec.key;
+      if (c.IsSet(spec.key)) {
+        ignored.push_back(spec.key);
+        ++n;
+      }
       c.Omit(spec.key);
     }
-    if (!set_keys.empty()) {
-      spdlog::warn("{}: method '{}' does not use {} (ignored)", c.File().string(), x.method,
-                   set_keys);
+    if (n > 0) by_section.emplace_back(std::string(section.prefix) + "*", n);
+  }
+  if (!ignored.empty()) {
+    std::string what;
+    if (ignored.size() <= 4) {
+      for (const std::string& k : ignored) what += (what.empty() ? "" : ", ") + k;
+    } else {
+      for (const auto& [prefix, n] : by_section) {
+        what += fmt::format("{}{} ({} key{})", what.empty() ? "" : ", ", prefix, n,
+                            n == 1 ? "" : "s");
+      }
     }
+    spdlog::warn("{}: method '{}' does not use {} (ignored)", c.File().string(), x.method, what);
+    std::string all;
+    for (const std::string& k : ignored) all += (all.empty() ? "" : ", ") + k;
+    spdlog::debug("keys ignored for method '{}': {}", x.method, all);
   }
   if (x.method == "hrl" && c.Int("llm.offline_queries") == 0 && !c.Bool("hrl.primitive_actions")) {
     throw c.ErrorAt("llm.offline_queries",
