@@ -505,6 +505,18 @@ TEST_CASE("a schedule field the default kind does not read is refused", "[method
                                         "schedule"));
 }
 
+TEST_CASE("more offline questions than training levels is said, not clamped without a word",
+          "[methods][mira]") {
+  const auto r = RunMira({"config", (mira::test::SourceDir() / "configs" / "doorkey.yaml").string(),
+                          "--set", "llm.offline_queries=100"});
+  REQUIRE(r.exit_code == 0);
+  CHECK_THAT(r.err, Catch::Contains("llm.offline_queries 100 is more than the 64 training "
+                                    "level(s); one question per level, 64 in all"));
+  const auto fits = RunMira({"config", (mira::test::SourceDir() / "configs" / "doorkey.yaml").string(),
+                             "--set", "llm.offline_queries=64"});
+  CHECK_THAT(fits.err, !Catch::Contains("offline_queries"));
+}
+
 TEST_CASE("MIRA sections under another method are ignored with a warning naming the keys",
           "[methods][mira]") {
   TempDir dir;

@@ -621,6 +621,13 @@ Experiment ResolveExperiment(core::Config config) {
                     "0: hrl's options come from the offline answers (ask for some levels, e.g. "
                     "7, or set hrl.primitive_actions: true)");
   }
+  if (!c.Omitted("llm.offline_queries") &&
+      static_cast<uint64_t>(c.Int("llm.offline_queries")) > x.train_levels.size()) {
+    spdlog::warn("{}: llm.offline_queries {} is more than the {} training level(s); one question "
+                 "per level, {} in all",
+                 c.File().string(), c.Int("llm.offline_queries"), x.train_levels.size(),
+                 x.train_levels.size());
+  }
   if (x.method == "mira") {
     ResolveShaping(c);
     const int sources = (c.Int("memory.oracle_from_stage") >= 0 ? 1 : 0) +
