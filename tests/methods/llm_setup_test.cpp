@@ -56,6 +56,28 @@ TEST_CASE("the LLM set-up check refuses a named key variable that is not set and
   CHECK(server.Requests().empty());
 }
 
+TEST_CASE("a cache folder that cannot be made is named by its key before anything is asked",
+          "[methods][llm]") {
+  HttpServer server({{200, {}, ChatBody("ok", true)}});
+  TempDir dir;
+  test::WriteText(dir / "a-file", "not a folder");
+  const Experiment bad = OpenAiExperiment(
+      dir, server,
+      {"llm.cache_dir=" + (dir / "a-file" / "cache").string(), "llm.cache_mode=read_write"});
+  CHECK_THROWS_AS(CheckLlmSetup(bad), core::ConfigError);
+  CHECK_THROWS_WITH(CheckLlmSetup(bad), Catch::Contains("llm.cache_dir") &&
+                                            Catch::Contains("a-file") &&
+                                            Catch::Contains("llm.cache_mode: off"));
+  CHECK_THROWS_AS(MakeLlmClient(bad), core::ConfigError);
+  CHECK(server.Requests().empty());
+  // Read-only and off make nothing and need nothing written.
+  CHECK_NOTHROW(CheckLlmSetup(OpenAiExperiment(
+      dir, server,
+      {"llm.cache_dir=" + (dir / "a-file" / "cache").string(), "llm.cache_mode=read_only"})));
+  CHECK_NOTHROW(CheckLlmSetup(OpenAiExperiment(
+      dir, server, {"llm.cache_dir=" + (dir / "a-file" / "cache").string(), "llm.cache_mode=off"})));
+}
+
 TEST_CASE("a replay of openai answers finds them under the seed of the run that asked them",
           "[methods][llm]") {
   HttpServer server({{200, {}, ChatBody("the answer", true)}});

@@ -4,6 +4,7 @@
 
 #include "mira/core/error.h"
 #include "mira/core/rng.h"
+#include "mira/llm/cache.h"
 #include "mira/llm/openai.h"
 #include "mira/llm/teacher.h"
 
@@ -87,6 +88,16 @@ std::unique_ptr<llm::Provider> MakeProvider(const Experiment& x) {
 void CheckCacheSettings(const core::Config& c) {
   if (c.Str("llm.cache_mode") != "off") {
     if (c.Str("llm.cache_dir").empty()) throw c.ErrorAt("llm.cache_dir", "an empty folder name");
+    if (c.Str("llm.cache_mode") == "read_write") {
+      // Made (and marked) here, so a folder that cannot be written is named by its key.
+      try {
+        const llm::ResponseCache probe(c.Str("llm.cache_dir"), llm::CacheMode::kReadWrite);
+      } catch (const core::RuntimeError& e) {
+        throw c.ErrorAt("llm.cache_dir", std::string(e.what()) +
+                                             " (give a folder mira can write, or llm.cache_mode: "
+                                             "off)");
+      }
+    }
   } else if (c.Str("llm.provider") == "replay") {
     throw c.ErrorAt("llm.cache_mode", "the replay provider needs the cache");
   }
