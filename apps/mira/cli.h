@@ -30,7 +30,8 @@ struct GlobalOptions {
 inline void RequireKnownEnv(const std::string& name, const std::string& verb) {
   if (env::FindEnv(name) != nullptr) return;
   std::string known;
-  for (const env::EnvDescription& d : env::ListEnvs()) known += (known.empty() ? "" : ", ") + d.name;
+  for (const env::EnvDescription& d : env::ListEnvs())
+    known += (known.empty() ? "" : ", ") + d.name;
   throw core::UsageError(verb + ": unknown env '" + name + "' (known: " + known +
                          "; see `mira envs list`)");
 }

@@ -152,8 +152,11 @@ int RunEval(const EvalArgs& args) {
       "eval %s: %d episodes (%s) on %s at %lld frames: return %.3f +- %.3f, "
       "success %.1f%% [%.1f%%, %.1f%%] (95%% intervals)\n",
       run.string().c_str(), static_cast<int>(n),
-      x.method == "sole_llm" ? "LLM plans" : options.greedy ? "greedy" : "sampled", on.c_str(),
-      static_cast<long long>(info.total_timesteps), mean, half, 100 * p, 100 * low, 100 * high);
+      x.method == "sole_llm" ? "LLM plans"
+      : options.greedy       ? "greedy"
+                             : "sampled",
+      on.c_str(), static_cast<long long>(info.total_timesteps), mean, half, 100 * p, 100 * low,
+      100 * high);
   spdlog::info("wrote {}", out.string());
   return kExitOk;
 }

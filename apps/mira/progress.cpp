@@ -60,8 +60,7 @@ std::string TerminalProgress::Line(const methods::IterationStats& s, int64_t tot
               : fmt::format("frames {}/{} ({:.0f}%)", s.total_timesteps, total_frames,
                             std::min(99.0, 100.0 * static_cast<double>(s.total_timesteps) /
                                                static_cast<double>(total_frames)));
-  const double eta =
-      rate > 0 ? static_cast<double>(total_frames - s.total_timesteps) / rate : NAN;
+  const double eta = rate > 0 ? static_cast<double>(total_frames - s.total_timesteps) / rate : NAN;
   // Display order, with the priority of each field (lower goes first when the line is long).
   struct Field {
     std::string text;
@@ -82,9 +81,9 @@ std::string TerminalProgress::Line(const methods::IterationStats& s, int64_t tot
   };
   std::string line = join();
   while (width > 0 && line.size() > width && fields.size() > 1) {
-    const auto least = std::min_element(fields.begin(), fields.end(), [](const Field& a, const Field& b) {
-      return a.priority < b.priority;
-    });
+    const auto least =
+        std::min_element(fields.begin(), fields.end(),
+                         [](const Field& a, const Field& b) { return a.priority < b.priority; });
     fields.erase(least);
     line = join();
   }
@@ -109,10 +108,10 @@ void TerminalProgress::OnIteration(const methods::IterationStats& stats, int64_t
     first_time_ = now;
     first_frames_ = stats.total_timesteps;
   }
-  const double rate = now > first_time_ + 1e-6
-                          ? static_cast<double>(stats.total_timesteps - first_frames_) /
-                                (now - first_time_)
-                          : stats.fps;
+  const double rate =
+      now > first_time_ + 1e-6
+          ? static_cast<double>(stats.total_timesteps - first_frames_) / (now - first_time_)
+          : stats.fps;
   const bool last = stats.total_timesteps >= total_frames;
   if (mode_ == Mode::kBar) {
     if (now - last_draw_ < 0.1 && !last) return;

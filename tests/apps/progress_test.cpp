@@ -27,8 +27,7 @@ TEST_CASE("the progress line counts frames against the target and never shows mo
   // 750k frames to go at the 1000 frames/s measured in this process: 12.5 minutes.
   CHECK_THAT(mid, Catch::Contains("ETA 12:30"));
   // Just short of the target: 99%, not a rounded 100%.
-  CHECK_THAT(TerminalProgress::Line(Stats(999'900), 1'000'000, 1000.0),
-             Catch::Contains("(99%)"));
+  CHECK_THAT(TerminalProgress::Line(Stats(999'900), 1'000'000, 1000.0), Catch::Contains("(99%)"));
   // A last batch of whole episodes overshoots the target: reached, no ETA, no 101%.
   const std::string over = TerminalProgress::Line(Stats(1'004'800), 1'000'000, 1000.0);
   CHECK_THAT(over, Catch::Contains("frames 1004800 (target 1000000 reached)"));

@@ -412,8 +412,8 @@ TEST_CASE("mira envs show draws a level, and the same seed draws the same level"
   CHECK_THAT(a.out, Catch::StartsWith("doorkey level 4: use the key to open the door and then get "
                                       "to the goal (max_steps 360)"));
   CHECK(Lines(a.out).size() == 8);  // title + 6 rows + the legend
-  CHECK_THAT(Lines(a.out).back(), Catch::StartsWith("legend: ") && Catch::Contains("V lava") &&
-                                      Catch::Contains("VV"));
+  CHECK_THAT(Lines(a.out).back(),
+             Catch::StartsWith("legend: ") && Catch::Contains("V lava") && Catch::Contains("VV"));
   const auto lake = RunMira({"envs", "show", "frozenlake"});
   REQUIRE(lake.exit_code == 0);
   CHECK_THAT(Lines(lake.out).back(), Catch::Contains("H hole"));

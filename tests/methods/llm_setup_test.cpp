@@ -75,7 +75,8 @@ TEST_CASE("a cache folder that cannot be made is named by its key before anythin
       dir, server,
       {"llm.cache_dir=" + (dir / "a-file" / "cache").string(), "llm.cache_mode=read_only"})));
   CHECK_NOTHROW(CheckLlmSetup(OpenAiExperiment(
-      dir, server, {"llm.cache_dir=" + (dir / "a-file" / "cache").string(), "llm.cache_mode=off"})));
+      dir, server,
+      {"llm.cache_dir=" + (dir / "a-file" / "cache").string(), "llm.cache_mode=off"})));
 }
 
 TEST_CASE("a replay of openai answers finds them under the seed of the run that asked them",

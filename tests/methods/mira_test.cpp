@@ -512,8 +512,9 @@ TEST_CASE("more offline questions than training levels is said, not clamped with
   REQUIRE(r.exit_code == 0);
   CHECK_THAT(r.err, Catch::Contains("llm.offline_queries 100 is more than the 64 training "
                                     "level(s); one question per level, 64 in all"));
-  const auto fits = RunMira({"config", (mira::test::SourceDir() / "configs" / "doorkey.yaml").string(),
-                             "--set", "llm.offline_queries=64"});
+  const auto fits =
+      RunMira({"config", (mira::test::SourceDir() / "configs" / "doorkey.yaml").string(), "--set",
+               "llm.offline_queries=64"});
   CHECK_THAT(fits.err, !Catch::Contains("offline_queries"));
 }
 
@@ -534,8 +535,9 @@ TEST_CASE("MIRA sections under another method are ignored with a warning naming 
   REQUIRE(as_ppo.exit_code == 0);
   CHECK_THAT(as_ppo.err, Catch::Contains("does not use memory.init (ignored)"));
   // A MIRA config of the paper's kind sets many MIRA keys: one short line by section.
-  const auto doorkey = RunMira({"config", (mira::test::SourceDir() / "configs" / "doorkey.yaml").string(),
-                                "--set", "method=ppo"});
+  const auto doorkey =
+      RunMira({"config", (mira::test::SourceDir() / "configs" / "doorkey.yaml").string(), "--set",
+               "method=ppo"});
   REQUIRE(doorkey.exit_code == 0);
   const auto warnings = Lines(doorkey.err);
   INFO(doorkey.err);

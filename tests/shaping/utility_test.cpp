@@ -205,8 +205,7 @@ TEST_CASE("PhaseRuns cuts at episode and stage boundaries", "[shaping][utility]"
   }
 }
 
-TEST_CASE("EpisodeStages carries an episode's highest stage across batches",
-          "[shaping][utility]") {
+TEST_CASE("EpisodeStages carries an episode's highest stage across batches", "[shaping][utility]") {
   const Subgoal s0 = MakeSubgoal(0, Entity::kKey, Phase::kNavigate);
   const Subgoal s1 = MakeSubgoal(1, Entity::kKey, Phase::kPickup);
   const Subgoal s3 = MakeSubgoal(3, Entity::kDoor, Phase::kToggle);

@@ -26,8 +26,8 @@ constexpr std::array<const char*, 3> kDoorStates = {"open", "closed", "locked"};
 // Every field a graph document may hold, per object: anything else is refused (a misspelled
 // "confidance" must not silently become the default). A new field is one more name here.
 constexpr const char* kDocumentFields[] = {
-    "format", "version", "env", "iteration", "total_timesteps", "episode_clock", "next_id",
-    "level_clocks", "stage_clocks", "goals", "segments",
+    "format",  "version",      "env",          "iteration", "total_timesteps", "episode_clock",
+    "next_id", "level_clocks", "stage_clocks", "goals",     "segments",
 };
 constexpr const char* kGoalFields[] = {"id", "text", "final", "tokens", "subgoals"};
 constexpr const char* kSegmentFields[] = {

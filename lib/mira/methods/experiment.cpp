@@ -607,8 +607,8 @@ Experiment ResolveExperiment(core::Config config) {
       for (const std::string& k : ignored) what += (what.empty() ? "" : ", ") + k;
     } else {
       for (const auto& [prefix, n] : by_section) {
-        what += fmt::format("{}{} ({} key{})", what.empty() ? "" : ", ", prefix, n,
-                            n == 1 ? "" : "s");
+        what +=
+            fmt::format("{}{} ({} key{})", what.empty() ? "" : ", ", prefix, n, n == 1 ? "" : "s");
       }
     }
     spdlog::warn("{}: method '{}' does not use {} (ignored)", c.File().string(), x.method, what);
@@ -623,10 +623,11 @@ Experiment ResolveExperiment(core::Config config) {
   }
   if (!c.Omitted("llm.offline_queries") &&
       static_cast<uint64_t>(c.Int("llm.offline_queries")) > x.train_levels.size()) {
-    spdlog::warn("{}: llm.offline_queries {} is more than the {} training level(s); one question "
-                 "per level, {} in all",
-                 c.File().string(), c.Int("llm.offline_queries"), x.train_levels.size(),
-                 x.train_levels.size());
+    spdlog::warn(
+        "{}: llm.offline_queries {} is more than the {} training level(s); one question "
+        "per level, {} in all",
+        c.File().string(), c.Int("llm.offline_queries"), x.train_levels.size(),
+        x.train_levels.size());
   }
   if (x.method == "mira") {
     ResolveShaping(c);

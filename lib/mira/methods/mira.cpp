@@ -298,12 +298,28 @@ class MiraMethod final : public Method {
 
  public:
   std::vector<std::string> ExtraColumns() const override {
-    return {"shaping/xi",         "shaping/eta",     "shaping/xi_over_eta", "shaping/u_mean",
-            "shaping/u_nonzero_frac", "shaping/adv_abs_mean", "memory/nodes", "memory/segments",
-            "memory/added",       "memory/replaced", "memory/validated", "memory/pruned",
-            "llm/queries_offline", "llm/queries_online", "llm/completions", "llm/cache_hits",
-            "llm/screened_out", "llm/errors", "llm/grafts", "llm/injections_active",
-            "llm/tokens_in", "llm/tokens_out"};
+    return {"shaping/xi",
+            "shaping/eta",
+            "shaping/xi_over_eta",
+            "shaping/u_mean",
+            "shaping/u_nonzero_frac",
+            "shaping/adv_abs_mean",
+            "memory/nodes",
+            "memory/segments",
+            "memory/added",
+            "memory/replaced",
+            "memory/validated",
+            "memory/pruned",
+            "llm/queries_offline",
+            "llm/queries_online",
+            "llm/completions",
+            "llm/cache_hits",
+            "llm/screened_out",
+            "llm/errors",
+            "llm/grafts",
+            "llm/injections_active",
+            "llm/tokens_in",
+            "llm/tokens_out"};
   }
 
   int64_t Iterate(std::vector<EpisodeRecord>& finished, IterationStats& stats) override {
@@ -427,8 +443,8 @@ class MiraMethod final : public Method {
     }
     const uint32_t envs = in.U32();
     if (envs != static_cast<uint32_t>(envs_.NumEnvs())) {
-      in.Fail(fmt::format("the stages reached of {} env(s); this run has {}", envs,
-                          envs_.NumEnvs()));
+      in.Fail(
+          fmt::format("the stages reached of {} env(s); this run has {}", envs, envs_.NumEnvs()));
     }
     std::vector<int> reached(envs);
     for (int& stage : reached) stage = in.I32();
