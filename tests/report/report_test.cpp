@@ -150,6 +150,9 @@ TEST_CASE("report metrics read the rows the way the paper defines them", "[repor
   CHECK(cmp.find("Welch's t-test, mira vs ppo") != std::string::npos);
   CHECK(cmp.find("| final return | 0.600 ± 0.424 (n 2) | 0.100 ± 0.000 (n 1) |") !=
         std::string::npos);
+  // A difference of frame counts below zero reads as frames too (it printed -596069).
+  CHECK(mira::report::FormatFrames(-596069) == "-596k");
+  CHECK(mira::report::FormatFrames(1.25e6) == "1.25M");
   CHECK_THROWS_AS(FormatComparison(r, "mira", "sac"), mira::core::UsageError);
 }
 

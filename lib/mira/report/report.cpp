@@ -24,6 +24,14 @@ namespace mira::report {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
+std::string FormatFrames(double v) {
+  if (std::isnan(v)) return "-";
+  if (v < 0) return "-" + FormatFrames(-v);  // a difference of two frame counts
+  if (v >= 1e6) return fmt::format("{:.2f}M", v / 1e6);
+  if (v >= 1e3) return fmt::format("{:.0f}k", v / 1e3);
+  return fmt::format("{:.0f}", v);
+}
+
 namespace {
 
 core::RuntimeError FileError(const fs::path& file, const std::string& why) {
@@ -159,12 +167,7 @@ std::string PValue(double p) {
 }
 
 // Frames as 632k / 1.2M.
-std::string Frames(double v) {
-  if (std::isnan(v)) return "-";
-  if (v >= 1e6) return fmt::format("{:.2f}M", v / 1e6);
-  if (v >= 1e3) return fmt::format("{:.0f}k", v / 1e3);
-  return fmt::format("{:.0f}", v);
-}
+std::string Frames(double v) { return FormatFrames(v); }
 
 bool IsFrames(const std::string& metric) { return metric == "frames_to_success"; }
 

@@ -75,6 +75,8 @@ std::vector<std::filesystem::path> FindRuns(const std::vector<std::string>& patt
 const std::vector<std::string>& MetricNames();
 // One word or two on what a metric is, for table headers.
 std::string MetricTitle(const std::string& metric, double threshold);
+// Frames as the tables show them: 632k, 1.25M, -596k (a difference), "-" for none.
+std::string FormatFrames(double frames);
 
 struct ReportOptions {
   std::vector<std::string> by = {"method", "env"};  // grouping keys
