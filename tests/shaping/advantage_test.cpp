@@ -16,19 +16,20 @@ ShapingWeights Weights(double xi, double eta) {
 
 TEST_CASE("the shaped advantage scales U by the batch's mean |A| above the floor",
           "[shaping][advantage]") {
-  // A = (1, -2, 0.5, -0.5): mean |A| = 4 / 4 = 1 > floor 0.05, so Ū = 1.
-  std::vector<float> a = {1.0f, -2.0f, 0.5f, -0.5f};
+  // A = (2, -4, 1, -1): mean |A| = 8 / 4 = 2 > floor 0.05, so Ū = 2 (a scale other than 1,
+  // so that leaving it out changes the result).
+  std::vector<float> a = {2.0f, -4.0f, 1.0f, -1.0f};
   const std::vector<float> u = {0.0f, 0.5f, 1.0f, 0.0f};
   const ShapingStats st = ShapeAdvantages(a, u, Weights(0.2, 0.75), 0.05);
-  CHECK(st.adv_abs_mean == Approx(1.0));
-  CHECK(st.scale == Approx(1.0));
+  CHECK(st.adv_abs_mean == Approx(2.0));
+  CHECK(st.scale == Approx(2.0));
   CHECK(st.u_mean == Approx(1.5 / 4));
   CHECK(st.u_nonzero_frac == Approx(0.5));
-  // Ã = 0.75 A + 0.2 * 1 * U.
-  CHECK(a[0] == Approx(0.75));
-  CHECK(a[1] == Approx(-1.5 + 0.1));
-  CHECK(a[2] == Approx(0.375 + 0.2));
-  CHECK(a[3] == Approx(-0.375));
+  // Ã = 0.75 A + 0.2 * 2 * U.
+  CHECK(a[0] == Approx(1.5));
+  CHECK(a[1] == Approx(-3.0 + 0.2));
+  CHECK(a[2] == Approx(0.75 + 0.4));
+  CHECK(a[3] == Approx(-0.75));
 }
 
 TEST_CASE("the shaped advantage uses the floor when A all but vanishes", "[shaping][advantage]") {
