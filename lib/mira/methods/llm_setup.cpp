@@ -84,22 +84,24 @@ std::unique_ptr<llm::Provider> MakeProvider(const Experiment& x) {
       identity, of_openai ? std::optional<uint64_t>(x.seed) : std::nullopt);
 }
 
-// Refuses cache settings that cannot work.
-void CheckCacheSettings(const core::Config& c) {
-  if (c.Str("llm.cache_mode") != "off") {
-    if (c.Str("llm.cache_dir").empty()) throw c.ErrorAt("llm.cache_dir", "an empty folder name");
-    if (c.Str("llm.cache_mode") == "read_write") {
-      // Made (and marked) here, so a folder that cannot be written is named by its key.
-      try {
-        const llm::ResponseCache probe(c.Str("llm.cache_dir"), llm::CacheMode::kReadWrite);
-      } catch (const core::RuntimeError& e) {
-        throw c.ErrorAt("llm.cache_dir", std::string(e.what()) +
-                                             " (give a folder mira can write, or llm.cache_mode: "
-                                             "off)");
-      }
+// The cache the settings ask for (none with llm.cache_mode off), made and marked in read-write
+// mode; refuses settings that cannot work, a folder that cannot be written named by its key.
+std::optional<llm::ResponseCache> OpenCache(const core::Config& c) {
+  const std::string mode = c.Str("llm.cache_mode");
+  if (mode == "off") {
+    if (c.Str("llm.provider") == "replay") {
+      throw c.ErrorAt("llm.cache_mode", "the replay provider needs the cache");
     }
-  } else if (c.Str("llm.provider") == "replay") {
-    throw c.ErrorAt("llm.cache_mode", "the replay provider needs the cache");
+    return std::nullopt;
+  }
+  if (c.Str("llm.cache_dir").empty()) throw c.ErrorAt("llm.cache_dir", "an empty folder name");
+  try {
+    return std::optional<llm::ResponseCache>(
+        std::in_place, c.Str("llm.cache_dir"),
+        mode == "read_only" ? llm::CacheMode::kReadOnly : llm::CacheMode::kReadWrite);
+  } catch (const core::RuntimeError& e) {
+    throw c.ErrorAt("llm.cache_dir", std::string(e.what()) +
+                                         " (give a folder mira can write, or llm.cache_mode: off)");
   }
 }
 
@@ -107,7 +109,7 @@ void CheckCacheSettings(const core::Config& c) {
 
 std::unique_ptr<llm::Client> MakeLlmClient(const Experiment& x) {
   const core::Config& c = x.config;
-  CheckCacheSettings(c);
+  std::optional<llm::ResponseCache> cache = OpenCache(c);
   std::unique_ptr<llm::Provider> provider = MakeProvider(x);
   llm::ClientOptions o;
   o.model = c.Str("llm.model");
@@ -122,12 +124,6 @@ std::unique_ptr<llm::Client> MakeLlmClient(const Experiment& x) {
   o.tau = c.Float("llm.tau");
   o.agreement = c.Float("llm.agreement");
   o.miss_is_error = c.Str("llm.on_miss") == "error";
-  std::optional<llm::ResponseCache> cache;
-  const std::string mode = c.Str("llm.cache_mode");
-  if (mode != "off") {
-    cache.emplace(c.Str("llm.cache_dir"),
-                  mode == "read_only" ? llm::CacheMode::kReadOnly : llm::CacheMode::kReadWrite);
-  }
   return std::make_unique<llm::Client>(std::move(provider), std::move(cache), o);
 }
 
@@ -171,7 +167,7 @@ bool AsksLlm(const Experiment& x) {
 
 void CheckLlmSetup(const Experiment& x) {
   if (!AsksLlm(x)) return;
-  CheckCacheSettings(x.config);
+  (void)OpenCache(x.config);
   (void)MakeProvider(x);  // sends nothing: checks the key variable
   for (const char* kind : {"offline", "online", "plan", "teach"}) {
     if (!x.config.Str(std::string("llm.") + kind + "_prompt").empty()) (void)TemplateFor(x, kind);
