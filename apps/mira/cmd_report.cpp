@@ -14,7 +14,8 @@ namespace {
 
 struct ReportArgs {
   std::vector<std::string> runs;
-  std::string by = "method,env";
+  std::string by;  // "" = by resolved config
+  bool all_runs = false;
   std::vector<std::string> metrics;
   std::string format = "md";
   std::vector<std::string> compare;
@@ -37,7 +38,7 @@ std::vector<std::string> SplitCommas(const std::string& s) {
 int RunReport(const ReportArgs& a) {
   report::ReportOptions o;
   o.by = SplitCommas(a.by);
-  if (o.by.empty()) throw core::UsageError("--by: give at least one key");
+  o.all_runs = a.all_runs;
   for (const std::string& m : a.metrics) {
     for (const std::string& one : SplitCommas(m)) o.metrics.push_back(one);
   }
@@ -47,9 +48,15 @@ int RunReport(const ReportArgs& a) {
   std::vector<report::RunData> runs;
   for (const auto& dir : report::FindRuns(a.runs)) runs.push_back(report::LoadRun(dir));
   const report::Report r = report::BuildReport(runs, o);
-  std::string text = a.format == "csv" ? report::FormatCsv(r) : report::FormatMarkdown(r);
-  // A CSV has no room for prose: which evaluation the unseen columns use goes to stderr.
-  if (a.format == "csv" && report::UsesEval(r)) std::fprintf(stderr, "%s\n", r.eval_note.c_str());
+  std::string text = a.format == "csv"    ? report::FormatCsv(r)
+                     : a.format == "json" ? report::FormatJson(r)
+                                          : report::FormatMarkdown(r);
+  // A CSV has no room for prose: how runs were grouped and which evaluation the unseen columns
+  // use go to stderr.
+  if (a.format == "csv") {
+    std::fprintf(stderr, "%s\n", r.group_note.c_str());
+    if (report::UsesEval(r)) std::fprintf(stderr, "%s\n", r.eval_note.c_str());
+  }
   if (a.compare.size() == 2) {
     text += "\n" + report::FormatComparison(r, a.compare[0], a.compare[1]);
   }
@@ -75,17 +82,23 @@ void RegisterReport(CLI::App& app, const GlobalOptions&, VerbRun& run) {
                   "Run folders, folders holding runs, or glob patterns (runs/doorkey/*/seed*)")
       ->required();
   cmd->add_option("--by", args->by,
-                  "Grouping keys, comma-separated: experiment, variant, method, env, seed, status")
-      ->capture_default_str();
+                  "Grouping keys, comma-separated: experiment, variant, method, env, seed, "
+                  "status, or config keys such as llm.online_budget (default: by resolved "
+                  "config, runs whose config.yaml agree in everything but the seed and thread "
+                  "count)");
+  cmd->add_flag("--all-runs", args->all_runs,
+                "Also report runs that are not done (running, interrupted, failed)");
   cmd->add_option("--metric", args->metrics,
                   "Metrics to report (repeatable or comma-separated; default all): final_return, "
                   "final_success, frames_to_success, sr90_return, time_to_return, queries, "
                   "return_per_query, eval_return, eval_success");
-  cmd->add_option("--format", args->format, "md or csv")
-      ->check(CLI::IsMember({"md", "csv"}))
+  cmd->add_option("--format", args->format,
+                  "md, csv, or json (groups with their run folders and every metric's summary)")
+      ->check(CLI::IsMember({"md", "csv", "json"}))
       ->capture_default_str();
   cmd->add_option("--compare", args->compare,
-                  "Two group labels (as the table prints them, e.g. mira/doorkey ppo/doorkey): "
+                  "Two group labels as the table prints them (e.g. mira/doorkey ppo/doorkey), or a "
+                  "unique start of each: "
                   "Welch's t-test of every metric")
       ->expected(2);
   cmd->add_option("--threshold", args->threshold,

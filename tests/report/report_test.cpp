@@ -17,11 +17,12 @@ namespace {
 // A run folder with meta.json and a progress.csv of (frames, return, success[, seconds,
 // offline queries, online queries]) rows.
 void WriteRun(const std::filesystem::path& dir, const std::string& method, int seed,
-              const std::vector<std::vector<std::string>>& rows, bool llm = false) {
+              const std::vector<std::vector<std::string>>& rows, bool llm = false,
+              const std::string& status = "done") {
   WriteText(dir / "meta.json",
             "{\"format\": \"mira-meta-v1\", \"experiment\": \"x\", \"variant\": \"" + method +
                 "\", \"method\": \"" + method +
-                "\", \"env\": \"doorkey\", \"status\": \"done\", "
+                "\", \"env\": \"doorkey\", \"status\": \"" + status + "\", "
                 "\"seeds\": {\"run\": " +
                 std::to_string(seed) + "}}\n");
   std::string csv =

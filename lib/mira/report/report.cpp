@@ -13,6 +13,7 @@
 #include <tuple>
 #include <variant>
 
+#include "mira/core/config.h"
 #include "mira/core/csv.h"
 #include "mira/core/error.h"
 #include "mira/core/fs.h"
@@ -90,21 +91,56 @@ void ReadEvalFile(const fs::path& file, EvalResult& out) {
   out.success = n > 0 ? wins / n : kNan;
 }
 
+// A YAML document flattened to dotted keys; sequences (and maps inside them) in flow style.
+void Flatten(const YAML::Node& node, const std::string& prefix,
+             std::map<std::string, std::string>& out) {
+  if (node.IsMap()) {
+    for (const auto& kv : node) {
+      const std::string key = kv.first.as<std::string>();
+      Flatten(kv.second, prefix.empty() ? key : prefix + "." + key, out);
+    }
+  } else if (node.IsScalar()) {
+    out[prefix] = node.Scalar();
+  } else if (node.IsNull()) {
+    out[prefix] = "null";
+  } else {
+    YAML::Emitter e;
+    e << YAML::Flow << node;
+    out[prefix] = e.c_str();
+  }
+}
+
+// The run's config.yaml, flattened (nothing when it has none).
+void ReadConfig(const fs::path& dir, RunData& run) {
+  const fs::path config = dir / "config.yaml";
+  if (!fs::exists(config)) return;
+  try {
+    const YAML::Node doc = YAML::Load(core::ReadFile(config));
+    if (!doc.IsMap()) throw FileError(config, "not a config (expected a mapping of keys)");
+    Flatten(doc, "", run.config);
+  } catch (const YAML::Exception& e) {
+    throw FileError(config, std::string("not a readable config (") + e.what() + ")");
+  }
+}
+
 // Every evaluation file of a run (eval/<protocol>_<frames>.csv) and the protocol a plain
-// `mira eval --seeds unseen` writes for it (from its config.yaml; the schema's defaults where
-// it has none).
+// `mira eval --seeds unseen` writes for it (from its config; the schema's defaults where it has
+// none).
 void ReadEvals(const fs::path& dir, RunData& run) {
   const core::Schema& schema = methods::ExperimentSchema();
   int64_t episodes = std::get<int64_t>(*schema.Find("eval.episodes")->value);
   bool greedy = std::get<bool>(*schema.Find("eval.greedy")->value);
-  if (const fs::path config = dir / "config.yaml"; fs::exists(config)) {
-    try {
-      const YAML::Node doc = YAML::Load(core::ReadFile(config));
-      if (doc["eval"] && doc["eval"]["episodes"]) episodes = doc["eval"]["episodes"].as<int64_t>();
-      if (doc["eval"] && doc["eval"]["greedy"]) greedy = doc["eval"]["greedy"].as<bool>();
-    } catch (const YAML::Exception& e) {
-      throw FileError(config, std::string("not a readable config (") + e.what() + ")");
+  const fs::path config = dir / "config.yaml";
+  try {
+    if (const auto it = run.config.find("eval.episodes"); it != run.config.end()) {
+      episodes = YAML::Load(it->second).as<int64_t>();
     }
+    if (const auto it = run.config.find("eval.greedy"); it != run.config.end()) {
+      greedy = YAML::Load(it->second).as<bool>();
+    }
+  } catch (const YAML::Exception& e) {
+    throw FileError(config, std::string("eval.episodes or eval.greedy unreadable (") + e.what() +
+                                ")");
   }
   run.default_eval = DefaultEvalProtocol(run.keys.at("method"), episodes, greedy).Name();
   const fs::path eval = dir / "eval";
@@ -141,16 +177,6 @@ void ReadEvals(const fs::path& dir, RunData& run) {
 }
 
 bool HasGlob(const std::string& s) { return s.find_first_of("*?[") != std::string::npos; }
-
-std::string Label(const std::map<std::string, std::string>& keys,
-                  const std::vector<std::string>& by) {
-  std::string out;
-  for (const std::string& k : by) {
-    if (!out.empty()) out += '/';
-    out += keys.at(k);
-  }
-  return out;
-}
 
 std::string Number(double v, int digits = 3) {
   if (std::isnan(v)) return "-";
@@ -288,6 +314,7 @@ RunData LoadRun(const fs::path& dir) {
   for (const char* c : {"time/total_timesteps", "rollout/ep_rew_mean", "rollout/success_rate"}) {
     if (run.Column(c) < 0) throw FileError(progress, std::string("no column '") + c + "'");
   }
+  ReadConfig(dir, run);
   ReadEvals(dir, run);
   return run;
 }
@@ -408,16 +435,108 @@ double RunMetric(const RunData& run, const std::string& m, const ReportOptions& 
   throw core::UsageError("unknown metric '" + m + "'");
 }
 
-Report BuildReport(const std::vector<RunData>& runs, const ReportOptions& options) {
-  static const std::vector<std::string> kKeys = {"experiment", "variant", "method",
-                                                 "env",        "seed",    "status"};
-  for (const std::string& k : options.by) {
-    if (std::find(kKeys.begin(), kKeys.end(), k) == kKeys.end()) {
-      throw core::UsageError("--by " + k +
-                             ": expected experiment, variant, method, env, seed "
-                             "or status");
+const std::vector<std::string>& RunOnlyConfigKeys() {
+  static const std::vector<std::string> keys = {"seed", "threads", "train.checkpoint_every",
+                                                "memory.snapshot_every"};
+  return keys;
+}
+
+namespace {
+
+const std::vector<std::string>& RunKeys() {
+  static const std::vector<std::string> keys = {"experiment", "variant", "method",
+                                                "env",        "seed",    "status"};
+  return keys;
+}
+
+bool IsRunKey(const std::string& k) {
+  return std::find(RunKeys().begin(), RunKeys().end(), k) != RunKeys().end();
+}
+
+bool IsRunOnly(const std::string& k) {
+  return std::find(RunOnlyConfigKeys().begin(), RunOnlyConfigKeys().end(), k) !=
+         RunOnlyConfigKeys().end();
+}
+
+const std::string kUnset = "(unset)";
+
+// A grouping key's value for a run: a run key, else a config key ("(unset)" where the run's
+// config has no such key, e.g. memory.* for PPO).
+std::string KeyValue(const RunData& run, const std::string& k) {
+  if (const auto it = run.keys.find(k); it != run.keys.end()) return it->second;
+  if (const auto it = run.config.find(k); it != run.config.end()) return it->second;
+  return kUnset;
+}
+
+// The config keys (run-only keys aside) in which `runs` do not all agree, with their values.
+std::map<std::string, std::set<std::string>> ConfigDifferences(
+    const std::vector<const RunData*>& runs) {
+  std::set<std::string> keys;
+  for (const RunData* r : runs) {
+    for (const auto& [k, v] : r->config) {
+      if (!IsRunOnly(k)) keys.insert(k);
     }
   }
+  std::map<std::string, std::set<std::string>> out;
+  for (const std::string& k : keys) {
+    std::set<std::string> values;
+    for (const RunData* r : runs) values.insert(KeyValue(*r, k));
+    if (values.size() > 1) out[k] = std::move(values);
+  }
+  return out;
+}
+
+// "llm.online_budget (0, 10, 20), env.size (5, 8)", at most `max_keys` keys.
+std::string DescribeDifferences(const std::map<std::string, std::set<std::string>>& diff,
+                                size_t max_keys) {
+  std::string out;
+  size_t shown = 0;
+  for (const auto& [k, values] : diff) {
+    if (shown == max_keys) {
+      out += fmt::format(" and {} more", diff.size() - shown);
+      break;
+    }
+    std::string vs;
+    for (const std::string& v : values) vs += (vs.empty() ? "" : ", ") + v;
+    out += fmt::format("{}{} ({})", shown == 0 ? "" : ", ", k, vs);
+    ++shown;
+  }
+  return out;
+}
+
+// Checks a --by key: a run key or a key of some run's config; a near miss is suggested.
+void CheckGroupingKey(const std::string& k, const std::vector<RunData>& runs) {
+  if (IsRunKey(k)) return;
+  std::set<std::string> config_keys;
+  for (const RunData& r : runs) {
+    for (const auto& [key, v] : r.config) config_keys.insert(key);
+  }
+  if (config_keys.count(k) > 0) return;
+  std::string best;
+  size_t best_distance = 4;
+  for (const std::string& c : config_keys) {
+    const size_t d = core::EditDistance(k, c);
+    if (d < best_distance) best_distance = d, best = c;
+  }
+  for (const std::string& c : RunKeys()) {
+    const size_t d = core::EditDistance(k, c);
+    if (d < best_distance) best_distance = d, best = c;
+  }
+  throw core::UsageError("--by " + k +
+                         ": not a run key (experiment, variant, method, env, seed, status) nor "
+                         "a key of the runs' config.yaml (such as llm.online_budget)" +
+                         (best.empty() ? "" : "; did you mean " + best + "?"));
+}
+
+}  // namespace
+
+std::vector<std::string> KeyColumns(const Report& r) {
+  if (r.options.by.empty()) return {"group", "method", "env"};
+  return r.options.by;
+}
+
+Report BuildReport(const std::vector<RunData>& all_runs, const ReportOptions& options) {
+  for (const std::string& k : options.by) CheckGroupingKey(k, all_runs);
   Report report;
   report.options = options;
   report.metrics = options.metrics.empty() ? MetricNames() : options.metrics;
@@ -427,6 +546,36 @@ Report BuildReport(const std::vector<RunData>& runs, const ReportOptions& option
       for (const auto& n : MetricNames()) all += (all.empty() ? "" : ", ") + n;
       throw core::UsageError("--metric " + m + ": expected one of " + all);
     }
+  }
+  // Runs that have not finished are not results (a running one has half a curve, a failed one
+  // may have none): left out unless asked for, and counted.
+  std::vector<const RunData*> runs;
+  std::map<std::string, int> not_done;
+  for (const RunData& run : all_runs) {
+    const std::string& status = run.keys.at("status");
+    if (status == "done" || options.all_runs) {
+      runs.push_back(&run);
+    } else {
+      ++not_done[status];
+      report.left_out.push_back(run.dir.string());
+    }
+  }
+  if (!report.left_out.empty()) {
+    std::string counts;
+    for (const auto& [status, n] : not_done) {
+      counts += fmt::format("{}{} {}", counts.empty() ? "" : ", ", n, status);
+    }
+    std::string dirs;
+    for (size_t i = 0; i < report.left_out.size() && i < 3; ++i) {
+      dirs += (i ? ", " : "") + report.left_out[i];
+    }
+    if (report.left_out.size() > 3) dirs += ", ...";
+    report.group_note += fmt::format(
+        "Left out {} of {} runs that are not done ({}: {}); --all-runs includes them. ",
+        report.left_out.size(), all_runs.size(), counts, dirs);
+  }
+  if (runs.empty()) {
+    throw core::UsageError(fmt::format("no run to report: {}", report.group_note));
   }
   // One evaluation protocol for every run: the one asked for, or the runs' default.
   if (!report.options.eval_protocol.empty()) {
@@ -438,7 +587,7 @@ Report BuildReport(const std::vector<RunData>& runs, const ReportOptions& option
     }
   } else {
     std::map<std::string, int> defaults;
-    for (const RunData& run : runs) ++defaults[run.default_eval];
+    for (const RunData* run : runs) ++defaults[run->default_eval];
     int most = 0;
     for (const auto& [name, n] : defaults) {
       if (n > most) most = n, report.options.eval_protocol = name;
@@ -453,9 +602,9 @@ Report BuildReport(const std::vector<RunData>& runs, const ReportOptions& option
   {
     const std::string& chosen = report.options.eval_protocol;
     int have = 0, legacy = 0;
-    for (const RunData& run : runs) {
-      if (run.Eval(chosen) != nullptr) ++have;
-      else if (run.legacy_evals > 0) ++legacy;
+    for (const RunData* run : runs) {
+      if (run->Eval(chosen) != nullptr) ++have;
+      else if (run->legacy_evals > 0) ++legacy;
     }
     const std::optional<EvalProtocol> p = ParseEvalProtocol(chosen);
     report.eval_note += fmt::format(
@@ -469,13 +618,84 @@ Report BuildReport(const std::vector<RunData>& runs, const ReportOptions& option
           legacy);
     }
   }
+  // The config every reported run shares.
+  {
+    std::set<std::string> keys;
+    for (const RunData* r : runs) {
+      for (const auto& [k, v] : r->config) keys.insert(k);
+    }
+    for (const std::string& k : keys) {
+      const std::string v = KeyValue(*runs.front(), k);
+      bool same = v != kUnset;
+      for (const RunData* r : runs) same = same && KeyValue(*r, k) == v;
+      if (same && !IsRunOnly(k)) report.common[k] = v;
+    }
+  }
   std::map<std::string, Group> groups;
-  for (const RunData& run : runs) {
-    const std::string label = Label(run.keys, options.by);
-    Group& g = groups[label];
-    g.label = label;
-    for (const std::string& k : options.by) g.keys[k] = run.keys.at(k);
-    g.runs.push_back(&run);
+  if (options.by.empty()) {
+    // By resolved config: one group per config (run-only keys aside).
+    std::map<std::string, std::vector<const RunData*>> by_config;
+    for (const RunData* run : runs) {
+      if (run->config.empty()) {
+        throw FileError(run->dir / "config.yaml",
+                        "missing, so the run cannot be grouped by its config: name the "
+                        "grouping keys with --by (e.g. --by method,env)");
+      }
+      std::string signature;
+      for (const auto& [k, v] : run->config) {
+        if (!IsRunOnly(k)) signature += k + '\x1f' + v + '\x1e';
+      }
+      by_config[signature].push_back(run);
+    }
+    // Groups that share method and env are told apart by the config keys they differ in.
+    std::map<std::string, std::vector<const std::vector<const RunData*>*>> clusters;
+    for (const auto& [signature, members] : by_config) {
+      const RunData& r = *members.front();
+      clusters[r.keys.at("method") + "/" + r.keys.at("env")].push_back(&members);
+    }
+    for (const auto& [base, cluster] : clusters) {
+      std::vector<const RunData*> representatives;
+      for (const auto* members : cluster) representatives.push_back(members->front());
+      const auto diff = ConfigDifferences(representatives);
+      for (const auto* members : cluster) {
+        std::string label = base;
+        for (const auto& [k, values] : diff) label += " " + k + "=" + KeyValue(*members->front(), k);
+        Group& g = groups[label];
+        g.label = label;
+        g.keys = {{"group", label},
+                  {"method", members->front()->keys.at("method")},
+                  {"env", members->front()->keys.at("env")}};
+        g.runs = *members;
+      }
+    }
+    report.group_note += fmt::format(
+        "Groups: runs whose resolved configs (config.yaml) agree in every key but {}; a label "
+        "is method/env, followed by the config keys in which groups of the same method and env "
+        "differ (--by names grouping keys instead).",
+        [] {
+          std::string all;
+          for (const std::string& k : RunOnlyConfigKeys()) all += (all.empty() ? "" : ", ") + k;
+          return all;
+        }());
+  } else {
+    for (const RunData* run : runs) {
+      std::string label;
+      for (const std::string& k : options.by) label += (label.empty() ? "" : "/") + KeyValue(*run, k);
+      Group& g = groups[label];
+      g.label = label;
+      for (const std::string& k : options.by) g.keys[k] = KeyValue(*run, k);
+      g.runs.push_back(run);
+    }
+    std::string by;
+    for (const std::string& k : options.by) by += (by.empty() ? "" : ",") + k;
+    report.group_note += "Groups: by " + by + ", as asked.";
+    for (const auto& [label, g] : groups) {
+      const auto diff = ConfigDifferences(g.runs);
+      if (!diff.empty()) {
+        report.group_note += fmt::format(" Group {} averages runs whose configs differ in {}.",
+                                         label, DescribeDifferences(diff, 4));
+      }
+    }
   }
   for (auto& [label, g] : groups) {
     for (const std::string& m : report.metrics) {
@@ -513,7 +733,10 @@ std::string FormatMarkdown(const Report& r) {
   // Mean ± std over seeds.
   std::string head = "|";
   std::string rule = "|";
-  for (const std::string& k : r.options.by) head += fmt::format(" {} |", k), rule += " --- |";
+  // By config the label says it all; by keys, a column per key.
+  const std::vector<std::string> columns =
+      r.options.by.empty() ? std::vector<std::string>{"group"} : r.options.by;
+  for (const std::string& k : columns) head += fmt::format(" {} |", k), rule += " --- |";
   head += " runs |";
   rule += " ---: |";
   for (const std::string& m : r.metrics) {
@@ -525,7 +748,7 @@ std::string FormatMarkdown(const Report& r) {
     out += fmt::format("{}\n\n{}\n{}\n", title, head, rule);
     for (const Group& g : r.groups) {
       std::string line = "|";
-      for (const std::string& k : r.options.by) line += fmt::format(" {} |", g.keys.at(k));
+      for (const std::string& k : columns) line += fmt::format(" {} |", g.keys.at(k));
       line += fmt::format(" {} |", g.runs.size());
       for (const std::string& m : r.metrics) line += fmt::format(" {} |", cell(m, g.metrics.at(m)));
       out += line + "\n";
@@ -545,24 +768,67 @@ std::string FormatMarkdown(const Report& r) {
                           : fmt::format("{} [{}, {}]", Shown(m, s.iqm), Shown(m, s.iqm_ci.low),
                                         Shown(m, s.iqm_ci.high));
         });
+  out += "\n" + r.group_note + "\n";
   if (UsesEval(r)) out += "\n" + r.eval_note + "\n";
   return out;
 }
 
 std::string FormatCsv(const Report& r) {
   std::string out;
-  for (const std::string& k : r.options.by) out += k + ",";
+  const std::vector<std::string> columns = KeyColumns(r);
+  for (const std::string& k : columns) out += core::CsvQuote(k) + ",";
   out += "metric,n,total,mean,std,iqm,iqm_low,iqm_high\n";
   for (const Group& g : r.groups) {
     for (const std::string& m : r.metrics) {
       const MetricSummary& s = g.metrics.at(m);
-      for (const std::string& k : r.options.by) out += core::CsvQuote(g.keys.at(k)) + ",";
+      for (const std::string& k : columns) out += core::CsvQuote(g.keys.at(k)) + ",";
       out += fmt::format("{},{},{},{},{},{},{},{}\n", m, s.n, s.total, core::CsvCell(s.mean),
                          core::CsvCell(s.std), core::CsvCell(s.iqm), core::CsvCell(s.iqm_ci.low),
                          core::CsvCell(s.iqm_ci.high));
     }
   }
   return out;
+}
+
+std::string FormatJson(const Report& r) {
+  // NaN (no value) is null.
+  const auto number = [](double v) { return std::isnan(v) ? json(nullptr) : json(v); };
+  json doc;
+  doc["group_note"] = r.group_note;
+  doc["eval_note"] = r.eval_note;
+  doc["eval_protocol"] = r.options.eval_protocol;
+  doc["threshold"] = r.options.threshold;
+  doc["return_threshold"] = r.options.return_threshold;
+  doc["left_out"] = r.left_out;
+  doc["common"] = r.common;
+  doc["metrics"] = r.metrics;
+  json groups = json::array();
+  for (const Group& g : r.groups) {
+    json one;
+    one["label"] = g.label;
+    one["keys"] = g.keys;
+    json dirs = json::array();
+    for (const RunData* run : g.runs) dirs.push_back(run->dir.string());
+    one["runs"] = dirs;
+    json metrics = json::object();
+    for (const std::string& m : r.metrics) {
+      const MetricSummary& s = g.metrics.at(m);
+      json values = json::array();
+      for (const double v : s.values) values.push_back(v);
+      metrics[m] = {{"n", s.n},
+                    {"total", s.total},
+                    {"mean", number(s.mean)},
+                    {"std", number(s.std)},
+                    {"iqm", number(s.iqm)},
+                    {"iqm_low", number(s.iqm_ci.low)},
+                    {"iqm_high", number(s.iqm_ci.high)},
+                    {"values", values}};
+    }
+    one["metrics"] = metrics;
+    groups.push_back(one);
+  }
+  doc["groups"] = groups;
+  return doc.dump(2) + "\n";
 }
 
 std::string FormatComparison(const Report& r, const std::string& a, const std::string& b) {

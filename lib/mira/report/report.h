@@ -1,8 +1,9 @@
 // `mira report`: run folders turned into tables over seeds. Each run gives one number per
 // metric (final return, frames to a success threshold, SR90Return, queries, return per query,
-// unseen-level return, ...); runs are grouped (by method and env unless told otherwise) and each
-// group reports mean ± std, the IQM with a stratified-bootstrap 95% interval, and how many runs
-// reached a threshold; two groups can be compared with Welch's t-test.
+// unseen-level return, ...); runs are grouped (by default: runs whose resolved configs agree in
+// everything but the seed; or by keys the user names) and each group reports mean ± std, the IQM
+// with a stratified-bootstrap 95% interval, and how many runs reached a threshold; two groups can
+// be compared with Welch's t-test. Runs that have not finished are left out unless asked for.
 #pragma once
 
 #include <cstdint>
@@ -51,6 +52,9 @@ struct EvalResult {
 struct RunData {
   std::filesystem::path dir;
   std::map<std::string, std::string> keys;  // experiment, variant, method, env, seed, status
+  // config.yaml flattened to dotted keys ("ppo.learning_rate" -> "0.00025"; sequences in YAML
+  // flow style); empty when the run has no config.yaml.
+  std::map<std::string, std::string> config;
   std::vector<std::string> columns;         // progress.csv header
   std::vector<std::vector<double>> rows;    // progress.csv rows (NaN for empty cells)
   std::vector<EvalResult> evals;            // every eval/<protocol>_<frames>.csv
@@ -78,8 +82,16 @@ std::string MetricTitle(const std::string& metric, double threshold);
 // Frames as the tables show them: 632k, 1.25M, -596k (a difference), "-" for none.
 std::string FormatFrames(double frames);
 
+// The config keys that do not make two runs different experiments: the seed, the thread count
+// and how often files are written.
+const std::vector<std::string>& RunOnlyConfigKeys();
+
 struct ReportOptions {
-  std::vector<std::string> by = {"method", "env"};  // grouping keys
+  // Grouping keys: run keys (experiment, variant, method, env, seed, status) or config keys
+  // (llm.online_budget). Empty = by resolved config: runs whose config.yaml agree in every key
+  // but RunOnlyConfigKeys() form a group.
+  std::vector<std::string> by;
+  bool all_runs = false;  // also runs that are not done (running, interrupted, failed)
   std::vector<std::string> metrics;                 // empty = MetricNames()
   double threshold = 0.9;         // success rate for frames_to_success and sr90_return
   double return_threshold = 0.5;  // return for time_to_return
@@ -105,8 +117,10 @@ struct MetricSummary {
 };
 
 struct Group {
-  std::string label;  // key values joined by '/'
-  std::map<std::string, std::string> keys;
+  // By keys: their values joined by '/'. By config: method/env, followed by "key=value" for
+  // each config key in which this group differs from another group of the same method and env.
+  std::string label;
+  std::map<std::string, std::string> keys;  // the columns of the tables (KeyColumns)
   std::vector<const RunData*> runs;
   std::map<std::string, MetricSummary> metrics;
 };
@@ -114,12 +128,21 @@ struct Group {
 struct Report {
   ReportOptions options;  // eval_protocol resolved: the protocol the unseen columns use
   std::string eval_note;  // which protocol the unseen columns use, and how many runs have it
+  // How the runs were grouped, the runs left out (not done), and groups under --by whose runs'
+  // configs differ (named with the keys that differ).
+  std::string group_note;
+  std::vector<std::string> left_out;  // run folders not reported (not done)
+  // Config values every reported run shares (experiment, env.name, env.size, ...).
+  std::map<std::string, std::string> common;
   std::vector<std::string> metrics;
   std::vector<Group> groups;  // in label order
 };
 
+// The key columns of the tables: options.by, or {"group", "method", "env"} by config.
+std::vector<std::string> KeyColumns(const Report& report);
+
 // Groups `runs` and summarises every metric; throws core::UsageError for an unknown key or
-// metric.
+// metric, core::RuntimeError for a run without config.yaml when grouping by config.
 Report BuildReport(const std::vector<RunData>& runs, const ReportOptions& options);
 
 // A markdown document: one table of mean ± std (with runs reached where some did not), one of
@@ -130,6 +153,10 @@ bool UsesEval(const Report& report);
 // One CSV row per group and metric: group keys, metric, n, total, mean, std, iqm, iqm_low,
 // iqm_high.
 std::string FormatCsv(const Report& report);
+
+// The report as JSON: the notes, the common config, and per group its label, keys, run folders
+// and every metric's summary (what scripts/plot draws from).
+std::string FormatJson(const Report& report);
 
 // Welch's t-test of every metric between groups `a` and `b` (labels, or a unique prefix of
 // one); a markdown table as the paper's appendix prints it. Throws core::UsageError for a
