@@ -21,8 +21,9 @@ void WriteRun(const std::filesystem::path& dir, const std::string& method, int s
               const std::string& status = "done") {
   WriteText(dir / "meta.json",
             "{\"format\": \"mira-meta-v1\", \"experiment\": \"x\", \"variant\": \"" + method +
-                "\", \"method\": \"" + method +
-                "\", \"env\": \"doorkey\", \"status\": \"" + status + "\", "
+                "\", \"method\": \"" + method + "\", \"env\": \"doorkey\", \"status\": \"" +
+                status +
+                "\", "
                 "\"seeds\": {\"run\": " +
                 std::to_string(seed) + "}}\n");
   std::string csv =
@@ -44,7 +45,102 @@ const MetricSummary& Metric(const Report& r, const std::string& label, const std
   throw std::logic_error("unreachable");
 }
 
+// A run of `method` with a config.yaml that sets llm.online_budget (none for PPO) and threads.
+void WriteConfiguredRun(const std::filesystem::path& dir, const std::string& method, int seed,
+                        int budget, int threads, double final_return,
+                        const std::string& status = "done") {
+  WriteRun(dir, method, seed, {{"1000", std::to_string(final_return), "0.5", "1"}}, false, status);
+  std::string yaml = "experiment: x\nvariant: " + method + "\nseed: " + std::to_string(seed) +
+                     "\nmethod: " + method + "\nthreads: " + std::to_string(threads) +
+                     "\nenv:\n  name: doorkey\n  size: 8\nmodel:\n  conv_channels: [16, 32]\n";
+  if (method == "mira") yaml += "llm:\n  online_budget: " + std::to_string(budget) + "\n";
+  WriteText(dir / "config.yaml", yaml);
+}
+
 }  // namespace
+
+TEST_CASE("report groups runs by their resolved config unless told, and leaves out runs not done",
+          "[report]") {
+  TempDir dir;
+  // Two seeds of one config (thread counts differ: still one experiment), a third seed with
+  // another online budget, PPO, and a seed still running.
+  WriteConfiguredRun(dir / "m0", "mira", 0, 0, 1, 0.2);
+  WriteConfiguredRun(dir / "m1", "mira", 1, 0, 2, 0.4);
+  WriteConfiguredRun(dir / "m2", "mira", 2, 10, 1, 0.9);
+  WriteConfiguredRun(dir / "p0", "ppo", 0, 0, 1, 0.1);
+  WriteConfiguredRun(dir / "m3", "mira", 3, 0, 1, 0.0, "running");
+  std::vector<RunData> runs;
+  for (const auto& d : FindRuns({dir.path().string()})) runs.push_back(LoadRun(d));
+  REQUIRE(runs.size() == 5);
+  CHECK(runs[0].config.at("model.conv_channels") == "[16, 32]");
+  CHECK(runs[0].config.at("env.size") == "8");
+
+  ReportOptions o;
+  const Report r = BuildReport(runs, o);
+  REQUIRE(r.groups.size() == 3);
+  CHECK(Metric(r, "mira/doorkey llm.online_budget=0", "final_return").mean == Approx(0.3));
+  CHECK(Metric(r, "mira/doorkey llm.online_budget=0", "final_return").total == 2);
+  CHECK(Metric(r, "mira/doorkey llm.online_budget=10", "final_return").mean == Approx(0.9));
+  CHECK(Metric(r, "ppo/doorkey", "final_return").mean == Approx(0.1));
+  REQUIRE(r.left_out.size() == 1);
+  CHECK_THAT(r.left_out[0], Catch::Contains("m3"));
+  CHECK_THAT(r.group_note, Catch::Contains("Left out 1 of 5 runs that are not done (1 running"));
+  CHECK(r.common.at("env.size") == "8");
+  CHECK(r.common.count("threads") == 0);  // run-only, and it differs
+  CHECK(r.common.count("llm.online_budget") == 0);
+  const std::string md = FormatMarkdown(r);
+  CHECK_THAT(md, Catch::Contains("| group | runs |") &&
+                     Catch::Contains("| mira/doorkey llm.online_budget=10 | 1 |") &&
+                     Catch::Contains("agree in every key but seed, threads"));
+  CHECK(mira::test::Lines(FormatCsv(r)).at(0).rfind("group,method,env,metric,", 0) == 0);
+  const std::string json = FormatJson(r);
+  CHECK_THAT(json, Catch::Contains("\"label\": \"ppo/doorkey\"") &&
+                       Catch::Contains((dir / "p0").string()));
+  // A unique start of a label names its group for --compare; an ambiguous one is refused.
+  CHECK_THAT(FormatComparison(r, "mira/doorkey llm.online_budget=1", "ppo"),
+             Catch::Contains("Welch's t-test, mira/doorkey llm.online_budget=10 vs ppo/doorkey"));
+  CHECK_THROWS_AS(FormatComparison(r, "mira", "ppo"), mira::core::UsageError);
+
+  // --all-runs: the running seed joins its config's group.
+  o.all_runs = true;
+  CHECK(Metric(BuildReport(runs, o), "mira/doorkey llm.online_budget=0", "final_return").total ==
+        3);
+  o.all_runs = false;
+
+  // Grouping keys as asked: the group says which config keys its runs differ in.
+  o.by = {"method"};
+  const Report by_method = BuildReport(runs, o);
+  CHECK(Metric(by_method, "mira", "final_return").mean == Approx(0.5));
+  CHECK_THAT(by_method.group_note,
+             Catch::Contains("Group mira averages runs whose configs differ in "
+                             "llm.online_budget (0, 10)"));
+  CHECK_THAT(by_method.group_note, !Catch::Contains("Group ppo"));
+  // A config key groups too; a run without it has "(unset)".
+  o.by = {"llm.online_budget"};
+  const Report by_budget = BuildReport(runs, o);
+  CHECK(Metric(by_budget, "0", "final_return").total == 2);
+  CHECK(Metric(by_budget, "(unset)", "final_return").total == 1);
+  o.by = {"llm.online_budgte"};
+  try {
+    BuildReport(runs, o);
+    FAIL("a misspelled grouping key was accepted");
+  } catch (const mira::core::UsageError& e) {
+    CHECK_THAT(e.what(), Catch::Contains("did you mean llm.online_budget?"));
+  }
+  // Without config.yaml a run cannot be grouped by config: said, naming the file.
+  std::filesystem::remove(dir / "p0" / "config.yaml");
+  runs.clear();
+  for (const auto& d : FindRuns({dir.path().string()})) runs.push_back(LoadRun(d));
+  o.by = {};
+  try {
+    BuildReport(runs, o);
+    FAIL("a run without config.yaml was grouped by config");
+  } catch (const mira::core::RuntimeError& e) {
+    CHECK_THAT(e.what(), Catch::Contains("p0/config.yaml: missing") && Catch::Contains("--by"));
+  }
+  o.by = {"method"};
+  CHECK(BuildReport(runs, o).groups.size() == 2);
+}
 
 TEST_CASE("report's unseen columns use one evaluation protocol, never a mix", "[report]") {
   TempDir dir;

@@ -139,8 +139,8 @@ void ReadEvals(const fs::path& dir, RunData& run) {
       greedy = YAML::Load(it->second).as<bool>();
     }
   } catch (const YAML::Exception& e) {
-    throw FileError(config, std::string("eval.episodes or eval.greedy unreadable (") + e.what() +
-                                ")");
+    throw FileError(config,
+                    std::string("eval.episodes or eval.greedy unreadable (") + e.what() + ")");
   }
   run.default_eval = DefaultEvalProtocol(run.keys.at("method"), episodes, greedy).Name();
   const fs::path eval = dir / "eval";
@@ -570,9 +570,9 @@ Report BuildReport(const std::vector<RunData>& all_runs, const ReportOptions& op
       dirs += (i ? ", " : "") + report.left_out[i];
     }
     if (report.left_out.size() > 3) dirs += ", ...";
-    report.group_note += fmt::format(
-        "Left out {} of {} runs that are not done ({}: {}); --all-runs includes them. ",
-        report.left_out.size(), all_runs.size(), counts, dirs);
+    report.group_note +=
+        fmt::format("Left out {} of {} runs that are not done ({}: {}); --all-runs includes them. ",
+                    report.left_out.size(), all_runs.size(), counts, dirs);
   }
   if (runs.empty()) {
     throw core::UsageError(fmt::format("no run to report: {}", report.group_note));
@@ -603,8 +603,10 @@ Report BuildReport(const std::vector<RunData>& all_runs, const ReportOptions& op
     const std::string& chosen = report.options.eval_protocol;
     int have = 0, legacy = 0;
     for (const RunData* run : runs) {
-      if (run->Eval(chosen) != nullptr) ++have;
-      else if (run->legacy_evals > 0) ++legacy;
+      if (run->Eval(chosen) != nullptr)
+        ++have;
+      else if (run->legacy_evals > 0)
+        ++legacy;
     }
     const std::optional<EvalProtocol> p = ParseEvalProtocol(chosen);
     report.eval_note += fmt::format(
@@ -659,7 +661,8 @@ Report BuildReport(const std::vector<RunData>& all_runs, const ReportOptions& op
       const auto diff = ConfigDifferences(representatives);
       for (const auto* members : cluster) {
         std::string label = base;
-        for (const auto& [k, values] : diff) label += " " + k + "=" + KeyValue(*members->front(), k);
+        for (const auto& [k, values] : diff)
+          label += " " + k + "=" + KeyValue(*members->front(), k);
         Group& g = groups[label];
         g.label = label;
         g.keys = {{"group", label},
@@ -680,7 +683,8 @@ Report BuildReport(const std::vector<RunData>& all_runs, const ReportOptions& op
   } else {
     for (const RunData* run : runs) {
       std::string label;
-      for (const std::string& k : options.by) label += (label.empty() ? "" : "/") + KeyValue(*run, k);
+      for (const std::string& k : options.by)
+        label += (label.empty() ? "" : "/") + KeyValue(*run, k);
       Group& g = groups[label];
       g.label = label;
       for (const std::string& k : options.by) g.keys[k] = KeyValue(*run, k);
