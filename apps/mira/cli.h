@@ -51,6 +51,7 @@ void RegisterPrior(CLI::App& app, const GlobalOptions& global, VerbRun& run);
 void RegisterCache(CLI::App& app, const GlobalOptions& global, VerbRun& run);
 void RegisterReport(CLI::App& app, const GlobalOptions& global, VerbRun& run);
 void RegisterSweep(CLI::App& app, const GlobalOptions& global, VerbRun& run);
+void RegisterLlm(CLI::App& app, const GlobalOptions& global, VerbRun& run);
 
 // True when colour should be used on stderr (--color, NO_COLOR, and whether stderr is a TTY).
 bool UseColor(const GlobalOptions& global);

@@ -75,6 +75,7 @@ int main(int argc, char** argv) {
   app::RegisterCache(cli, global, run);
   app::RegisterReport(cli, global, run);
   app::RegisterSweep(cli, global, run);
+  app::RegisterLlm(cli, global, run);
   app::RegisterVersion(cli, global, run);
 
   try {

@@ -351,7 +351,7 @@ std::optional<ChatResponse> OpenAiProvider::Complete(const ChatRequest& request,
     const char* token_field = FieldName(token_field_);
     json body = {{"model", request.model},
                  {token_field, request.max_tokens},
-                 {"n", 1},
+                 {"n", options_.send_n ? request.n : 1},
                  {"seed", request.seed}};
     if (!temperature_refused_) body["temperature"] = request.temperature;
     json messages = json::array();

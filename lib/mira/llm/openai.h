@@ -52,6 +52,9 @@ struct OpenAiOptions {
   double backoff_max_s = 8.0;
   size_t max_response_bytes = 8 * 1024 * 1024;
   uint64_t seed = 0;  // jitter stream
+  // Send ChatRequest::n as asked (mira probe's `n` question); otherwise every request asks for
+  // one completion.
+  bool send_n = false;
 };
 
 // True when the host of an http(s) URL is localhost, an IPv4 address in 127.0.0.0/8 written as
@@ -83,6 +86,8 @@ class OpenAiProvider final : public Provider {
   bool TemperatureRefused() const { return temperature_refused_; }
   // The token-limit field requests carry now (kAuto resolved).
   TokenLimitField TokenField() const { return token_field_; }
+  // OpenAiOptions::send_n from now on (mira llm probe's `n` question).
+  void SetSendN(bool on) { options_.send_n = on; }
 
  private:
   // `text` with every occurrence of the API key replaced by "[api key]".

@@ -9,6 +9,44 @@
 #include "mira/llm/teacher.h"
 
 namespace mira::methods {
+
+llm::ClientOptions ClientOptionsFor(const Experiment& x) {
+  const core::Config& c = x.config;
+  llm::ClientOptions o;
+  o.model = c.Str("llm.model");
+  o.temperature = c.Float("llm.temperature");
+  o.max_tokens = static_cast<int>(c.Int("llm.max_tokens"));
+  o.samples = static_cast<int>(c.Int("llm.samples"));
+  const std::string lp = c.Str("llm.logprobs");
+  o.logprobs = lp == "on"    ? llm::LogprobsMode::kOn
+               : lp == "off" ? llm::LogprobsMode::kOff
+                             : llm::LogprobsMode::kAuto;
+  o.screening = c.Bool("llm.screening");
+  o.tau = c.Float("llm.tau");
+  o.agreement = c.Float("llm.agreement");
+  o.miss_is_error = c.Str("llm.on_miss") == "error";
+  return o;
+}
+
+llm::OpenAiOptions OpenAiOptionsFor(const Experiment& x) {
+  const core::Config& c = x.config;
+  llm::OpenAiOptions o;
+  o.base_url = c.Str("llm.base_url");
+  o.api_key_env = c.Str("llm.api_key_env");
+  o.key_required = c.IsSet("llm.api_key_env");
+  const std::string field = c.Str("llm.token_limit_field");
+  o.token_limit_field = field == "max_tokens" ? llm::TokenLimitField::kMaxTokens
+                        : field == "max_completion_tokens"
+                            ? llm::TokenLimitField::kMaxCompletionTokens
+                            : llm::TokenLimitField::kAuto;
+  o.run_seed = x.seed;
+  o.connect_timeout_s = c.Float("llm.connect_timeout_s");
+  o.total_timeout_s = c.Float("llm.timeout_s");
+  o.max_retries = static_cast<int>(c.Int("llm.max_retries"));
+  o.seed = core::DeriveSeed(x.seed, "llm.retry_jitter");
+  return o;
+}
+
 namespace {
 
 // The replay provider: every answer must come from the cache.
@@ -53,20 +91,7 @@ std::unique_ptr<llm::Provider> MakeProvider(const Experiment& x) {
   const std::string name = c.Str("llm.provider");
   if (name == "simulated") return std::make_unique<llm::SimulatedTeacher>(ProfileFrom(c));
   if (name == "openai") {
-    llm::OpenAiOptions o;
-    o.base_url = c.Str("llm.base_url");
-    o.api_key_env = c.Str("llm.api_key_env");
-    o.key_required = c.IsSet("llm.api_key_env");
-    const std::string field = c.Str("llm.token_limit_field");
-    o.token_limit_field = field == "max_tokens" ? llm::TokenLimitField::kMaxTokens
-                          : field == "max_completion_tokens"
-                              ? llm::TokenLimitField::kMaxCompletionTokens
-                              : llm::TokenLimitField::kAuto;
-    o.run_seed = x.seed;
-    o.connect_timeout_s = c.Float("llm.connect_timeout_s");
-    o.total_timeout_s = c.Float("llm.timeout_s");
-    o.max_retries = static_cast<int>(c.Int("llm.max_retries"));
-    o.seed = core::DeriveSeed(x.seed, "llm.retry_jitter");
+    const llm::OpenAiOptions o = OpenAiOptionsFor(x);
     try {
       return std::make_unique<llm::OpenAiProvider>(o);
     } catch (const core::ConfigError& e) {
@@ -111,19 +136,7 @@ std::unique_ptr<llm::Client> MakeLlmClient(const Experiment& x) {
   const core::Config& c = x.config;
   std::optional<llm::ResponseCache> cache = OpenCache(c);
   std::unique_ptr<llm::Provider> provider = MakeProvider(x);
-  llm::ClientOptions o;
-  o.model = c.Str("llm.model");
-  o.temperature = c.Float("llm.temperature");
-  o.max_tokens = static_cast<int>(c.Int("llm.max_tokens"));
-  o.samples = static_cast<int>(c.Int("llm.samples"));
-  const std::string lp = c.Str("llm.logprobs");
-  o.logprobs = lp == "on"    ? llm::LogprobsMode::kOn
-               : lp == "off" ? llm::LogprobsMode::kOff
-                             : llm::LogprobsMode::kAuto;
-  o.screening = c.Bool("llm.screening");
-  o.tau = c.Float("llm.tau");
-  o.agreement = c.Float("llm.agreement");
-  o.miss_is_error = c.Str("llm.on_miss") == "error";
+  const llm::ClientOptions o = ClientOptionsFor(x);
   return std::make_unique<llm::Client>(std::move(provider), std::move(cache), o);
 }
 

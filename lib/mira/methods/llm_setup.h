@@ -4,6 +4,7 @@
 #include <memory>
 
 #include "mira/llm/client.h"
+#include "mira/llm/openai.h"
 #include "mira/llm/prompts.h"
 #include "mira/methods/experiment.h"
 
@@ -12,6 +13,10 @@ namespace mira::methods {
 // The provider (simulated teacher with its profile, an OpenAI-compatible server, or replay), the
 // cache and the screening settings of llm.*. Throws core::ConfigError for an unusable setting.
 std::unique_ptr<llm::Client> MakeLlmClient(const Experiment& x);
+// The client settings of llm.* (model, temperature, samples, log-probs, screening).
+llm::ClientOptions ClientOptionsFor(const Experiment& x);
+// The openai provider's settings of llm.* (llm.provider openai).
+llm::OpenAiOptions OpenAiOptionsFor(const Experiment& x);
 // llm.offline_prompt, or the built-in offline template of the env.
 llm::PromptTemplate OfflineTemplate(const Experiment& x);
 // llm.online_prompt, or the built-in online template of the env.
