@@ -58,3 +58,8 @@ add_test(NAME slurm_array_sweep
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_test.sh $<TARGET_FILE:mira>
                  ${CMAKE_SOURCE_DIR})
 set_tests_properties(sweep_local_parallel slurm_array_sweep PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
+
+# scripts/plot groups as mira report does, checked on its --spec output (needs no matplotlib).
+add_test(NAME plot_script
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/plot_test.sh $<TARGET_FILE:mira>
+                 ${CMAKE_SOURCE_DIR})
