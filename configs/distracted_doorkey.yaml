@@ -1,4 +1,9 @@
 # Distracted DoorKey (DoorKey-8x8 plus 4 balls and boxes; see the README), DoorKey's table row.
+# xi as in configs/doorkey.yaml: it starts at the table's 0.25 and falls as the success rate
+# rises to 90% (the adaptive schedule); the table's step schedule (0.25, 0.15, 0 at 20% and 40%
+# of training) ended the guidance at 400k frames, before the agent had learned (README, "MIRA:
+# what we measured"); `--set shaping.xi.kind=step --set 'shaping.xi.values=[0.25, 0.15, 0.0]'
+# --set 'shaping.xi.boundaries=[0.2, 0.4]'` gives it back.
 extends: base/paper_minigrid.yaml
 experiment: distracted_doorkey
 env:
@@ -11,4 +16,4 @@ ppo:
   learning_rate: 2.5e-4
   gae_lambda: 0.95
 shaping:
-  xi: {kind: step, values: [0.25, 0.15, 0.0], boundaries: [0.2, 0.4]}
+  xi: {kind: adaptive, start: 0.25, end: 0.0, success_target: 0.9}
