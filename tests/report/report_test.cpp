@@ -3,6 +3,7 @@
 
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <set>
 #include <string>
 
 #include "mira/core/error.h"
@@ -140,6 +141,37 @@ TEST_CASE("report groups runs by their resolved config unless told, and leaves o
   }
   o.by = {"method"};
   CHECK(BuildReport(runs, o).groups.size() == 2);
+}
+
+TEST_CASE("report labels name a section by its kind where kinds differ, and stay distinct",
+          "[report]") {
+  TempDir dir;
+  const auto write = [&](const std::string& name, int seed, const std::string& xi) {
+    WriteRun(dir / name, "mira", seed, {{"1000", "0.5", "0.5", "1"}});
+    WriteText(dir / name / "config.yaml",
+              "experiment: x\nmethod: mira\nseed: " + std::to_string(seed) +
+                  "\nenv:\n  name: doorkey\nshaping:\n  xi:\n" + xi);
+  };
+  write("a", 0, "    kind: adaptive\n    start: 0.25\n    success_target: 0.9\n");
+  write("b", 0, "    kind: step\n    values: [0.25, 0]\n    boundaries: [0.4]\n");
+  std::vector<RunData> runs;
+  for (const auto& d : FindRuns({dir.path().string()})) runs.push_back(LoadRun(d));
+  const Report r = BuildReport(runs, ReportOptions{});
+  REQUIRE(r.groups.size() == 2);
+  CHECK(r.groups[0].label == "mira/doorkey shaping.xi.kind=adaptive");
+  CHECK(r.groups[1].label == "mira/doorkey shaping.xi.kind=step");
+  // A third group of one of those kinds: the kind alone no longer tells them apart.
+  write("c", 0, "    kind: step\n    values: [0.1, 0]\n    boundaries: [0.4]\n");
+  runs.clear();
+  for (const auto& d : FindRuns({dir.path().string()})) runs.push_back(LoadRun(d));
+  const Report three = BuildReport(runs, ReportOptions{});
+  REQUIRE(three.groups.size() == 3);
+  std::set<std::string> labels;
+  for (const Group& g : three.groups) labels.insert(g.label);
+  CHECK(labels.size() == 3);
+  CHECK(labels.count("mira/doorkey shaping.xi.boundaries=[0.4] shaping.xi.kind=step "
+                     "shaping.xi.start=(unset) shaping.xi.success_target=(unset) "
+                     "shaping.xi.values=[0.1, 0]") == 1);
 }
 
 TEST_CASE("report's unseen columns use one evaluation protocol, never a mix", "[report]") {

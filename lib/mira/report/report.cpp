@@ -659,10 +659,28 @@ Report BuildReport(const std::vector<RunData>& all_runs, const ReportOptions& op
       std::vector<const RunData*> representatives;
       for (const auto* members : cluster) representatives.push_back(members->front());
       const auto diff = ConfigDifferences(representatives);
-      for (const auto* members : cluster) {
+      // The compact label leaves out keys the group does not set and, where a section's kind
+      // differs (shaping.xi.kind: adaptive vs step), that section's other keys; the full one
+      // is used when the compact labels would not tell the groups apart.
+      const auto label_of = [&](const RunData& r, bool compact) {
         std::string label = base;
-        for (const auto& [k, values] : diff)
-          label += " " + k + "=" + KeyValue(*members->front(), k);
+        for (const auto& [k, values] : diff) {
+          const std::string v = KeyValue(r, k);
+          if (compact && v == kUnset) continue;
+          const size_t dot = k.rfind('.');
+          if (compact && dot != std::string::npos && k.substr(dot) != ".kind" &&
+              diff.count(k.substr(0, dot) + ".kind") > 0) {
+            continue;
+          }
+          label += " " + k + "=" + v;
+        }
+        return label;
+      };
+      std::set<std::string> compact_labels;
+      for (const auto* members : cluster) compact_labels.insert(label_of(*members->front(), true));
+      const bool compact = compact_labels.size() == cluster.size();
+      for (const auto* members : cluster) {
+        const std::string label = label_of(*members->front(), compact);
         Group& g = groups[label];
         g.label = label;
         g.keys = {{"group", label},
