@@ -63,3 +63,9 @@ set_tests_properties(sweep_local_parallel slurm_array_sweep PROPERTIES TIMEOUT 9
 add_test(NAME plot_script
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/plot_test.sh $<TARGET_FILE:mira>
                  ${CMAKE_SOURCE_DIR})
+
+# A run's TensorBoard event files decoded with Debian's protobuf library (python3-protobuf), not
+# with mira's own code.
+add_test(NAME tensorboard_events
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/tensorboard_test.py
+                 $<TARGET_FILE:mira> ${CMAKE_SOURCE_DIR})

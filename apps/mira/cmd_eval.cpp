@@ -89,16 +89,31 @@ int RunEval(const EvalArgs& args) {
   if (args.checkpoint == "last" || args.checkpoint == "best") {
     checkpoint = run / "checkpoints" / (args.checkpoint + ".ckpt");
   }
+  // A checkpoint that cannot be read: its error, and the run's other checkpoint when that one
+  // reads (a damaged last.ckpt beside an intact best.ckpt).
+  const auto read = [&](const auto& load) {
+    try {
+      return load();
+    } catch (const core::RuntimeError& e) {
+      const auto other = methods::OtherIntactCheckpoint(run, checkpoint, x.config.Hash());
+      if (!other) throw;
+      throw core::RuntimeError(fmt::format(
+          "{}; {} is intact (iteration {}, {} frames): evaluate it with --checkpoint {}", e.what(),
+          other->path.string(), other->info.iterations, other->info.total_timesteps, other->name));
+    }
+  };
   std::vector<rl::EvalEpisode> episodes;
   methods::CheckpointInfo info;
   if (x.method == "sole_llm") {
     // Nothing learned: the LLM's plans are executed on the levels (answers from the cache when
     // it holds them); the frames reported are those the run had reached.
-    if (fs::exists(checkpoint)) info = methods::ReadCheckpointInfo(checkpoint);
+    if (fs::exists(checkpoint))
+      info = read([&] { return methods::ReadCheckpointInfo(checkpoint); });
     episodes = methods::EvaluateSoleLlm(x, levels, options.episodes, {});
   } else {
     if (!fs::exists(checkpoint)) throw core::UsageError("no checkpoint " + checkpoint.string());
-    const std::string blob = methods::LoadPolicyBlob(checkpoint, x.config.Hash());
+    const std::string blob =
+        read([&] { return methods::LoadPolicyBlob(checkpoint, x.config.Hash()); });
     info = methods::ReadCheckpointInfo(checkpoint);
     if (x.method == "hrl") {
       episodes = methods::EvaluateHrl(x, run, blob, levels, options);

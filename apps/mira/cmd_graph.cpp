@@ -53,9 +53,20 @@ int RunGraphShow(const GraphShowArgs& a) {
   return kExitOk;
 }
 
-int RunDot(const std::string& file, const std::string& out) {
-  const memory::GraphFile g = memory::LoadGraphFile(file);
-  Emit(memory::GraphToDot(g.graph), out);
+struct DotArgs {
+  std::string file;
+  std::string out;
+  uint64_t level = 0;
+  bool has_level = false;  // --level given
+  std::string subgoal;
+};
+
+int RunDot(const DotArgs& a) {
+  const memory::GraphFile g = memory::LoadGraphFile(a.file);
+  memory::DotOptions options;
+  if (a.has_level) options.level = a.level;
+  options.subgoal = a.subgoal;
+  Emit(memory::GraphToDot(g.graph, options), a.out);
   return kExitOk;
 }
 
@@ -149,12 +160,27 @@ void RegisterGraph(CLI::App& app, const GlobalOptions&, VerbRun& run) {
   show->add_option("--set", show_args->sets, "Config override key.path=value (repeatable)");
   show->callback([show_args, &run] { run = [show_args] { return RunGraphShow(*show_args); }; });
 
-  auto dot_file = std::make_shared<std::string>();
-  auto dot_out = std::make_shared<std::string>();
+  auto dot_args = std::make_shared<DotArgs>();
   CLI::App* dot = cmd->add_subcommand("dot", "The graph as GraphViz DOT (render: dot -Tpng)");
-  dot->add_option("file", *dot_file, "Graph file (JSON)")->required()->check(CLI::ExistingFile);
-  dot->add_option("-o,--output", *dot_out, "Write here instead of stdout");
-  dot->callback([=, &run] { run = [=] { return RunDot(*dot_file, *dot_out); }; });
+  dot->add_option("file", dot_args->file, "Graph file (JSON)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  dot->add_option("-o,--output", dot_args->out, "Write here instead of stdout");
+  CLI::Option* dot_level =
+      dot->add_option("--level", dot_args->level,
+                      "Only the segments of this level seed (and those of any level)")
+          ->check(CLI::NonNegativeNumber);
+  dot->add_option("--subgoal", dot_args->subgoal,
+                  "Only the segments serving this goal or subgoal (its id, e.g. k1, or its text)");
+  dot->footer(fmt::format(
+      "More than {} segments (after --level and --subgoal) are drawn grouped: one node per "
+      "(subgoal, level) with its segment count, sources and ranges of c, r_hat and length, in a "
+      "grid per subgoal; --level or --subgoal draws fewer, each on its own.",
+      memory::DotOptions{}.max_segment_nodes));
+  dot->callback([dot_args, dot_level, &run] {
+    dot_args->has_level = dot_level->count() > 0;
+    run = [dot_args] { return RunDot(*dot_args); };
+  });
 
   auto run_dir = std::make_shared<std::string>();
   auto stats_out = std::make_shared<std::string>();

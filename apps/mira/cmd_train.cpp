@@ -8,6 +8,7 @@
 #include "mira/core/fs.h"
 #include "mira/core/run_dir.h"
 #include "mira/methods/llm_setup.h"
+#include "mira/methods/resources.h"
 #include "mira/methods/train.h"
 #include "progress.h"
 
@@ -48,11 +49,14 @@ int RunTrain(const TrainArgs& args, const GlobalOptions& global) {
   const core::RunOpenMode mode = args.overwrite ? core::RunOpenMode::kOverwrite
                                  : args.resume  ? core::RunOpenMode::kResume
                                                 : core::RunOpenMode::kNew;
-  // The LLM settings (the key variable, the cache, prompt files) are checked before the run
-  // folder is made: a failed check leaves no folder for the next try to call an unfinished run.
-  // A finished run that --resume leaves as it is asks nothing, so it needs no key.
+  // The LLM settings (the key variable, the cache, prompt files) and the memory the rollout
+  // buffers need are checked before the run folder is made: a failed check leaves no folder for
+  // the next try to call an unfinished run, and a run too large for the machine is refused with
+  // the numbers instead of ending in std::bad_alloc. A finished run that --resume leaves as it
+  // is asks nothing and allocates nothing.
   if (!(args.resume && core::InspectRunDir(dir_path) == core::RunState::kFinished)) {
     methods::CheckLlmSetup(x);
+    methods::CheckTrainingMemory(x);
   }
   core::RunDir dir = core::RunDir::Open(dir_path, mode);
   methods::CheckSameConfig(x, dir);  // a resumed or finished run must have this config

@@ -35,7 +35,7 @@ std::vector<EnvParams> Variants() {
   add("lavacrossing", [](EnvParams& p) { p.rivers = 3; });
   add("lavacrossing", [](EnvParams& p) { p.size = 11; });
   add("redbluedoors", [](EnvParams& p) { p.size = 8; });
-  add("redball", [](EnvParams& p) { p.num_dists = 0; });
+  add("redball", [](EnvParams& p) { p.num_distractors = 0; });
   add("redball", [](EnvParams& p) { p.grey = true; });
   add("distracted_doorkey", [](EnvParams& p) { p.size = 16; });
   add("frozenlake", [](EnvParams& p) { p.size = 4; });
@@ -45,7 +45,7 @@ std::vector<EnvParams> Variants() {
 
 std::string Name(const EnvParams& p) {
   return p.name + " size " + std::to_string(p.size) + " rivers " + std::to_string(p.rivers) +
-         " dists " + std::to_string(p.num_dists) + (p.grey ? " grey" : "") +
+         " distractors " + std::to_string(p.num_distractors) + (p.grey ? " grey" : "") +
          (p.slippery ? "" : " not slippery") + " max_steps " + std::to_string(p.max_steps);
 }
 

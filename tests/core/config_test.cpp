@@ -340,3 +340,65 @@ TEST_CASE("integer lists take a list or one value and check every element", "[co
                                        ":3:3: key 'model.channels': expected a list of integers "
                                        "(each integer in [1, 64]), got '100'");
 }
+
+TEST_CASE("a key's former name is read as the key, with a deprecation note where it was set",
+          "[config]") {
+  Schema s = TestSchema();
+  s.Alias("env.grid", "env.size");
+  TempDir dir;
+  WriteText(dir / "a.yaml", "method: ppo\nenv:\n  grid: 6\n");
+  auto raw = LoadConfigFile(dir / "a.yaml", s);
+  REQUIRE(raw.deprecations.size() == 1);
+  CHECK(raw.deprecations[0] == (dir / "a.yaml").string() +
+                                   ":3:3: 'env.grid' is deprecated, read as 'env.size' (its name "
+                                   "now)");
+  CHECK(Config::Resolve(raw, s).Int("env.size") == 6);
+  ApplySet(raw, "env.grid=7", s);
+  REQUIRE(raw.deprecations.size() == 2);
+  CHECK_THAT(raw.deprecations[1], Catch::StartsWith("--set env.grid=7: 'env.grid' is deprecated"));
+  const Config c = Config::Resolve(raw, s);
+  CHECK(c.Int("env.size") == 7);
+  CHECK(c.Where("env.size").file == "--set env.grid=7");
+  // The resolved config names the key as it is now; a schema without the alias refuses it.
+  CHECK_THAT(c.ToYaml(), Catch::Contains("  size: 7\n") && !Catch::Contains("grid"));
+  CHECK_THROWS_AS(LoadConfigFile(dir / "a.yaml", TestSchema()), ConfigError);
+}
+
+TEST_CASE("a former name and the name now are one key: twice in a file, layered across files",
+          "[config]") {
+  Schema s = TestSchema();
+  s.Alias("env.grid", "env.size");
+  TempDir dir;
+  WriteText(dir / "both.yaml", "method: ppo\nenv:\n  size: 6\n  grid: 7\n");
+  try {
+    LoadConfigFile(dir / "both.yaml", s);
+    FAIL("expected a ConfigError");
+  } catch (const ConfigError& e) {
+    CHECK_THAT(e.what(), Catch::Contains("both.yaml:4:3: 'env.grid' and 'env.size' are one key"));
+  }
+  // In layers the later one wins, whichever name each uses.
+  WriteText(dir / "base.yaml", "method: ppo\nenv:\n  grid: 6\n");
+  WriteText(dir / "top.yaml", "extends: base.yaml\nenv:\n  size: 9\n");
+  CHECK(Config::Resolve(LoadConfigFile(dir / "top.yaml", s), s).Int("env.size") == 9);
+  WriteText(dir / "base2.yaml", "method: ppo\nenv:\n  size: 6\n");
+  WriteText(dir / "top2.yaml", "extends: base2.yaml\nenv:\n  grid: 9\n");
+  CHECK(Config::Resolve(LoadConfigFile(dir / "top2.yaml", s), s).Int("env.size") == 9);
+}
+
+TEST_CASE("a renamed key hashed under its former name keeps the hash runs were made with",
+          "[config]") {
+  Schema before;
+  before.Int("seed", 0, Range{0.0, 1000.0}, "run seed");
+  before.Int("env.grid", 8, Range{5.0, 16.0}, "grid size");
+  Schema after;
+  after.Int("seed", 0, Range{0.0, 1000.0}, "run seed");
+  after.Int("env.size", 8, Range{5.0, 16.0}, "grid size");
+  after.Alias("env.grid", "env.size");
+  TempDir dir;
+  WriteText(dir / "a.yaml", "seed: 3\nenv:\n  grid: 6\n");
+  const Config old_config = Config::Resolve(LoadConfigFile(dir / "a.yaml", before), before);
+  Config renamed = Config::Resolve(LoadConfigFile(dir / "a.yaml", after), after);
+  CHECK(renamed.Hash() != old_config.Hash());
+  renamed.HashAs("env.size", "env.grid");
+  CHECK(renamed.Hash() == old_config.Hash());
+}

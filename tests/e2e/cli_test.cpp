@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "mira/core/csv.h"
+#include "mira/methods/train.h"
 #include "support/process.h"
 
 namespace fs = std::filesystem;
@@ -166,8 +167,8 @@ TEST_CASE("mira train writes a complete run folder and nothing on stdout", "[e2e
   CHECK(meta["argv"] ==
         json({mira::test::MiraBinary().string(), "train", "tiny.yaml", "--progress", "plain"}));
   CHECK(meta["seeds"]["run"] == 3);
-  CHECK(meta["seeds"]["train_levels"].size() == 8);
-  CHECK(meta["seeds"]["unseen_levels"][0] == 1000);
+  CHECK(meta["seeds"]["train_levels"] == json({{"count", 8}, {"start", 0}}));
+  CHECK(meta["seeds"]["unseen_levels"] == json({{"count", 8}, {"start", 1000}}));
   CHECK(meta["config_hash"].get<std::string>().size() == 64);
   CHECK_FALSE(meta["ended_at"].is_null());
 

@@ -143,3 +143,68 @@ TEST_CASE("a graph file of another grid size or level is refused, naming file an
   CHECK_FALSE(fs::exists(dir / "run/summary.json"));
   CHECK_FALSE(fs::exists(dir / "run/checkpoints/last.ckpt"));
 }
+
+TEST_CASE("a damaged last checkpoint on resume names the intact best one, whose advice works",
+          "[e2e][corrupt]") {
+  TempDir dir;
+  WriteText(dir / "ppo.yaml", kConfig);
+  REQUIRE(
+      RunMira({"train", "ppo.yaml", "--run-dir", "run"}, dir.path(), {"MIRA_CRASH_AT=rollout:400"})
+          .exit_code == 128 + 9);
+  REQUIRE(fs::exists(dir / "run/checkpoints/best.ckpt"));
+  std::string blob = ReadText(dir / "run/checkpoints/last.ckpt");
+  blob.resize(blob.size() / 2);
+  WriteText(dir / "run/checkpoints/last.ckpt", blob);
+  const auto r = RunMira({"train", "ppo.yaml", "--run-dir", "run", "--resume"}, dir.path());
+  INFO(r.err);
+  CHECK(r.exit_code == 1);
+  CHECK_THAT(r.err, Catch::Contains("checkpoint run/checkpoints/last.ckpt: checksum mismatch") &&
+                        Catch::Contains("; run/checkpoints/best.ckpt is intact (iteration ") &&
+                        Catch::Contains("copy it over run/checkpoints/last.ckpt and run --resume "
+                                        "again"));
+  // Following it, the run goes on from the best checkpoint's iteration and writes the rows an
+  // uninterrupted run writes.
+  fs::copy_file(dir / "run/checkpoints/best.ckpt", dir / "run/checkpoints/last.ckpt",
+                fs::copy_options::overwrite_existing);
+  const auto again = RunMira({"train", "ppo.yaml", "--run-dir", "run", "--resume"}, dir.path());
+  INFO(again.err);
+  REQUIRE(again.exit_code == 0);
+  REQUIRE(RunMira({"train", "ppo.yaml", "--run-dir", "whole"}, dir.path()).exit_code == 0);
+  CHECK(mira::test::ProgressWithoutTimes(dir / "run/progress.csv") ==
+        mira::test::ProgressWithoutTimes(dir / "whole/progress.csv"));
+}
+
+TEST_CASE("mira eval of a damaged checkpoint suggests the run's other one when it is intact",
+          "[e2e][corrupt]") {
+  TempDir dir;
+  WriteText(dir / "ppo.yaml", kConfig);
+  REQUIRE(RunMira({"train", "ppo.yaml", "--run-dir", "run"}, dir.path()).exit_code == 0);
+  const fs::path last = dir / "run/checkpoints/last.ckpt", best = dir / "run/checkpoints/best.ckpt";
+  REQUIRE(fs::exists(best));
+  const auto flip = [](const fs::path& file) {
+    std::string blob = ReadText(file);
+    blob[blob.size() / 3] = static_cast<char>(blob[blob.size() / 3] ^ 0x10);
+    WriteText(file, blob);
+  };
+  const std::string intact_last = ReadText(last);
+  flip(last);
+  const auto r = RunMira({"eval", "run", "--episodes", "2"}, dir.path());
+  INFO(r.err);
+  CHECK(r.exit_code == 1);
+  CHECK_THAT(r.err, Catch::Contains("checkpoint run/checkpoints/last.ckpt: checksum mismatch") &&
+                        Catch::Contains("; run/checkpoints/best.ckpt is intact (iteration ") &&
+                        Catch::Contains("evaluate it with --checkpoint best"));
+  CHECK(RunMira({"eval", "run", "--episodes", "2", "--checkpoint", "best"}, dir.path()).exit_code ==
+        0);
+  // The other way round; and with both damaged there is nothing to suggest.
+  WriteText(last, intact_last);
+  flip(best);
+  const auto b = RunMira({"eval", "run", "--episodes", "2", "--checkpoint", "best"}, dir.path());
+  CHECK(b.exit_code == 1);
+  CHECK_THAT(b.err, Catch::Contains("; run/checkpoints/last.ckpt is intact (iteration 16, 8192 "
+                                    "frames): evaluate it with --checkpoint last"));
+  flip(last);
+  const auto both = RunMira({"eval", "run", "--episodes", "2"}, dir.path());
+  CHECK(both.exit_code == 1);
+  CHECK_THAT(both.err, Catch::Contains("checksum mismatch") && !Catch::Contains("is intact"));
+}

@@ -221,6 +221,38 @@ TEST_CASE("graph dot writes a digraph with one edge per segment", "[e2e][graph]"
   CHECK(ReadText(dir / "prior.dot") == r.out);
 }
 
+TEST_CASE("graph dot --level and --subgoal draw only those segments", "[e2e][graph]") {
+  TempDir dir;
+  const json g = WriteOracle(dir);
+  const auto drawn = [](const std::string& dot) {
+    size_t n = 0;
+    for (const std::string& line : Lines(dot))
+      n += line.find("[shape=ellipse") != std::string::npos;
+    return n;
+  };
+  size_t on_level = 0, serving = 0;
+  const std::string zeta = g["segments"][0]["zeta"];
+  for (const json& s : g["segments"]) {
+    on_level += s["level"] == 3;
+    serving += s["zeta"] == zeta;
+  }
+  REQUIRE(on_level > 0);
+  REQUIRE(serving < g["segments"].size());
+  const auto level = RunMira({"graph", "dot", "prior.json", "--level", "3"}, dir.path());
+  REQUIRE(level.exit_code == 0);
+  CHECK(drawn(level.out) == on_level);
+  const auto sub = RunMira({"graph", "dot", "prior.json", "--subgoal", zeta}, dir.path());
+  REQUIRE(sub.exit_code == 0);
+  CHECK(drawn(sub.out) == serving);
+  const auto unknown = RunMira({"graph", "dot", "prior.json", "--subgoal", "k99"}, dir.path());
+  CHECK(unknown.exit_code == 2);
+  CHECK_THAT(unknown.err, Catch::Contains("no goal or subgoal 'k99' in the graph"));
+  const auto no_level = RunMira({"graph", "dot", "prior.json", "--level", "777"}, dir.path());
+  CHECK(no_level.exit_code == 2);
+  CHECK_THAT(no_level.err, Catch::Contains("no segment of level 777"));
+  CHECK(RunMira({"graph", "dot", "prior.json", "--level", "-1"}, dir.path()).exit_code == 2);
+}
+
 TEST_CASE("graph commands name a missing or bad file and exit non-zero", "[e2e][graph]") {
   TempDir dir;
   for (const char* verb : {"show", "dot"}) {

@@ -19,8 +19,10 @@
 #include <string>
 #include <vector>
 
+#include "mira/methods/train.h"
 #include "support/http_server.h"
 #include "support/process.h"
+#include "support/quirk_servers.h"
 
 namespace fs = std::filesystem;
 using mira::test::ChatBody;
@@ -683,8 +685,9 @@ TEST_CASE("MIRA training with a flaky server keeps every answer that came throug
   const Outcome o = TrainAndCheck(dir, r);
   const fs::path run = dir / "run";
   // The offline questions are the first four training levels, in order.
-  const json levels = json::parse(ReadText(run / "meta.json"))["seeds"]["train_levels"];
-  std::set<int64_t> answered = {levels[0].get<int64_t>(), levels[2].get<int64_t>()};
+  const std::vector<uint64_t> levels = mira::methods::LevelSeedsFromJson(
+      json::parse(ReadText(run / "meta.json"))["seeds"]["train_levels"]);
+  std::set<int64_t> answered = {static_cast<int64_t>(levels[0]), static_cast<int64_t>(levels[2])};
   std::set<int64_t> in_prior;
   for (const LlmSegment& s : LlmSegments(run)) {
     if (s.file == "prior.json") {
@@ -785,4 +788,52 @@ TEST_CASE("MIRA training logs answers and error bodies cut inside a UTF-8 charac
   }
   CHECK(LlmSegments(dir / "run").empty());
   CheckOnlineRequests(server, r);
+}
+
+TEST_CASE(
+    "MIRA trains against servers that behave like OpenAI's o-series, vLLM, llama.cpp and "
+    "Ollama, each answer used",
+    "[e2e][faults][servers]") {
+  using mira::test::Quirks;
+  for (const Quirks quirks :
+       {Quirks::kOpenAiReasoning, Quirks::kVllm, Quirks::kLlamaCpp, Quirks::kOllama}) {
+    INFO(mira::test::QuirksName(quirks));
+    mira::test::QuirkServer server(quirks, [](const std::string& prompt) {
+      Seen s;
+      s.prompt = prompt;
+      s.online = prompt.find("You are advising") != std::string::npos;
+      return GoodAnswer(s);
+    });
+    TempDir dir;
+    RunSettings r;
+    r.base_url = server.BaseUrl();
+    const Outcome o = TrainAndCheck(dir, r);
+    CHECK(o.Last("llm/errors") == 0);
+    // Every offline answer passed screening (token probability where the server gives
+    // log-probs, agreement of both samples where it does not) and reached the prior.
+    size_t accepted = 0;
+    for (const json& c : o.calls) accepted += c["kind"] == "offline" && c["result"] == "accepted";
+    CHECK(accepted == static_cast<size_t>(r.offline_queries));
+    size_t prior_segments = 0;
+    for (const LlmSegment& s : LlmSegments(dir / "run")) prior_segments += s.file == "prior.json";
+    CHECK(prior_segments >= static_cast<size_t>(r.offline_queries));
+    const bool has_logprobs = quirks == Quirks::kVllm || quirks == Quirks::kLlamaCpp;
+    const double asked = o.Last("llm/queries_offline") + o.Last("llm/queries_online");
+    CHECK(o.Last("llm/completions") == asked * (has_logprobs ? 1 : r.samples));
+    // Requests as each server takes them: one choice each; for the o-series, after its
+    // refusals, max_completion_tokens and neither temperature nor logprobs.
+    const std::vector<std::string> bodies = server.Bodies();
+    REQUIRE(!bodies.empty());
+    for (const std::string& b : bodies) CHECK(json::parse(b)["n"] == 1);
+    const json last = json::parse(bodies.back());
+    if (quirks == Quirks::kOpenAiReasoning) {
+      CHECK(last.contains("max_completion_tokens"));
+      CHECK_FALSE(last.contains("max_tokens"));
+      CHECK_FALSE(last.contains("temperature"));
+      CHECK_FALSE(last.contains("logprobs"));
+    } else {
+      CHECK(last.contains("max_tokens"));
+      CHECK(last["temperature"] == 0.7);
+    }
+  }
 }

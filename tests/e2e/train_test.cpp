@@ -2,6 +2,7 @@
 // killed with SIGKILL and resumed that writes the same rows as one that never stopped.
 
 #include <catch2/catch.hpp>
+#include <cstring>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -168,6 +169,21 @@ TEST_CASE("a PPO run killed with SIGKILL and resumed matches an uninterrupted on
         ReadText(dir / "whole/eval/unseen_10ep_sampled_last_30720.csv"));
   // No temporary file is left under a final name, and meta.json is whole.
   CHECK(json::parse(ReadText(dir / "killed/meta.json"))["status"] == "done");
+  // tb/ mirrors progress.csv: one event file, made afresh at the resume, with the file-version
+  // record and one record per row (none of the steps the resume cut back twice).
+  std::vector<fs::path> events;
+  for (const auto& e : fs::directory_iterator(dir / "killed/tb")) events.push_back(e.path());
+  REQUIRE(events.size() == 1);
+  const std::string bytes = ReadText(events[0]);
+  size_t at = 0, records = 0;
+  while (at + 12 <= bytes.size()) {
+    uint64_t n = 0;
+    std::memcpy(&n, bytes.data() + at, 8);
+    at += 16 + n;
+    ++records;
+  }
+  CHECK(at == bytes.size());
+  CHECK(records == 1 + Lines(ReadText(dir / "killed/progress.csv")).size() - 1);
 }
 
 TEST_CASE("a diverging PPO run stops with an error naming the iteration", "[e2e][ppo]") {

@@ -254,7 +254,7 @@ TEST_CASE("GoToRedBall places objects away from the agent, reachable, targets ev
   for (const Case c : {Case{7, false}, Case{0, false}, Case{7, true}}) {
     EnvParams p;
     p.name = "redball";
-    p.num_dists = c.num_dists;
+    p.num_distractors = c.num_dists;
     p.grey = c.grey;
     MiniGridEnv env(p);
     int several = 0;

@@ -45,7 +45,7 @@ TEST_CASE("ResolveParams fills MiniGrid's defaults", "[env][registry]") {
   CHECK(rbd.size == 6);
   CHECK(rbd.max_steps == 720);
   const EnvParams ball = ResolveParams(Named("redball"));
-  CHECK(ball.num_dists == 7);
+  CHECK(ball.num_distractors == 7);
   CHECK(ball.max_steps == 64);
   const EnvParams ddk = ResolveParams(Named("distracted_doorkey"));
   CHECK(ddk.size == 8);
@@ -100,9 +100,10 @@ TEST_CASE("ResolveParams rejects invalid values and says what is allowed", "[env
   p.size = 5;
   CHECK(ErrorOf(p).second == "redbluedoors size must be 6 or 8, got 5");
   p = Named("redball");
-  p.num_dists = 11;
-  CHECK(ErrorOf(p) == std::pair<std::string, std::string>{
-                          "num_dists", "redball num_dists must be between 0 and 10, got 11"});
+  p.num_distractors = 11;
+  CHECK(ErrorOf(p) ==
+        std::pair<std::string, std::string>{
+            "num_distractors", "redball num_distractors must be between 0 and 10, got 11"});
   p = Named("distracted_doorkey");
   p.num_distractors = 10;
   CHECK(ErrorOf(p).second ==
@@ -129,14 +130,12 @@ TEST_CASE("ResolveParams rejects parameters that do not apply to the env", "[env
   CHECK(ErrorOf(p) == std::pair<std::string, std::string>{
                           "slippery", "slippery does not apply to doorkey (only frozenlake)"});
   p = Named("frozenlake");
-  p.num_dists = 3;
-  CHECK(ErrorOf(p).second == "num_dists does not apply to frozenlake (only redball)");
+  p.num_distractors = 3;
+  CHECK(ErrorOf(p).second ==
+        "num_distractors does not apply to frozenlake (only redball and distracted_doorkey)");
   p = Named("lavacrossing");
   p.grey = true;
   CHECK(ErrorOf(p).second == "grey does not apply to lavacrossing (only redball)");
-  p = Named("redball");
-  p.num_distractors = 2;
-  CHECK(ErrorOf(p).second == "num_distractors does not apply to redball (only distracted_doorkey)");
   p = Named("redball");
   p.size = 6;
   CHECK(ErrorOf(p).second == "redball size must be 8 (the BabyAI room size), got 6");

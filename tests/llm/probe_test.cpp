@@ -124,8 +124,8 @@ TEST_CASE("llm probe on an older llama.cpp server: n > 1 refused, everything els
 }
 
 TEST_CASE(
-    "llm probe on an older Ollama: n ignored, no log-probs, agreement screening; at "
-    "temperature 0 a warning",
+    "llm probe on an older Ollama: n ignored, no log-probs, agreement screening, and a warning at "
+    "temperature 0",
     "[llm][probe]") {
   QuirkServer server(Quirks::kOllama, NeverAsked);
   const ProbeReport r = ProbeServer(Options(server.BaseUrl()), Settings());

@@ -49,11 +49,12 @@ const MetricSummary& Metric(const Report& r, const std::string& label, const std
 // A run of `method` with a config.yaml that sets llm.online_budget (none for PPO) and threads.
 void WriteConfiguredRun(const std::filesystem::path& dir, const std::string& method, int seed,
                         int budget, int threads, double final_return,
-                        const std::string& status = "done") {
+                        const std::string& status = "done", const std::string& train = "") {
   WriteRun(dir, method, seed, {{"1000", std::to_string(final_return), "0.5", "1"}}, false, status);
   std::string yaml = "experiment: x\nvariant: " + method + "\nseed: " + std::to_string(seed) +
                      "\nmethod: " + method + "\nthreads: " + std::to_string(threads) +
-                     "\nenv:\n  name: doorkey\n  size: 8\nmodel:\n  conv_channels: [16, 32]\n";
+                     "\nenv:\n  name: doorkey\n  size: 8\nmodel:\n  conv_channels: [16, 32]\n" +
+                     "train:\n  total_frames: 1000\n" + train;
   if (method == "mira") yaml += "llm:\n  online_budget: " + std::to_string(budget) + "\n";
   WriteText(dir / "config.yaml", yaml);
 }
@@ -141,6 +142,20 @@ TEST_CASE("report groups runs by their resolved config unless told, and leaves o
   }
   o.by = {"method"};
   CHECK(BuildReport(runs, o).groups.size() == 2);
+}
+
+TEST_CASE("a key newer runs write at its default does not split them from older runs", "[report]") {
+  TempDir dir;
+  WriteConfiguredRun(dir / "old", "mira", 0, 0, 1, 0.2);
+  // The newer run's config.yaml holds a key (at the schema's default) the older one predates.
+  WriteConfiguredRun(dir / "new", "mira", 1, 0, 1, 0.4, "done", "  tensorboard: true\n");
+  WriteConfiguredRun(dir / "off", "mira", 2, 0, 1, 0.9, "done", "  tensorboard: false\n");
+  std::vector<RunData> runs;
+  for (const auto& d : FindRuns({dir.path().string()})) runs.push_back(LoadRun(d));
+  const Report r = BuildReport(runs, ReportOptions{});
+  REQUIRE(r.groups.size() == 2);
+  CHECK(Metric(r, "mira/doorkey train.tensorboard=true", "final_return").total == 2);
+  CHECK(Metric(r, "mira/doorkey train.tensorboard=false", "final_return").total == 1);
 }
 
 TEST_CASE("report labels name a section by its kind where kinds differ, and stay distinct",

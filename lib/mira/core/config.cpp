@@ -158,6 +158,8 @@ std::string ValueText(const ConfigValue& value) {
 
 }  // namespace
 
+std::string ConfigValueText(const ConfigValue& value) { return ValueText(value); }
+
 // ---------------------------------------------------------------------------------------------
 // Schema
 
@@ -227,6 +229,18 @@ const KeySpec* Schema::Find(const std::string& key) const {
     if (k.key == key) return &k;
   }
   return nullptr;
+}
+
+Schema& Schema::Alias(std::string former, std::string key) {
+  MIRA_CHECK(Find(key) != nullptr, "alias of a key not in the schema: " + key);
+  MIRA_CHECK(Find(former) == nullptr && !IsSection(former), "alias is a key already: " + former);
+  aliases_[std::move(former)] = std::move(key);
+  return *this;
+}
+
+const KeySpec* Schema::FindAlias(const std::string& former) const {
+  const auto it = aliases_.find(former);
+  return it == aliases_.end() ? nullptr : Find(it->second);
 }
 
 bool Schema::IsSection(const std::string& prefix) const {
@@ -306,6 +320,13 @@ ConfigError ErrorAtLocation(const SourceLocation& where, const std::string& mess
   return ConfigError(prefix.empty() ? message : prefix + ": " + message);
 }
 
+std::string DeprecationNote(const SourceLocation& where, const std::string& former,
+                            const std::string& key) {
+  const std::string prefix = where.ToString();
+  return (prefix.empty() ? "" : prefix + ": ") + "'" + former + "' is deprecated, read as '" + key +
+         "' (its name now)";
+}
+
 std::string UnknownKeyMessage(const std::string& key, const Schema& schema) {
   std::string message = "unknown key '" + key + "'";
   const std::string suggestion = schema.Suggest(key);
@@ -369,7 +390,7 @@ class Loader {
         Load(path.parent_path() / t.Scalar(), LocationOf(file, t));
       }
     }
-    std::set<std::string> seen;
+    std::map<std::string, std::string> seen;  // key -> the name it was written as
     Flatten(root, "", file, seen);
     stack_.pop_back();
     display_.pop_back();
@@ -377,14 +398,24 @@ class Loader {
 
  private:
   void Flatten(const YAML::Node& map, const std::string& prefix, const std::string& file,
-               std::set<std::string>& seen) {
+               std::map<std::string, std::string>& seen) {
     for (const auto& item : map) {
       const SourceLocation at = LocationOf(file, item.first);
       if (!item.first.IsScalar()) throw ErrorAtLocation(at, "keys must be plain names");
       const std::string name = item.first.Scalar();
       if (prefix.empty() && name == "extends") continue;
-      const std::string key = prefix.empty() ? name : prefix + "." + name;
-      if (!seen.insert(key).second) throw ErrorAtLocation(at, "duplicate key '" + key + "'");
+      const std::string written = prefix.empty() ? name : prefix + "." + name;
+      std::string key = written;
+      if (const KeySpec* renamed = schema_.FindAlias(written)) {
+        raw_.deprecations.push_back(DeprecationNote(at, written, renamed->key));
+        key = renamed->key;
+      }
+      if (const auto [it, fresh] = seen.emplace(key, written); !fresh) {
+        if (it->second == written) throw ErrorAtLocation(at, "duplicate key '" + key + "'");
+        throw ErrorAtLocation(at, "'" + written + "' and '" + it->second +
+                                      "' are one key (a former name and its name now): set '" +
+                                      key + "' once");
+      }
       if (schema_.Find(key)) {
         raw_.entries[key] = RawEntry{item.second, at};
       } else if (schema_.IsSection(key)) {
@@ -420,7 +451,11 @@ void ApplySet(RawConfig& raw, const std::string& assignment, const Schema& schem
   if (eq == std::string::npos || eq == 0) {
     throw ErrorAtLocation(where, "expected key.path=value");
   }
-  const std::string key = assignment.substr(0, eq);
+  std::string key = assignment.substr(0, eq);
+  if (const KeySpec* renamed = schema.FindAlias(key)) {
+    raw.deprecations.push_back(DeprecationNote(where, key, renamed->key));
+    key = renamed->key;
+  }
   if (!schema.Find(key)) {
     if (schema.IsSection(key)) {
       throw ErrorAtLocation(where, "'" + key + "' is a section; set one of its keys");
@@ -806,9 +841,15 @@ std::string Config::Hash() const {
     if (Omitted(spec.key)) continue;
     const std::string value = ValueText(values_.at(spec.key));
     if (spec.value && ValueText(*spec.value) == value) continue;
-    text += spec.key + ": " + value + "\n";
+    const auto renamed = hash_names_.find(spec.key);
+    text += (renamed == hash_names_.end() ? spec.key : renamed->second) + ": " + value + "\n";
   }
   return Sha256Hex(text);
+}
+
+void Config::HashAs(const std::string& key, std::string former) {
+  MIRA_CHECK(values_.count(key), "config key not in schema: " + key);
+  hash_names_[key] = std::move(former);
 }
 
 }  // namespace mira::core

@@ -64,9 +64,14 @@ class Schema {
   Schema& Levels(std::string key, LevelSet value, std::string description);
   Schema& IntList(std::string key, std::vector<int64_t> value, Range element_range,
                   std::string description);
+  // A former name of `key`, still read (as `key`, with a deprecation note) so configs written
+  // before a rename keep working.
+  Schema& Alias(std::string former, std::string key);
 
   const std::vector<KeySpec>& Keys() const { return keys_; }
   const KeySpec* Find(const std::string& key) const;
+  // The key `former` is a former name of, or nullptr.
+  const KeySpec* FindAlias(const std::string& former) const;
   // True when `prefix` names a section (a map of keys), e.g. "env".
   bool IsSection(const std::string& prefix) const;
   // The closest key to an unknown `key` (by edit distance), or "" when nothing is close.
@@ -77,6 +82,7 @@ class Schema {
  private:
   Schema& Add(KeySpec spec);
   std::vector<KeySpec> keys_;
+  std::map<std::string, std::string> aliases_;  // former name -> key
 };
 
 // A value as a config file set it, before typing.
@@ -89,6 +95,9 @@ struct RawEntry {
 struct RawConfig {
   std::map<std::string, RawEntry> entries;
   std::filesystem::path file;  // the top config file
+  // One line per former key name met ("file:line:col: 'a' is deprecated: ..."), for the
+  // caller to print.
+  std::vector<std::string> deprecations;
 };
 
 // Reads `path` and the files it `extends` (paths relative to the including file; base first),
@@ -132,6 +141,9 @@ class Config {
   // schema order): equal for configs that behave alike, and unchanged for existing runs when the
   // schema gains a key whose default keeps the old behaviour.
   std::string Hash() const;
+  // Hashes `key` under the name `former` (a key renamed after runs were made with it), so those
+  // runs' checkpoints still match their config.
+  void HashAs(const std::string& key, std::string former);
   const std::filesystem::path& File() const { return file_; }
 
  private:
@@ -142,7 +154,11 @@ class Config {
   std::map<std::string, ConfigValue> values_;
   std::map<std::string, SourceLocation> where_;
   std::map<std::string, bool> omitted_;
+  std::map<std::string, std::string> hash_names_;
 };
+
+// A value as config files and config.yaml write it (YAML flow syntax).
+std::string ConfigValueText(const ConfigValue& value);
 
 // Levenshtein edit distance (for key suggestions).
 size_t EditDistance(const std::string& a, const std::string& b);

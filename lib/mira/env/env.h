@@ -40,9 +40,9 @@ struct EnvParams {
   int size = 0;              // grid size (doorkey 5/6/8/16, lavacrossing 9/11, redbluedoors 6/8,
                              // frozenlake map 4/8)
   int rivers = 0;            // lavacrossing: number of lava rivers
-  int num_dists = -1;        // redball: number of distractors (0 = NoDists)
+  int num_distractors = -1;  // redball: distractor objects (0 = NoDists); distracted_doorkey:
+                             // balls and boxes added
   bool grey = false;         // redball: grey distractors (GoToRedBallGrey)
-  int num_distractors = -1;  // distracted_doorkey: balls and boxes added
   bool slippery = true;      // frozenlake
   int max_steps = 0;         // step limit (and MiniGrid's reward scale); 0 = the env's own default
 

@@ -109,7 +109,7 @@ void ParamsFor(const std::string& env_id, EnvParams& params, Task& task) {
     task = Task::kRedBlueDoors;
   } else if (env_id.rfind("BabyAI-GoToRedBall", 0) == 0) {
     params.name = "redball";
-    if (env_id == "BabyAI-GoToRedBallNoDists-v0") params.num_dists = 0;
+    if (env_id == "BabyAI-GoToRedBallNoDists-v0") params.num_distractors = 0;
     if (env_id == "BabyAI-GoToRedBallGrey-v0") params.grey = true;
     task = Task::kGoToRedBall;
   } else {

@@ -171,7 +171,7 @@ void MiniGridEnv::Reset(uint64_t level_seed) {
       break;
     case Task::kRedBlueDoors: mission = GenerateRedBlueDoors(core_, rng, params_.size); break;
     case Task::kGoToRedBall:
-      mission = GenerateGoToRedBall(core_, rng, params_.num_dists, params_.grey);
+      mission = GenerateGoToRedBall(core_, rng, params_.num_distractors, params_.grey);
       break;
     case Task::kDistractedDoorKey:
       mission = GenerateDistractedDoorKey(core_, rng, params_.size, params_.num_distractors);

@@ -55,7 +55,7 @@ std::vector<EnvDescription> MakeDescriptions() {
        kNumMiniGridActions,
        grid_modes,
        {{"size", "8", "8", "BabyAI room size (fixed)"},
-        {"num_dists", "7", "0..10", "distractors (0 = NoDists)"},
+        {"num_distractors", "7", "0..10", "distractor objects (0 = NoDists)"},
         {"grey", "false", "true or false", "grey distractors (GoToRedBallGrey)"},
         {"max_steps", "0", ">= 0", "step limit, also the reward scale; 0 = 64 (room_size^2)"}}});
   list.push_back(
@@ -87,16 +87,14 @@ std::vector<EnvDescription> MakeDescriptions() {
 
 // Rejects a parameter that `env` does not use.
 void RequireUnset(const EnvParams& p, const std::string& env, bool uses_size, bool uses_rivers,
-                  bool uses_num_dists, bool uses_grey, bool uses_distractors, bool uses_slippery) {
+                  bool uses_distractors, bool uses_grey, bool uses_slippery) {
   const std::string tail = " does not apply to " + env;
   if (!uses_size && p.size != 0) Fail("size", "size" + tail);
   if (!uses_rivers && p.rivers != 0) Fail("rivers", "rivers" + tail + " (only lavacrossing)");
-  if (!uses_num_dists && p.num_dists != -1)
-    Fail("num_dists", "num_dists" + tail + " (only redball)");
-  if (!uses_grey && p.grey) Fail("grey", "grey" + tail + " (only redball)");
   if (!uses_distractors && p.num_distractors != -1) {
-    Fail("num_distractors", "num_distractors" + tail + " (only distracted_doorkey)");
+    Fail("num_distractors", "num_distractors" + tail + " (only redball and distracted_doorkey)");
   }
+  if (!uses_grey && p.grey) Fail("grey", "grey" + tail + " (only redball)");
   if (!uses_slippery && !p.slippery) Fail("slippery", "slippery" + tail + " (only frozenlake)");
 }
 
@@ -126,12 +124,12 @@ EnvParams ResolveParams(const EnvParams& params) {
     Fail("size", n + " size must be " + allowed + ", got " + std::to_string(p.size));
   };
   if (n == "doorkey") {
-    RequireUnset(p, n, true, false, false, false, false, false);
+    RequireUnset(p, n, true, false, false, false, false);
     if (p.size == 0) p.size = 8;
     if (p.size != 5 && p.size != 6 && p.size != 8 && p.size != 16) size_error("5, 6, 8 or 16");
     if (p.max_steps == 0) p.max_steps = 10 * p.size * p.size;
   } else if (n == "lavacrossing") {
-    RequireUnset(p, n, true, true, false, false, false, false);
+    RequireUnset(p, n, true, true, false, false, false);
     if (p.size == 0) p.size = 9;
     if (p.size != 9 && p.size != 11) size_error("9 or 11");
     if (p.rivers == 0) p.rivers = p.size == 9 ? 1 : 5;
@@ -142,22 +140,22 @@ EnvParams ResolveParams(const EnvParams& params) {
     }
     if (p.max_steps == 0) p.max_steps = 4 * p.size * p.size;
   } else if (n == "redbluedoors") {
-    RequireUnset(p, n, true, false, false, false, false, false);
+    RequireUnset(p, n, true, false, false, false, false);
     if (p.size == 0) p.size = 6;
     if (p.size != 6 && p.size != 8) size_error("6 or 8");
     if (p.max_steps == 0) p.max_steps = 20 * p.size * p.size;
   } else if (n == "redball") {
-    RequireUnset(p, n, true, false, true, true, false, false);
+    RequireUnset(p, n, true, false, true, true, false);
     if (p.size == 0) p.size = 8;
     if (p.size != 8) size_error("8 (the BabyAI room size)");
-    if (p.num_dists == -1) p.num_dists = 7;
-    if (p.num_dists < 0 || p.num_dists > 10) {
-      Fail("num_dists",
-           "redball num_dists must be between 0 and 10, got " + std::to_string(p.num_dists));
+    if (p.num_distractors == -1) p.num_distractors = 7;
+    if (p.num_distractors < 0 || p.num_distractors > 10) {
+      Fail("num_distractors", "redball num_distractors must be between 0 and 10, got " +
+                                  std::to_string(p.num_distractors));
     }
     if (p.max_steps == 0) p.max_steps = 64;
   } else if (n == "distracted_doorkey") {
-    RequireUnset(p, n, true, false, false, false, true, false);
+    RequireUnset(p, n, true, false, true, false, false);
     if (p.size == 0) p.size = 8;
     if (p.size != 6 && p.size != 8 && p.size != 16) size_error("6, 8 or 16");
     if (p.num_distractors == -1) p.num_distractors = 4;
@@ -169,7 +167,7 @@ EnvParams ResolveParams(const EnvParams& params) {
     }
     if (p.max_steps == 0) p.max_steps = 10 * p.size * p.size;
   } else {  // frozenlake
-    RequireUnset(p, n, true, false, false, false, false, true);
+    RequireUnset(p, n, true, false, false, false, true);
     if (p.size == 0) p.size = 8;
     if (p.size != 4 && p.size != 8) size_error("4 or 8");
     if (p.max_steps == 0) p.max_steps = p.size == 4 ? 100 : 200;

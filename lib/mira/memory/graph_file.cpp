@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <iterator>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -473,9 +474,120 @@ void SaveGraphFile(const std::filesystem::path& path, const Graph& graph, const 
   core::WriteFileAtomic(path, GraphToJson(graph, env, info));
 }
 
-std::string GraphToDot(const Graph& graph) {
+namespace {
+
+// "0.40-1.00", or "1.00" when every value is the same.
+std::string RangeText(double lo, double hi) {
+  return lo == hi ? fmt::format("{:.2f}", lo) : fmt::format("{:.2f}-{:.2f}", lo, hi);
+}
+
+// One node per (subgoal, level) in a cluster per subgoal, laid out as a near-square grid: a
+// column of hundreds of nodes is what made a run's graph an unreadable 32767 px tall image.
+void GroupedSegmentsDot(const Graph& graph, const std::vector<const Segment*>& shown,
+                        std::string& out) {
   const auto quote = [](const std::string& s) { return json(s).dump(); };
-  std::string out = "digraph memory {\n  rankdir=LR;\n  node [fontname=\"Helvetica\"];\n";
+  // Subgoals in the graph's order (a segment serving an unknown id last), levels ascending with
+  // "any level" first.
+  std::vector<std::string> zetas;
+  for (const GoalNode& g : graph.Goals()) zetas.push_back(g.id);
+  for (const Segment* s : shown) {
+    if (std::find(zetas.begin(), zetas.end(), s->zeta) == zetas.end()) zetas.push_back(s->zeta);
+  }
+  for (const std::string& zeta : zetas) {
+    std::map<std::optional<uint64_t>, std::vector<const Segment*>> by_level;
+    for (const Segment* s : shown) {
+      if (s->zeta == zeta) by_level[s->level].push_back(s);
+    }
+    if (by_level.empty()) continue;
+    size_t count = 0;
+    for (const auto& [level, segments] : by_level) count += segments.size();
+    const bool any = by_level.count(std::nullopt) > 0;
+    out += fmt::format(
+        "  subgraph {} {{\n    label={};\n    style=rounded;\n    color=grey;\n",
+        quote("cluster_" + zeta),
+        quote(fmt::format("{}: {} segment(s) on {} level(s){}", zeta, count,
+                          by_level.size() - (any ? 1 : 0), any ? " and any level" : "")));
+    std::vector<std::string> ids;
+    for (const auto& [level, segments] : by_level) {
+      const std::string where = level ? std::to_string(*level) : "any";
+      std::map<std::string, int> sources;
+      double c_lo = 1e300, c_hi = -1e300, r_lo = 1e300, r_hi = -1e300;
+      size_t len_lo = SIZE_MAX, len_hi = 0;
+      for (const Segment* s : segments) {
+        ++sources[SourceName(s->source)];
+        c_lo = std::min(c_lo, s->confidence), c_hi = std::max(c_hi, s->confidence);
+        r_lo = std::min(r_lo, s->r_hat), r_hi = std::max(r_hi, s->r_hat);
+        len_lo = std::min(len_lo, s->steps.size()), len_hi = std::max(len_hi, s->steps.size());
+      }
+      std::string from;
+      for (const auto& [source, n] : sources)
+        from += fmt::format("{}{} {}", from.empty() ? "" : ", ", source, n);
+      const std::string id = zeta + "@" + where;
+      ids.push_back(id);
+      const std::string label = fmt::format(
+          "level {}: {} segment(s)\n{}\nc {}  r {}  len {}", where, segments.size(), from,
+          RangeText(c_lo, c_hi), RangeText(r_lo, r_hi),
+          len_lo == len_hi ? std::to_string(len_lo) : fmt::format("{}-{}", len_lo, len_hi));
+      out += fmt::format("    {} [shape=box, style=rounded, label={}];\n", quote(id), quote(label));
+    }
+    // With rankdir=LR a rank is a column: invisible edges i -> i + rows push each node one
+    // column right of the one `rows` before it.
+    const size_t rows = static_cast<size_t>(std::ceil(std::sqrt(static_cast<double>(ids.size()))));
+    for (size_t i = 0; i + rows < ids.size(); ++i) {
+      out += fmt::format("    {} -> {} [style=invis];\n", quote(ids[i]), quote(ids[i + rows]));
+    }
+    out += "  }\n";
+    // The subgoal points at its cluster; invisible edges keep the grid's first column beside it.
+    out += fmt::format("  {} -> {} [lhead={}];\n", quote(zeta), quote(ids[0]),
+                       quote("cluster_" + zeta));
+    for (size_t i = 1; i < rows && i < ids.size(); ++i) {
+      out += fmt::format("  {} -> {} [style=invis];\n", quote(zeta), quote(ids[i]));
+    }
+  }
+}
+
+}  // namespace
+
+std::string GraphToDot(const Graph& graph, const DotOptions& options) {
+  const auto quote = [](const std::string& s) { return json(s).dump(); };
+  std::string zeta;  // the --subgoal filter as an id
+  if (!options.subgoal.empty()) {
+    std::vector<std::string> known;
+    for (const GoalNode& g : graph.Goals()) {
+      if (g.id == options.subgoal || g.text == options.subgoal) zeta = g.id;
+      known.push_back(g.id + " \"" + g.text + "\"");
+    }
+    if (zeta.empty()) {
+      throw core::UsageError("no goal or subgoal '" + options.subgoal + "' in the graph (it has " +
+                             Join(known) + ")");
+    }
+  }
+  std::vector<const Segment*> shown;
+  std::set<uint64_t> levels;
+  for (const Segment& s : graph.Segments()) {
+    if (s.level) levels.insert(*s.level);
+    if (!zeta.empty() && s.zeta != zeta) continue;
+    // Segments of any level apply on the level asked for too.
+    if (options.level && s.level && *s.level != *options.level) continue;
+    shown.push_back(&s);
+  }
+  if (options.level && !levels.count(*options.level)) {
+    std::vector<std::string> some;
+    for (uint64_t l : levels) {
+      if (some.size() == 10) {
+        some.push_back("...");
+        break;
+      }
+      some.push_back(std::to_string(l));
+    }
+    throw core::UsageError(
+        fmt::format("no segment of level {} in the graph (levels with segments: "
+                    "{})",
+                    *options.level, some.empty() ? "none" : Join(some)));
+  }
+
+  std::string out =
+      "digraph memory {\n  rankdir=LR;\n  compound=true;\n  node [fontname=\"Helvetica\"];\n";
   for (const GoalNode& g : graph.Goals()) {
     out += fmt::format("  {} [shape={}, label={}];\n", quote(g.id),
                        g.final_goal ? "doubleoctagon" : "box", quote(g.id + ": " + g.text));
@@ -485,14 +597,18 @@ std::string GraphToDot(const Graph& graph) {
       out += fmt::format("  {} -> {} [label=\"{}\"];\n", quote(g.id), quote(g.subgoals[i]), i + 1);
     }
   }
-  for (const Segment& s : graph.Segments()) {
-    const std::string id = fmt::format("s{}", s.id);
-    const std::string label =
-        fmt::format("{}\\nlevel {} | {}\\nc={:.2f} r={:.2f} len={}", id,
-                    s.level ? std::to_string(*s.level) : "any", SourceName(s.source), s.confidence,
-                    s.r_hat, s.steps.size());
-    out += fmt::format("  \"{}\" [shape=ellipse, label=\"{}\"];\n  {} -> \"{}\";\n", id, label,
-                       quote(s.zeta), id);
+  if (shown.size() > options.max_segment_nodes) {
+    GroupedSegmentsDot(graph, shown, out);
+  } else {
+    for (const Segment* s : shown) {
+      const std::string id = fmt::format("s{}", s->id);
+      const std::string label =
+          fmt::format("{}\\nlevel {} | {}\\nc={:.2f} r={:.2f} len={}", id,
+                      s->level ? std::to_string(*s->level) : "any", SourceName(s->source),
+                      s->confidence, s->r_hat, s->steps.size());
+      out += fmt::format("  \"{}\" [shape=ellipse, label=\"{}\"];\n  {} -> \"{}\";\n", id, label,
+                         quote(s->zeta), id);
+    }
   }
   out += "}\n";
   return out;

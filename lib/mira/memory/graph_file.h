@@ -20,6 +20,7 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -60,9 +61,19 @@ void SaveGraphFile(const std::filesystem::path& path, const Graph& graph, const 
 // The snapshot fields of a graph document (-1 where absent). Throws like ParseGraph.
 SnapshotInfo ParseSnapshotInfo(std::string_view text, const std::string& name);
 
+// Which segments GraphToDot draws, and how.
+struct DotOptions {
+  std::optional<uint64_t> level;  // only segments of this level (and those of any level)
+  std::string subgoal;            // only segments serving this goal or subgoal (id or text)
+  // Above this many segments (after the filters) they are drawn grouped, one node per
+  // (subgoal, level) with counts and ranges, in a grid per subgoal: a run's graph of hundreds
+  // of segments in one column rendered 993x32767 px.
+  size_t max_segment_nodes = 30;
+};
 // GraphViz DOT: goals, subgoals (boxes), segments (ellipses labelled with level, source, c, r̂,
-// length) and the edges goal -> subgoal (plan order) and (sub)goal -> segment.
-std::string GraphToDot(const Graph& graph);
+// length) or their (subgoal, level) groups, and the edges goal -> subgoal (plan order) and
+// (sub)goal -> segment. Throws core::UsageError for a subgoal the graph does not have.
+std::string GraphToDot(const Graph& graph, const DotOptions& options = {});
 // A readable summary: goals with their plans, counts by source and level, the segments.
 std::string GraphSummary(const Graph& graph, const std::string& env);
 

@@ -8,6 +8,22 @@
 #include "mira/memory/segments.h"
 
 namespace mira::memory {
+namespace {
+
+// The plan's subgoal phases: [begin, end) runs of steps with one plan stage, in order.
+std::vector<std::pair<size_t, size_t>> Phases(const std::vector<env::PlannedStep>& plan) {
+  std::vector<std::pair<size_t, size_t>> out;
+  size_t b = 0;
+  while (b < plan.size()) {
+    size_t r = b + 1;
+    while (r < plan.size() && plan[r].subgoal.stage == plan[b].subgoal.stage) ++r;
+    out.emplace_back(b, r);
+    b = r;
+  }
+  return out;
+}
+
+}  // namespace
 
 Graph OraclePrior(const env::EnvParams& params, const std::vector<uint64_t>& levels,
                   const OracleOptions& options) {
@@ -34,10 +50,7 @@ Graph OraclePrior(const env::EnvParams& params, const std::vector<uint64_t>& lev
       terminated = r.terminated;
     }
     const bool success = terminated && reward > 0.0;
-    size_t b = 0;
-    while (b < plan.size()) {
-      size_t r = b + 1;
-      while (r < plan.size() && plan[r].subgoal.stage == plan[b].subgoal.stage) ++r;
+    for (const auto& [b, r] : Phases(plan)) {
       const env::Subgoal& sub = plan[b].subgoal;
       const bool last = r == plan.size();
       const std::string zeta =
@@ -60,11 +73,27 @@ Graph OraclePrior(const env::EnvParams& params, const std::vector<uint64_t>& lev
         for (size_t k = b; k < r; ++k) s.steps.push_back({plan[k].state, plan[k].action});
         g.Insert(std::move(s));
       }
-      b = r;
     }
   }
   PrepareGraph(g, params, "oracle prior");
   return g;
+}
+
+double EstimateOracleSegments(const env::EnvParams& params, const std::vector<uint64_t>& levels,
+                              const OracleOptions& options, size_t sample) {
+  const size_t n = std::min(sample, levels.size());
+  if (n == 0) return 0.0;
+  const auto e = env::MakeEnv(ReplayParams(params));
+  size_t segments = 0;
+  for (size_t i = 0; i < n; ++i) {
+    e->Reset(levels[i]);
+    const std::vector<env::PlannedStep> plan = env::PlayPlan(*e, options.max_steps);
+    for (const auto& [b, r] : Phases(plan)) {
+      if (plan[b].subgoal.stage >= options.from_stage) ++segments;
+    }
+  }
+  return static_cast<double>(segments) / static_cast<double>(n) *
+         static_cast<double>(levels.size());
 }
 
 }  // namespace mira::memory

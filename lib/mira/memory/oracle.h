@@ -24,4 +24,16 @@ struct OracleOptions {
 Graph OraclePrior(const env::EnvParams& params, const std::vector<uint64_t>& levels,
                   const OracleOptions& options);
 
+// The largest oracle prior a run may start from. Utility lookups and graph snapshots grow with
+// the segments: on DoorKey-5x5, 4.8M segments (a prior over a million levels) trained at 113
+// frames/s instead of 7,000 and wrote 1.2 GB snapshots every 10 iterations. 50,000 is over a
+// hundred times the prior of a 64-level experiment (about 320) and keeps a snapshot near 12 MB.
+inline constexpr double kMaxOracleSegments = 50'000;
+
+// The segments OraclePrior would hold for `levels`, from the plans of the first `sample` of
+// them scaled to all (a generator's levels have plans of like length): known in milliseconds,
+// where building a prior over a million levels takes minutes.
+double EstimateOracleSegments(const env::EnvParams& params, const std::vector<uint64_t>& levels,
+                              const OracleOptions& options, size_t sample = 16);
+
 }  // namespace mira::memory

@@ -3,9 +3,11 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cmath>
 #include <set>
 
 #include "mira/core/check.h"
+#include "mira/memory/oracle.h"
 #include "mira/shaping/schedule.h"
 
 namespace mira::methods {
@@ -92,11 +94,12 @@ core::Schema BuildSchema() {
   s.Enum("env.name", std::nullopt, env_names, "Environment (see `mira envs list`)");
   s.Int("env.size", 0, Range{0.0, 64.0}, "Grid or map size; 0 = the env's default");
   s.Int("env.rivers", 0, Range{0.0, 16.0}, "lavacrossing: lava rivers; 0 = the env's default");
-  s.Int("env.num_dists", -1, Range{-1.0, 64.0},
-        "redball: distractor objects (0 = NoDists); -1 = the env's default");
-  s.Bool("env.grey", false, "redball: grey distractors (BabyAI GoToRedBallGrey)");
+  // Where env.num_dists stood: redball runs made before the rename hash alike (HashAs).
   s.Int("env.num_distractors", -1, Range{-1.0, 64.0},
-        "distracted_doorkey: balls and boxes added; -1 = the env's default");
+        "redball: distractor objects (0 = NoDists); distracted_doorkey: balls and boxes added; "
+        "-1 = the env's default");
+  s.Alias("env.num_dists", "env.num_distractors");
+  s.Bool("env.grey", false, "redball: grey distractors (BabyAI GoToRedBallGrey)");
   s.Bool("env.slippery", true, "frozenlake: slippery ice (the 1/3-1/3-1/3 rule)");
   s.Int("env.max_steps", 0, Range{0.0, 1e7},
         "Step limit (MiniGrid: also its reward scale); 0 = the env's default");
@@ -130,6 +133,8 @@ core::Schema BuildSchema() {
          "fragments: batch_size / num_envs steps per env");
   s.Int("train.checkpoint_every", 10, Range{0.0, 1e9},
         "Iterations between checkpoints (0 = only at the end)");
+  s.Bool("train.tensorboard", true,
+         "Also write progress.csv's scalars as TensorBoard event files in the run's tb/");
   s.Int("train.stats_window", 100, Range{1.0, 1e6},
         "Finished episodes averaged in the rollout/* columns (as Stable-Baselines3)");
   // PPO (the paper's Reproducibility tables; RLlib's PPOConfig defaults elsewhere).
@@ -361,13 +366,9 @@ struct EnvKey {
   const char* param;
   const char* key;
 };
-constexpr EnvKey kEnvKeys[] = {{"size", "env.size"},
-                               {"rivers", "env.rivers"},
-                               {"num_dists", "env.num_dists"},
-                               {"grey", "env.grey"},
-                               {"num_distractors", "env.num_distractors"},
-                               {"slippery", "env.slippery"},
-                               {"max_steps", "env.max_steps"}};
+constexpr EnvKey kEnvKeys[] = {
+    {"size", "env.size"}, {"rivers", "env.rivers"},     {"num_distractors", "env.num_distractors"},
+    {"grey", "env.grey"}, {"slippery", "env.slippery"}, {"max_steps", "env.max_steps"}};
 
 // Schedule fields the kind does not read are refused when set in the same layer as the kind,
 // and left out of the resolved config; the
@@ -452,11 +453,21 @@ const core::Schema& ExperimentSchema() {
   return schema;
 }
 
+namespace {
+
+// Resolves `raw` after one warning line per former key name it used.
+core::Config ResolveRaw(const core::RawConfig& raw) {
+  for (const std::string& note : raw.deprecations) spdlog::warn("{}", note);
+  return core::Config::Resolve(raw, ExperimentSchema());
+}
+
+}  // namespace
+
 Experiment LoadExperiment(const fs::path& path, const std::vector<std::string>& sets) {
   const core::Schema& schema = ExperimentSchema();
   core::RawConfig raw = core::LoadConfigFile(path, schema);
   for (const auto& set : sets) core::ApplySet(raw, set, schema);
-  return ResolveExperiment(core::Config::Resolve(raw, schema));
+  return ResolveExperiment(ResolveRaw(raw));
 }
 
 Experiment EnvOnlyExperiment(const std::string& env_name, const std::vector<std::string>& env_sets,
@@ -470,7 +481,7 @@ Experiment EnvOnlyExperiment(const std::string& env_name, const std::vector<std:
   core::ApplySet(raw, "env.obs=" + obs, schema);
   for (const auto& s : env_sets)
     core::ApplySet(raw, s.rfind("env.", 0) == 0 ? s : "env." + s, schema);
-  return ResolveExperiment(core::Config::Resolve(raw, schema));
+  return ResolveExperiment(ResolveRaw(raw));
 }
 
 Experiment ResolveExperiment(core::Config config) {
@@ -511,9 +522,8 @@ Experiment ResolveExperiment(core::Config config) {
   p.name = desc->name;
   p.size = static_cast<int>(c.Int("env.size"));
   p.rivers = static_cast<int>(c.Int("env.rivers"));
-  p.num_dists = static_cast<int>(c.Int("env.num_dists"));
-  p.grey = c.Bool("env.grey");
   p.num_distractors = static_cast<int>(c.Int("env.num_distractors"));
+  p.grey = c.Bool("env.grey");
   p.slippery = c.Bool("env.slippery");
   p.max_steps = static_cast<int>(c.Int("env.max_steps"));
   std::string names;
@@ -536,12 +546,14 @@ Experiment ResolveExperiment(core::Config config) {
     const std::string param = k.param;
     if (param == "size") c.Replace(k.key, int64_t{x.env.size});
     if (param == "rivers") c.Replace(k.key, int64_t{x.env.rivers});
-    if (param == "num_dists") c.Replace(k.key, int64_t{x.env.num_dists});
     if (param == "grey") c.Replace(k.key, x.env.grey);
     if (param == "num_distractors") c.Replace(k.key, int64_t{x.env.num_distractors});
     if (param == "slippery") c.Replace(k.key, x.env.slippery);
     if (param == "max_steps") c.Replace(k.key, int64_t{x.env.max_steps});
   }
+  // Redball's distractor count was env.num_dists until it took distracted_doorkey's name: its
+  // runs from before keep their config hash, so their checkpoints still load.
+  if (x.env.name == "redball") c.HashAs("env.num_distractors", "env.num_dists");
 
   // Observation mode.
   const std::string obs = c.Str("env.obs");
@@ -640,6 +652,26 @@ Experiment ResolveExperiment(core::Config config) {
       throw c.ErrorAt(key,
                       "a run starts from one prior: set one of memory.init, "
                       "memory.oracle_from_stage and llm.offline_queries");
+    }
+    if (const int64_t stage = c.Int("memory.oracle_from_stage"); stage >= 0) {
+      // The oracle prior covers every training level: refused here, from a few levels' plans,
+      // rather than after minutes of building one that would then crawl through training.
+      memory::OracleOptions o;
+      o.from_stage = static_cast<int>(stage);
+      const double segments = memory::EstimateOracleSegments(x.env, x.train_levels, o);
+      if (segments > memory::kMaxOracleSegments) {
+        const double per_level = segments / static_cast<double>(x.train_levels.size());
+        throw c.ErrorAt(
+            "memory.oracle_from_stage",
+            fmt::format("{}: an oracle prior over the {} levels of env.train_levels would hold "
+                        "about {:.0f} segments ({:.1f} a level), more than the {:.0f} a prior "
+                        "may hold (utility lookups and graph snapshots grow with them); give "
+                        "env.train_levels at most {:.0f} levels, or set "
+                        "memory.oracle_from_stage: -1",
+                        stage, x.train_levels.size(), segments, per_level,
+                        memory::kMaxOracleSegments,
+                        std::floor(memory::kMaxOracleSegments / per_level)));
+      }
     }
   }
   const int64_t batch = c.Int("train.batch_size");

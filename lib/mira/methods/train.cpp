@@ -1,9 +1,11 @@
 #include "mira/methods/train.h"
 
 #include <spdlog/spdlog.h>
-
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
+#include <cmath>
+#include <ctime>
 #include <deque>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -18,6 +20,7 @@
 #include "mira/core/fs.h"
 #include "mira/core/rng.h"
 #include "mira/core/sys.h"
+#include "mira/core/tensorboard.h"
 #include "mira/core/version.h"
 #include "mira/methods/method.h"
 
@@ -54,6 +57,60 @@ const std::vector<std::string>& EpisodeColumns() {
 }
 
 namespace {
+
+// A progress row as TensorBoard scalars (empty cells, NaN, are left out by the writer).
+std::vector<std::pair<std::string, double>> Scalars(const std::vector<std::string>& columns,
+                                                    const std::vector<std::string>& row) {
+  std::vector<std::pair<std::string, double>> out;
+  for (size_t i = 0; i < columns.size() && i < row.size(); ++i) {
+    double v = std::nan("");
+    if (!row[i].empty()) {
+      try {
+        v = std::stod(row[i]);
+      } catch (const std::exception&) {
+      }
+    }
+    out.emplace_back(columns[i], v);
+  }
+  return out;
+}
+
+// tb/ holds one event file that mirrors progress.csv: made afresh at every (re)start from the
+// rows progress.csv keeps, so a resumed run's file has no steps the resume cut back, then
+// appended with every row. The files of earlier sessions go once the new one holds their rows.
+std::optional<core::EventFileWriter> StartEvents(const fs::path& run_dir,
+                                                 const std::vector<std::string>& columns) {
+  const fs::path tb = run_dir / "tb";
+  std::vector<fs::path> old;
+  if (fs::is_directory(tb)) {
+    for (const auto& e : fs::directory_iterator(tb)) {
+      if (e.path().filename().string().rfind("events.out.tfevents.", 0) == 0)
+        old.push_back(e.path());
+    }
+  }
+  core::EventFileWriter w(tb);
+  const fs::path progress = run_dir / "progress.csv";
+  if (fs::exists(progress)) {
+    std::istringstream in(core::ReadFile(progress));
+    std::string line;
+    std::getline(in, line);  // the header
+    const double now = static_cast<double>(std::time(nullptr));
+    std::vector<std::vector<std::string>> rows;
+    while (std::getline(in, line)) rows.push_back(core::ParseCsvLine(line));
+    // Wall times: the rows' elapsed seconds, ending now.
+    const double last_elapsed = rows.empty() || rows.back().size() < 4 || rows.back()[3].empty()
+                                    ? 0.0
+                                    : std::stod(rows.back()[3]);
+    for (const auto& row : rows) {
+      if (row.size() != columns.size() || row[0].empty()) continue;
+      const double elapsed = row[3].empty() ? last_elapsed : std::stod(row[3]);
+      w.Write(now - (last_elapsed - elapsed), std::stoll(row[0]), Scalars(columns, row));
+    }
+  }
+  std::error_code ec;
+  for (const fs::path& p : old) fs::remove(p, ec);
+  return w;
+}
 
 std::vector<std::string> ProgressRow(const IterationStats& s, size_t extra_columns) {
   using core::CsvCell;
@@ -96,8 +153,6 @@ class EpisodeWindow {
   std::deque<EpisodeRecord> records_;
 };
 
-json LevelsJson(const std::vector<uint64_t>& seeds) { return json(seeds); }
-
 // meta.json: who ran what, when, and how it ended.
 class MetaFile {
  public:
@@ -131,8 +186,8 @@ class MetaFile {
     meta_["env"] = x.env.name;
     meta_["config_hash"] = x.config.Hash();
     meta_["seeds"] = {{"run", x.seed},
-                      {"train_levels", LevelsJson(x.train_levels)},
-                      {"unseen_levels", LevelsJson(x.unseen_levels)}};
+                      {"train_levels", LevelSetJson(x.config.Levels("env.train_levels"))},
+                      {"unseen_levels", LevelSetJson(x.config.Levels("eval.unseen_levels"))}};
     meta_["ended_at"] = nullptr;
     meta_.erase("error");
   }
@@ -273,6 +328,36 @@ Checkpoint ParseCheckpoint(const fs::path& path) {
 
 }  // namespace
 
+json LevelSetJson(const core::LevelSet& levels) {
+  if (levels.as_range && !levels.seeds.empty()) {
+    return {{"count", levels.seeds.size()}, {"start", levels.seeds.front()}};
+  }
+  return json(levels.seeds);
+}
+
+std::vector<uint64_t> LevelSeedsFromJson(const json& levels) {
+  const auto seed = [](const json& v) { return v.is_number_unsigned(); };
+  if (levels.is_object() && levels.size() == 2 && levels.contains("count") &&
+      levels.contains("start") && seed(levels["count"]) && seed(levels["start"])) {
+    const uint64_t count = levels["count"], start = levels["start"];
+    // Configs allow a million seeds; a count far above that is a damaged file, not a run's.
+    const bool beyond = count > 0 && start > std::numeric_limits<uint64_t>::max() - (count - 1);
+    if (beyond || count > 100'000'000) {
+      throw core::RuntimeError("level set {count: " + std::to_string(count) +
+                               ", start: " + std::to_string(start) + "} is out of range");
+    }
+    std::vector<uint64_t> out(count);
+    for (uint64_t i = 0; i < count; ++i) out[i] = start + i;
+    return out;
+  }
+  if (levels.is_array() && std::all_of(levels.begin(), levels.end(), seed)) {
+    return levels.get<std::vector<uint64_t>>();
+  }
+  throw core::RuntimeError(
+      "expected a level set as {\"count\": N, \"start\": S} or a list of seeds, got " +
+      levels.dump().substr(0, 80));
+}
+
 std::string LoadPolicyBlob(const fs::path& checkpoint, const std::string& config_hash) {
   const Checkpoint c = ParseCheckpoint(checkpoint);
   if (!config_hash.empty() && c.config_hash != config_hash) {
@@ -290,6 +375,24 @@ CheckpointInfo ReadCheckpointInfo(const fs::path& checkpoint) {
   return {c.stats.iterations, c.stats.total_timesteps};
 }
 
+std::optional<IntactCheckpoint> OtherIntactCheckpoint(const fs::path& run_dir,
+                                                      const fs::path& damaged,
+                                                      const std::string& config_hash) {
+  for (const char* name : {"best", "last"}) {
+    const fs::path path = run_dir / "checkpoints" / (std::string(name) + ".ckpt");
+    std::error_code ec;
+    if (!fs::is_regular_file(path, ec) || fs::equivalent(path, damaged, ec)) continue;
+    try {
+      const Checkpoint c = ParseCheckpoint(path);
+      if (c.config_hash != config_hash) continue;
+      return IntactCheckpoint{name, path, {c.stats.iterations, c.stats.total_timesteps}};
+    } catch (const core::RuntimeError&) {
+      // Damaged too: nothing to suggest.
+    }
+  }
+  return std::nullopt;
+}
+
 void CheckSameConfig(const Experiment& x, const core::RunDir& dir) {
   if (!dir.Resuming() && !dir.Finished()) return;
   const fs::path old_config = dir.File("config.yaml");
@@ -297,6 +400,13 @@ void CheckSameConfig(const Experiment& x, const core::RunDir& dir) {
   const std::string old_yaml = core::ReadFile(old_config);
   const std::string config_yaml = x.config.ToYaml();
   if (old_yaml == config_yaml) return;
+  // Written before a key was renamed (env.num_dists), the run's config reads back, resolved by
+  // this build, as the config it was: the same run.
+  try {
+    if (LoadExperiment(old_config, {}).config.ToYaml() == config_yaml) return;
+  } catch (const std::runtime_error&) {
+    // It no longer resolves: the differences below say why the configs differ.
+  }
   std::string keys = DifferingKeys(old_yaml, config_yaml);
   keys = keys.empty() ? FirstDifference(old_yaml, config_yaml) : "keys that differ: " + keys;
   if (dir.Finished()) {
@@ -343,7 +453,20 @@ TrainOutcome Train(const Experiment& x, core::RunDir& dir, const TrainOptions& o
     std::optional<core::CsvWriter> progress, episodes;
     if (dir.Resuming() && fs::exists(last_path)) {
       // Continue from the last checkpoint: the logs are cut back to what it had written.
-      const Checkpoint c = ParseCheckpoint(last_path);
+      Checkpoint c;
+      try {
+        c = ParseCheckpoint(last_path);
+      } catch (const core::RuntimeError& e) {
+        const auto best = OtherIntactCheckpoint(dir.Path(), last_path, config_hash);
+        if (!best) throw;
+        // Resuming from it is resuming from an earlier iteration: the same cut-back logs.
+        throw core::RuntimeError(fmt::format(
+            "{}; {} is intact (iteration {}, {} frames): copy it over {} and run --resume again "
+            "to continue from there (the logs are cut back to that iteration), or start again "
+            "with --overwrite",
+            e.what(), best->path.string(), best->info.iterations, best->info.total_timesteps,
+            last_path.string()));
+      }
       if (c.config_hash != config_hash) {
         throw core::ConfigError(last_path.string() +
                                 ": written with another config (its hash differs from "
@@ -367,6 +490,8 @@ TrainOutcome Train(const Experiment& x, core::RunDir& dir, const TrainOptions& o
       progress.emplace(core::CsvWriter::Create(dir.File("progress.csv"), columns));
       episodes.emplace(core::CsvWriter::Create(dir.File("episodes.csv"), EpisodeColumns()));
     }
+    std::optional<core::EventFileWriter> events =
+        x.config.Bool("train.tensorboard") ? StartEvents(dir.Path(), columns) : std::nullopt;
     method->Begin(dir.Path(), stats.iterations > 0);
     int64_t checkpointed_at = stats.iterations;  // the iteration last.ckpt holds
     const auto write_checkpoint = [&] {
@@ -436,7 +561,12 @@ TrainOutcome Train(const Experiment& x, core::RunDir& dir, const TrainOptions& o
       window.Fill(next);
       next.time_elapsed = t1 - start;
       next.fps = t1 > t0 ? static_cast<double>(steps) / (t1 - t0) : 0.0;
-      progress->WriteRow(ProgressRow(next, extra_columns.size()));
+      const std::vector<std::string> row = ProgressRow(next, extra_columns.size());
+      progress->WriteRow(row);
+      if (events) {
+        events->Write(static_cast<double>(std::time(nullptr)), next.total_timesteps,
+                      Scalars(columns, row));
+      }
       stats = next;
       const bool last = stats.total_timesteps >= total_frames;
       method->AfterIteration(stats, dir.Path(), last);

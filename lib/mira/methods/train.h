@@ -7,6 +7,8 @@
 #include <cstdint>
 #include <filesystem>
 #include <limits>
+#include <nlohmann/json_fwd.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -76,6 +78,25 @@ struct CheckpointInfo {
   int64_t total_timesteps = 0;
 };
 CheckpointInfo ReadCheckpointInfo(const std::filesystem::path& checkpoint);
+// The run's other checkpoint (checkpoints/best.ckpt beside a damaged last.ckpt, or last.ckpt
+// beside a damaged best.ckpt) when it reads and belongs to `config_hash`: what to suggest when
+// `damaged` cannot be read.
+struct IntactCheckpoint {
+  std::string name;  // "best" or "last"
+  std::filesystem::path path;
+  CheckpointInfo info;
+};
+std::optional<IntactCheckpoint> OtherIntactCheckpoint(const std::filesystem::path& run_dir,
+                                                      const std::filesystem::path& damaged,
+                                                      const std::string& config_hash);
+
+// A level set as meta.json records it ("seeds": {"train_levels": ..., "unseen_levels": ...}):
+// {"count": N, "start": S} when the config gave a range ({count, start} or "A-B"), so a million
+// training levels take one line instead of 15 MB; else the list of seeds.
+nlohmann::json LevelSetJson(const core::LevelSet& levels);
+// The seeds of a level set as meta.json records it, in either form (runs before ranges were
+// recorded as such listed every seed). Throws core::RuntimeError when it is neither.
+std::vector<uint64_t> LevelSeedsFromJson(const nlohmann::json& levels);
 
 // For a run being resumed or already finished: throws core::ConfigError naming the keys whose
 // values differ between `experiment` and the run's config.yaml. Nothing for a new run.

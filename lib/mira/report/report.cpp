@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <regex>
 #include <set>
@@ -460,12 +461,40 @@ bool IsRunOnly(const std::string& k) {
 
 const std::string kUnset = "(unset)";
 
-// A grouping key's value for a run: a run key, else a config key ("(unset)" where the run's
-// config has no such key, e.g. memory.* for PPO).
+// The schema's default of a config key as config.yaml would hold it ("(unset)" for a key the
+// schema does not have or that has no default).
+const std::string& SchemaDefault(const std::string& k) {
+  static std::map<std::string, std::string> cache;
+  static std::mutex mutex;
+  std::lock_guard<std::mutex> lock(mutex);
+  if (const auto it = cache.find(k); it != cache.end()) return it->second;
+  std::string text = kUnset;
+  if (const core::KeySpec* spec = methods::ExperimentSchema().Find(k); spec && spec->value) {
+    std::map<std::string, std::string> flat;
+    Flatten(YAML::Load("v: " + core::ConfigValueText(*spec->value)), "", flat);
+    if (const auto it = flat.find("v"); it != flat.end()) text = it->second;
+  }
+  return cache.emplace(k, text).first->second;
+}
+
+// A grouping key's value for a run: a run key, else a config key. A key the run's config.yaml
+// does not hold has the schema's default when it has one (a key added to mira after the run was
+// made holds the behaviour the run had), else "(unset)": for a key the schema does not have,
+// and for a section the run's config leaves out (memory.* for PPO, which does not use it).
 std::string KeyValue(const RunData& run, const std::string& k) {
   if (const auto it = run.keys.find(k); it != run.keys.end()) return it->second;
   if (const auto it = run.config.find(k); it != run.config.end()) return it->second;
-  return kUnset;
+  // A section the run's config leaves out entirely is one its method does not use.
+  const size_t dot = k.find('.');
+  const std::string section = k.substr(0, dot == std::string::npos ? k.size() : dot + 1);
+  const auto in_section = run.config.lower_bound(section);
+  const bool has_section = dot == std::string::npos || (in_section != run.config.end() &&
+                                                        in_section->first.rfind(section, 0) == 0);
+  // Which keys a section with a kind holds depends on the kind (a step schedule has no start).
+  const size_t last_dot = k.rfind('.');
+  const bool kind_dependent =
+      last_dot != std::string::npos && run.config.count(k.substr(0, last_dot) + ".kind") > 0;
+  return has_section && !kind_dependent ? SchemaDefault(k) : kUnset;
 }
 
 // The config keys (run-only keys aside) in which `runs` do not all agree, with their values.
@@ -636,6 +665,12 @@ Report BuildReport(const std::vector<RunData>& all_runs, const ReportOptions& op
   std::map<std::string, Group> groups;
   if (options.by.empty()) {
     // By resolved config: one group per config (run-only keys aside).
+    std::set<std::string> all_keys;
+    for (const RunData* run : runs) {
+      for (const auto& [k, v] : run->config) {
+        if (!IsRunOnly(k)) all_keys.insert(k);
+      }
+    }
     std::map<std::string, std::vector<const RunData*>> by_config;
     for (const RunData* run : runs) {
       if (run->config.empty()) {
@@ -643,10 +678,10 @@ Report BuildReport(const std::vector<RunData>& all_runs, const ReportOptions& op
                         "missing, so the run cannot be grouped by its config: name the "
                         "grouping keys with --by (e.g. --by method,env)");
       }
+      // Over every key any run has, so a key only newer runs write (at its default) does not
+      // split them from older ones.
       std::string signature;
-      for (const auto& [k, v] : run->config) {
-        if (!IsRunOnly(k)) signature += k + '\x1f' + v + '\x1e';
-      }
+      for (const std::string& k : all_keys) signature += k + '\x1f' + KeyValue(*run, k) + '\x1e';
       by_config[signature].push_back(run);
     }
     // Groups that share method and env are told apart by the config keys they differ in.
