@@ -3,7 +3,13 @@
 
 #include <unistd.h>
 
+#if defined(__AVX512F__) || defined(__FMA__)
+#include <immintrin.h>
+#endif
+
+#include <algorithm>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <thread>
 
@@ -15,7 +21,9 @@
 #include "mira/env/env.h"
 #include "mira/methods/experiment.h"
 #include "mira/methods/method.h"
+#include "mira/methods/resources.h"
 #include "mira/methods/train.h"
+#include "mira/nn/actor_critic.h"
 
 namespace mira::app {
 
@@ -77,6 +85,90 @@ int RunBenchEnv(const BenchEnvArgs& args) {
   return kExitOk;
 }
 
+// Fused multiply-adds on as many independent registers as hide the FMA latency, for `seconds`:
+// the GFLOP/s one thread can reach (2 per lane per FMA). The vectors are the target's widest
+// (as the network's kernels use them); without FMA instructions a multiply and an add.
+double FmaPeakGflops(double seconds) {
+#if defined(__AVX512F__)
+  using V = __m512;
+  const auto fma = [](V a, V b, V c) { return _mm512_fmadd_ps(a, b, c); };
+  const auto splat = [](float x) { return _mm512_set1_ps(x); };
+  constexpr int kLanes = 16;
+#elif defined(__FMA__)
+  using V = __m256;
+  const auto fma = [](V a, V b, V c) { return _mm256_fmadd_ps(a, b, c); };
+  const auto splat = [](float x) { return _mm256_set1_ps(x); };
+  constexpr int kLanes = 8;
+#else
+  typedef float V __attribute__((vector_size(16)));
+  const auto fma = [](V a, V b, V c) { return a * b + c; };
+  const auto splat = [](float x) { return V{x, x, x, x}; };
+  constexpr int kLanes = 4;
+#endif
+  constexpr int kChains = 12;
+  constexpr int kRepeat = 1 << 16;
+  V acc[kChains];
+  for (int i = 0; i < kChains; ++i) acc[i] = splat(1.0f + 0.001f * static_cast<float>(i));
+  // x -> x * m + a with m < 1 stays finite and never denormal.
+  const V m = splat(0.999999f), a = splat(1e-6f);
+  int64_t rounds = 0;
+  const double t0 = core::MonotonicSeconds();
+  double elapsed = 0.0;
+  do {
+    for (int r = 0; r < kRepeat; ++r) {
+      for (int i = 0; i < kChains; ++i) acc[i] = fma(acc[i], m, a);
+    }
+    ++rounds;
+    elapsed = core::MonotonicSeconds() - t0;
+  } while (elapsed < seconds);
+  float sink = 0.0f;
+  for (int i = 0; i < kChains; ++i) {
+    float lanes[kLanes];
+    std::memcpy(lanes, &acc[i], sizeof(lanes));
+    sink += lanes[0];
+  }
+  volatile float keep = sink;  // the loop's result is used
+  (void)keep;
+  return 2.0 * kLanes * kChains * static_cast<double>(kRepeat) * static_cast<double>(rounds) /
+         elapsed / 1e9;
+}
+
+// The peak of one thread and of `threads` threads at once.
+std::pair<double, double> MeasurePeak(int threads, double seconds) {
+  const double one = FmaPeakGflops(seconds);
+  std::vector<double> each(static_cast<size_t>(threads));
+  std::vector<std::thread> workers;
+  for (int i = 0; i < threads; ++i) {
+    workers.emplace_back([&, i] { each[static_cast<size_t>(i)] = FmaPeakGflops(seconds); });
+  }
+  for (auto& w : workers) w.join();
+  double all = 0.0;
+  for (double g : each) all += g;
+  return {one, all};
+}
+
+const char* VectorName() {
+#if defined(__AVX512F__)
+  return "AVX-512 FMA";
+#elif defined(__FMA__)
+  return "AVX2 FMA";
+#else
+  return "128-bit vectors, multiply and add";
+#endif
+}
+
+struct BenchPeakArgs {
+  int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  double seconds = 1.0;
+};
+
+int RunBenchPeak(const BenchPeakArgs& a) {
+  const auto [one, all] = MeasurePeak(a.threads, a.seconds);
+  std::printf("bench peak: fp32 %s: %.1f GFLOP/s on 1 thread, %.1f GFLOP/s on %d threads at once\n",
+              VectorName(), one, all, a.threads);
+  return kExitOk;
+}
+
 struct BenchTrainArgs {
   std::string config;
   std::vector<std::string> sets;
@@ -87,6 +179,7 @@ struct BenchTrainArgs {
 // End-to-end training throughput: the method's own iterations, no run folder written.
 int RunBenchTrain(const BenchTrainArgs& args) {
   const methods::Experiment x = methods::LoadExperiment(args.config, args.sets);
+  methods::CheckTrainingMemory(x);
   auto method = methods::MakeMethod(x);
   // Methods that ask an LLM before training do it into a scratch folder, removed afterwards.
   const std::filesystem::path scratch =
@@ -110,6 +203,15 @@ int RunBenchTrain(const BenchTrainArgs& args) {
     update += stats.update_seconds;
   }
   const double seconds = core::MonotonicSeconds() - t0;
+  // What the network's arithmetic asks per frame: one rollout forward, then per epoch a forward
+  // and a backward (about twice the forward) of every sample. PPO-based methods only.
+  const nn::ActorCritic net(methods::ModelSpec(x), 1);
+  const double epochs = static_cast<double>(x.config.Int("ppo.epochs"));
+  const double flops_per_frame = net.ForwardFlops() * (1.0 + 3.0 * epochs);
+  const int threads = static_cast<int>(x.config.Int("threads"));
+  const double fps = frames / seconds;
+  const double peak_all = MeasurePeak(threads, 0.5).second;
+  const double achieved = flops_per_frame * fps / 1e9;
   std::printf(
       "bench train %s (%s on %s, obs %s, %lld threads): %.0f frames/s end to end "
       "(%lld frames in %.2f s over %d iterations; rollout %.0f%%, update %.0f%%)\n",
@@ -117,6 +219,13 @@ int RunBenchTrain(const BenchTrainArgs& args) {
       static_cast<long long>(x.config.Int("threads")), frames / seconds,
       static_cast<long long>(frames), seconds, args.iterations,
       seconds > 0 ? 100 * rollout / seconds : 0.0, seconds > 0 ? 100 * update / seconds : 0.0);
+  std::printf(
+      "  network: %.2f MFLOP per frame (forward %.3f MFLOP x (1 rollout + 3 x %.0f epochs)); "
+      "%.1f GFLOP/s achieved, %.1f%% of the measured fp32 peak of %d thread%s (%.1f GFLOP/s, "
+      "%s); the peak allows %.0f frames/s\n",
+      flops_per_frame / 1e6, net.ForwardFlops() / 1e6, epochs, achieved,
+      100.0 * achieved / peak_all, threads, threads == 1 ? "" : "s", peak_all, VectorName(),
+      peak_all * 1e9 / flops_per_frame);
   return kExitOk;
 }
 
@@ -143,9 +252,22 @@ void RegisterBench(CLI::App& app, const GlobalOptions&, VerbRun& run) {
       ->capture_default_str();
   env_cmd->callback([args, &run] { run = [args] { return RunBenchEnv(*args); }; });
 
+  auto peak_args = std::make_shared<BenchPeakArgs>();
+  CLI::App* peak_cmd = cmd->add_subcommand(
+      "peak", "The machine's fp32 fused multiply-add peak, on one thread and on all at once");
+  peak_cmd->add_option("--threads", peak_args->threads, "Threads measured at once")
+      ->check(CLI::Range(1, 1024))
+      ->capture_default_str();
+  peak_cmd->add_option("--seconds", peak_args->seconds, "Seconds per measurement")
+      ->check(CLI::Range(0.05, 60.0))
+      ->capture_default_str();
+  peak_cmd->callback([peak_args, &run] { run = [peak_args] { return RunBenchPeak(*peak_args); }; });
+
   auto train_args = std::make_shared<BenchTrainArgs>();
   CLI::App* train_cmd = cmd->add_subcommand(
-      "train", "End-to-end training frames per second (rollout + update) and the split");
+      "train",
+      "End-to-end training frames per second (rollout + update) and the split, the network's "
+      "FLOP per frame and the share of the measured fp32 peak");
   train_cmd->add_option("config", train_args->config, "Experiment config (YAML)")->required();
   train_cmd->add_option("--set", train_args->sets, "Override a config key (repeatable)");
   train_cmd->add_option("--iterations", train_args->iterations, "Iterations to time")

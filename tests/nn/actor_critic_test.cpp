@@ -526,3 +526,18 @@ TEST_CASE("Forward and Backward refuse misuse of workspaces and buffers", "[nn]"
 }
 
 }  // namespace
+
+TEST_CASE("ForwardFlops counts two per multiply-add of the symbolic network's layers",
+          "[nn][flops]") {
+  // By hand, for the default symbolic CNN (conv 2x2 to 16 channels on 7x7x3, max-pool 2x2, conv
+  // 2x2 to 32, conv 2x2 to 64; heads of 64 on the 64 features and 4 directions):
+  //   conv1 6x6x16 outputs x 12 inputs, conv2 2x2x32 x 64, conv3 1x1x64 x 128,
+  //   actor and critic hidden 68 -> 64, logits 64 -> 7, value 64 -> 1.
+  const double by_hand =
+      2.0 * (6 * 6 * 16 * 12 + 2 * 2 * 32 * 64 + 64 * 128 + 2 * 68 * 64 + 64 * 7 + 64 * 1);
+  mira::nn::ActorCriticSpec spec;
+  mira::nn::ActorCritic net(spec, 1);
+  CHECK(net.ForwardFlops() == by_hand);
+  spec.shared_trunk = true;  // one hidden layer for both heads
+  CHECK(mira::nn::ActorCritic(spec, 1).ForwardFlops() == by_hand - 2.0 * 68 * 64);
+}

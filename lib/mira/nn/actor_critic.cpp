@@ -297,6 +297,22 @@ void ActorCriticT<T>::InitParams(uint64_t seed) {
 }
 
 template <typename T>
+double ActorCriticT<T>::ForwardFlops() const {
+  double flops = 0.0;
+  for (const Layer& l : encoder_) {
+    if (l.kind == Layer::Kind::kConv) {
+      flops += 2.0 * l.conv.Out().Size() * l.conv.PatchSize();
+    } else if (l.kind == Layer::Kind::kLinear) {
+      flops += 2.0 * l.linear.in * l.linear.out;
+    }
+  }
+  const auto linear = [](const LinearShape& s) { return 2.0 * s.in * s.out; };
+  flops += linear(hidden_a_) + linear(out_a_) + linear(out_c_);
+  if (!spec_.shared_trunk) flops += linear(hidden_c_);
+  return flops;
+}
+
+template <typename T>
 int ActorCriticT<T>::ObsBytes() const {
   switch (spec_.encoder) {
     case Encoder::kSymbolicCnn: return kSymbolicSide * kSymbolicSide * kSymbolicChannels;

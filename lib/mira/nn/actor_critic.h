@@ -154,6 +154,10 @@ class ActorCriticT {
   const std::vector<ParamTensor>& ParamTensors() const { return tensors_; }
   // Bytes of one observation: 147 (symbolic), 9408 (RGB) or 1 (state index).
   int ObsBytes() const;
+  // Floating-point operations of one sample's forward pass: 2 per multiply-add of every
+  // convolution, linear layer and head (activations and pooling, a few percent, left out). A
+  // backward pass costs about twice this (the input's and the weights' gradients).
+  double ForwardFlops() const;
   // Logits per sample.
   int NumActions() const { return spec_.num_actions; }
   // Encoder output size per sample, before the direction is appended.
