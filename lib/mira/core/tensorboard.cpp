@@ -4,8 +4,8 @@
 #include <unistd.h>
 
 #include <array>
-#include <bit>
 #include <atomic>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <ctime>
