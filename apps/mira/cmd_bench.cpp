@@ -195,12 +195,20 @@ int RunBenchTrain(const BenchTrainArgs& args) {
   }
   int64_t frames = 0;
   double rollout = 0, update = 0;
+  rl::PpoIterationStats::TimeSplit split;
   const double t0 = core::MonotonicSeconds();
   for (int i = 0; i < args.iterations; ++i) {
     methods::IterationStats stats;
     frames += method->Iterate(finished, stats);
     rollout += stats.rollout_seconds;
     update += stats.update_seconds;
+    split.rollout_forward += stats.time.rollout_forward;
+    split.env_steps += stats.time.env_steps;
+    split.advantages += stats.time.advantages;
+    split.gather += stats.time.gather;
+    split.update_forward += stats.time.update_forward;
+    split.backward += stats.time.backward;
+    split.optimizer += stats.time.optimizer;
   }
   const double seconds = core::MonotonicSeconds() - t0;
   // What the network's arithmetic asks per frame: one rollout forward, then per epoch a forward
@@ -219,6 +227,18 @@ int RunBenchTrain(const BenchTrainArgs& args) {
       static_cast<long long>(x.config.Int("threads")), frames / seconds,
       static_cast<long long>(frames), seconds, args.iterations,
       seconds > 0 ? 100 * rollout / seconds : 0.0, seconds > 0 ? 100 * update / seconds : 0.0);
+  if (split.rollout_forward + split.backward > 0) {
+    const double known = split.rollout_forward + split.env_steps + split.advantages + split.gather +
+                         split.update_forward + split.backward + split.optimizer;
+    const auto pct = [&](double v) { return 100.0 * v / seconds; };
+    std::printf(
+        "  time: rollout forward %.1f%%, env steps %.1f%%, advantages and shaping %.1f%%, "
+        "minibatch gather %.1f%%, update forward and loss %.1f%%, backward %.1f%%, optimizer "
+        "%.1f%%, the method's own work %.1f%%\n",
+        pct(split.rollout_forward), pct(split.env_steps), pct(split.advantages), pct(split.gather),
+        pct(split.update_forward), pct(split.backward), pct(split.optimizer),
+        pct(std::max(0.0, seconds - known)));
+  }
   std::printf(
       "  network: %.2f MFLOP per frame (forward %.3f MFLOP x (1 rollout + 3 x %.0f epochs)); "
       "%.1f GFLOP/s achieved, %.1f%% of the measured fp32 peak of %d thread%s (%.1f GFLOP/s, "

@@ -458,3 +458,30 @@ TEST_CASE("mira envs replay passes the golden traces and fails a corrupted one",
   CHECK_THAT(bad.out, Catch::Contains("0 passed, 1 failed") && Catch::Contains("step 1") &&
                           Catch::Contains("reward"));
 }
+
+TEST_CASE("mira bench peak and bench train report the peak, FLOP per frame and the time split",
+          "[e2e][bench]") {
+  TempDir dir;
+  const auto peak = RunMira({"bench", "peak", "--threads", "1", "--seconds", "0.05"}, dir.path());
+  REQUIRE(peak.exit_code == 0);
+  CHECK_THAT(peak.out, Catch::Contains("GFLOP/s on 1 thread"));
+  WriteText(dir / "c.yaml",
+            "extends: " + (mira::test::SourceDir() / "configs/doorkey5_ppo.yaml").string() +
+                "\ntrain: {batch_size: 512, batch_mode: fragments}\nenv: {num_envs: 8}\n");
+  const auto train =
+      RunMira({"bench", "train", "c.yaml", "--iterations", "2", "--warmup", "0"}, dir.path());
+  REQUIRE(train.exit_code == 0);
+  CHECK_THAT(train.out, Catch::Contains("frames/s end to end") &&
+                            Catch::Contains("  time: rollout forward ") &&
+                            Catch::Contains("backward ") && Catch::Contains("MFLOP per frame") &&
+                            Catch::Contains("% of the measured fp32 peak"));
+  // The split's shares are shares of one whole.
+  const std::string line = train.out.substr(train.out.find("  time: "));
+  double sum = 0;
+  for (size_t at = line.find('%'); at != std::string::npos && at < line.find('\n');
+       at = line.find('%', at + 1)) {
+    size_t from = line.rfind(' ', at) + 1;
+    sum += std::stod(line.substr(from, at - from));
+  }
+  CHECK(sum == Approx(100.0).margin(1.0));
+}

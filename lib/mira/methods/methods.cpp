@@ -36,6 +36,7 @@ void FillPpoStats(const rl::PpoIterationStats& s, IterationStats& stats) {
   stats.grad_norm = s.grad_norm;
   stats.rollout_seconds = s.rollout_seconds;
   stats.update_seconds = s.update_seconds;
+  stats.time = s.time;
 }
 
 void CheckFinite(const rl::PpoIterationStats& s, const nn::ActorCritic& net) {

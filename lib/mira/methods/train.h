@@ -14,6 +14,7 @@
 
 #include "mira/core/run_dir.h"
 #include "mira/methods/experiment.h"
+#include "mira/rl/ppo.h"
 
 namespace mira::methods {
 
@@ -43,6 +44,7 @@ struct IterationStats {
   // Wall time of the iteration's two halves (for `mira bench train`; not in progress.csv).
   double rollout_seconds = 0.0;
   double update_seconds = 0.0;
+  rl::PpoIterationStats::TimeSplit time;  // the PPO agent's split of those (zeros otherwise)
 };
 
 // The progress.csv columns every method writes, in order (a method may add its own after them).

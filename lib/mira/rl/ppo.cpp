@@ -157,6 +157,7 @@ int64_t PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const Iteratio
     }
     if (k == 0) break;
     core::CrashPoint("rollout");
+    const double forward_start = core::MonotonicSeconds();
     ParallelForward(std::span<const uint8_t>(fwd_obs_).first(static_cast<size_t>(k) * ob),
                     std::span<const int>(fwd_dirs_).first(k), k,
                     std::span<float>(fwd_logits_).first(static_cast<size_t>(k) * a),
@@ -200,6 +201,8 @@ int64_t PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const Iteratio
       s.values.push_back(fwd_values_[j]);
       if (options_.record_states) RecordState(i, s);
     }
+    const double step_start = core::MonotonicSeconds();
+    time_.rollout_forward += step_start - forward_start;
     envs_.Step(actions_);
     const auto rewards = envs_.Rewards();
     const auto ends = envs_.Ends();
@@ -244,6 +247,7 @@ int64_t PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const Iteratio
         }
       }
     }
+    time_.env_steps += core::MonotonicSeconds() - step_start;
   }
 
   // Values of the observations that bootstrap, in forward batches of up to num_envs.
@@ -360,6 +364,7 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
     }
     for (int start = 0; start < m && !stop; start += mb) {
       core::CrashPoint("update");
+      const double gather_start = core::MonotonicSeconds();
       const int b = std::min(mb, m - start);
       for (int j = 0; j < b; ++j) {
         const int src = order_[start + j];
@@ -383,6 +388,8 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
         }
       }
       const size_t ba = static_cast<size_t>(b) * a;
+      const double forward_start = core::MonotonicSeconds();
+      time_.gather += forward_start - gather_start;
       ParallelForward(std::span<const uint8_t>(mb_obs_).first(static_cast<size_t>(b) * ob),
                       std::span<const int>(mb_dirs_).first(b), b,
                       std::span<float>(mb_logits_).first(ba),
@@ -413,6 +420,8 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
         s.loss += d;
         sum_distill += d;
       }
+      const double backward_start = core::MonotonicSeconds();
+      time_.update_forward += backward_start - forward_start;
       const int parts = PartsFor(b, pool_.Threads());
       const auto backward = [&](int p) {
         std::fill(grads_[p].begin(), grads_[p].end(), 0.0f);
@@ -436,6 +445,8 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
         const std::vector<float>& gp = grads_[p];
         for (size_t q = 0; q < g.size(); ++q) g[q] += gp[q];
       }
+      const double optimizer_start = core::MonotonicSeconds();
+      time_.backward += optimizer_start - backward_start;
       if (!std::isfinite(s.loss)) {
         const bool bad_logits = std::any_of(mb_logits_.begin(), mb_logits_.begin() + ba,
                                             [](float v) { return !std::isfinite(v); });
@@ -456,6 +467,7 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
       const double norm = nn::ClipGradNorm<float>(g, options_.max_grad_norm);
       const double lr = options_.lr.At(updates_);
       adam_.Step(net_.Params(), g, lr);
+      time_.optimizer += core::MonotonicSeconds() - optimizer_start;
       ++updates_;
       stats.learning_rate = lr;
       sum_kl += s.kl, sum_clip += s.clip_fraction, sum_entropy += s.entropy;
@@ -497,6 +509,7 @@ PpoIterationStats PpoAgent::Iterate(std::vector<FinishedEpisode>& finished,
                                     const IterationHooks& hooks) {
   AdvantageShaper* shaper = hooks.advantages;
   PpoIterationStats stats;
+  time_ = {};
   const double t0 = core::MonotonicSeconds();
   const int64_t frames = Collect(finished, hooks);
   Rollout& r = rollout_;
@@ -534,6 +547,8 @@ PpoIterationStats PpoAgent::Iterate(std::vector<FinishedEpisode>& finished,
   Update(stats, hooks.teacher ? hooks.distill_coef : 0.0);
   stats.rollout_seconds = t1 - t0;
   stats.update_seconds = core::MonotonicSeconds() - t1;
+  time_.advantages = stats.rollout_seconds - time_.rollout_forward - time_.env_steps;
+  stats.time = time_;
   return stats;
 }
 

@@ -75,6 +75,17 @@ struct PpoIterationStats {
   int minibatch_updates = 0;
   double rollout_seconds = 0;
   double update_seconds = 0;
+  // Where the iteration's time went (wall seconds; mira bench train prints the split).
+  struct TimeSplit {
+    double rollout_forward = 0;  // the network acting, the envs' observations packed for it
+    double env_steps = 0;        // stepping the envs and recording the steps
+    double advantages = 0;       // bootstrap values, GAE, the flat batch, shaping (MIRA's utility),
+                                 // normalisation
+    double gather = 0;           // minibatches copied out of the rollout
+    double update_forward = 0;   // the learner's forward and the PPO loss
+    double backward = 0;         // gradients, summed over the threads
+    double optimizer = 0;        // finiteness checks, clipping and Adam
+  } time;
 };
 
 // Rollout::distances of a step that continues its phase run (only run starts are searched).
@@ -207,6 +218,7 @@ class PpoAgent {
   core::Rng shuffle_rng_;
   double kl_coef_;
   int64_t updates_ = 0;
+  PpoIterationStats::TimeSplit time_;  // this iteration's, filled as it goes
 
   std::vector<std::unique_ptr<nn::ActorCritic::Workspace>> workspaces_;
   std::vector<std::vector<float>> grads_;
