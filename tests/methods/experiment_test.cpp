@@ -7,20 +7,18 @@
 
 #include "mira/core/error.h"
 #include "mira/memory/oracle.h"
+#include "support/experiment.h"
 #include "support/process.h"
 
 using mira::core::ConfigError;
 using mira::methods::Experiment;
-using mira::methods::LoadExperiment;
 using mira::test::TempDir;
-using mira::test::WriteText;
 
 namespace {
 
 Experiment Load(const TempDir& dir, const std::string& yaml,
                 const std::vector<std::string>& sets = {}) {
-  WriteText(dir / "x.yaml", yaml);
-  return LoadExperiment(dir / "x.yaml", sets);
+  return mira::test::LoadExperimentText(dir, yaml, sets);
 }
 
 std::string ErrorOf(const TempDir& dir, const std::string& yaml,

@@ -6,22 +6,20 @@
 
 #include "mira/core/error.h"
 #include "mira/env/subgoal.h"
+#include "support/experiment.h"
 #include "support/process.h"
 
 using mira::core::ConfigError;
 using mira::methods::CheckRolloutMemory;
 using mira::methods::EstimateRolloutMemory;
 using mira::methods::Experiment;
-using mira::methods::LoadExperiment;
 using mira::test::TempDir;
-using mira::test::WriteText;
 
 namespace {
 
 Experiment Load(const TempDir& dir, const std::string& yaml,
                 const std::vector<std::string>& sets = {}) {
-  WriteText(dir / "x.yaml", yaml);
-  return LoadExperiment(dir / "x.yaml", sets);
+  return mira::test::LoadExperimentText(dir, yaml, sets);
 }
 
 constexpr uint64_t kGiB = uint64_t{1} << 30;
