@@ -14,6 +14,10 @@ set:
   # Spread over the run (episodes between questions), so questions remain after the switch.
   llm.online_cooldown: 60
   llm.online_min_xi: 0.0
+  # The unreliable teacher's wrong parts come with low token probabilities, as the paper's
+  # unreliable answers: with confident ones (llm.confident's default) token screening let every
+  # one of them through and the screened and unscreened switches differed only in c.
+  llm.switch_confident: false
 variants:
   - {name: no_switch}
   - {name: switch_unscreened, set: {llm.switch_at: 0.15, llm.switch_screening: false}}

@@ -758,6 +758,33 @@ TEST_CASE("MIRA's late teacher switch sends later online questions to the other 
   const Csv p = ReadCsv(dir / "run/progress.csv");
   CHECK(p.Numbers("llm/queries_online").back() == before + after);
   CHECK(before + after <= 12);
+
+  // llm.switch_confident false: the late teacher's wrong parts come with low token
+  // probabilities, so screening catches answers it let through when they were confident.
+  const auto screened_late = [&](const std::string& confident) {
+    const std::string run = "run_" + confident;
+    const auto q =
+        RunMira({"train", "online.yaml", "--run-dir", run, "--set", "train.total_frames=30720",
+                 "--set", "llm.switch_at=0.1", "--set", "llm.switch_screening=true", "--set",
+                 "llm.switch_confident=" + confident},
+                dir.path());
+    INFO(q.err);
+    REQUIRE(q.exit_code == 0);
+    int late = 0, out = 0;
+    for (const std::string& line : Lines(ReadText(dir / run / "llm/calls.jsonl"))) {
+      const json entry = json::parse(line);
+      if (std::string(entry["provider"]).find("simulated:unreliable") != 0) continue;
+      ++late;
+      out += entry["result"] == "screened_out";
+    }
+    REQUIRE(late > 0);
+    return std::pair{late, out};
+  };
+  const auto [late_confident, out_confident] = screened_late("true");
+  const auto [late_unconfident, out_unconfident] = screened_late("false");
+  CHECK(out_unconfident > out_confident);
+  CHECK(late_unconfident > 0);
+  CHECK(late_confident > 0);
 }
 
 TEST_CASE("MIRA without an online budget asks nothing online", "[methods][mira][online]") {

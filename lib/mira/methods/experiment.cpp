@@ -301,6 +301,9 @@ core::Schema BuildSchema() {
          {"accurate_segmented", "full", "wasteful", "unreliable"},
          "Simulated teacher profile asked after llm.switch_at");
   s.Bool("llm.switch_screening", false, "Screening of the answers asked after llm.switch_at");
+  s.Bool("llm.switch_confident", true,
+         "Whether the teacher asked after llm.switch_at gives its wrong parts high token "
+         "probabilities (false: low ones, which token screening can catch; as llm.confident)");
   s.Enum("llm.injection_scope", "situation", {"situation", "all_envs"},
          "Soft logit injection acts on: situation = every env playing the asked level while in the "
          "asked plan stage, until it completes the stage, fading with llm.injection_half_life; "

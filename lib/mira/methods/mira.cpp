@@ -200,6 +200,7 @@ class MiraMethod final : public Method {
       Experiment late = x;
       late.config.Replace("llm.profile", x.config.Str("llm.switch_profile"));
       late.config.Replace("llm.screening", x.config.Bool("llm.switch_screening"));
+      late.config.Replace("llm.confident", x.config.Bool("llm.switch_confident"));
       late_client_ = MakeLlmClient(late);
     }
     if (!x.config.Str("memory.init").empty()) {
