@@ -180,6 +180,9 @@ struct BenchTrainArgs {
 int RunBenchTrain(const BenchTrainArgs& args) {
   const methods::Experiment x = methods::LoadExperiment(args.config, args.sets);
   methods::CheckTrainingMemory(x);
+  // The peak first: once the method exists, its thread pool's idle workers share the cores.
+  const int threads = static_cast<int>(x.config.Int("threads"));
+  const double peak_all = MeasurePeak(threads, 0.5).second;
   auto method = methods::MakeMethod(x);
   // Methods that ask an LLM before training do it into a scratch folder, removed afterwards.
   const std::filesystem::path scratch =
@@ -216,9 +219,7 @@ int RunBenchTrain(const BenchTrainArgs& args) {
   const nn::ActorCritic net(methods::ModelSpec(x), 1);
   const double epochs = static_cast<double>(x.config.Int("ppo.epochs"));
   const double flops_per_frame = net.ForwardFlops() * (1.0 + 3.0 * epochs);
-  const int threads = static_cast<int>(x.config.Int("threads"));
   const double fps = frames / seconds;
-  const double peak_all = MeasurePeak(threads, 0.5).second;
   const double achieved = flops_per_frame * fps / 1e9;
   std::printf(
       "bench train %s (%s on %s, obs %s, %lld threads): %.0f frames/s end to end "
