@@ -690,7 +690,9 @@ Report BuildReport(const std::vector<RunData>& all_runs, const ReportOptions& op
       const RunData& r = *members.front();
       clusters[r.keys.at("method") + "/" + r.keys.at("env")].push_back(&members);
     }
-    for (const auto& [base, cluster] : clusters) {
+    for (const auto& [cluster_label, cluster] : clusters) {
+      const std::string& base = cluster_label;  // a lambda below uses it (clang 14 cannot
+                                                // capture a structured binding)
       std::vector<const RunData*> representatives;
       for (const auto* members : cluster) representatives.push_back(members->front());
       const auto diff = ConfigDifferences(representatives);
