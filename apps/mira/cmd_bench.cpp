@@ -205,13 +205,7 @@ int RunBenchTrain(const BenchTrainArgs& args) {
     frames += method->Iterate(finished, stats);
     rollout += stats.rollout_seconds;
     update += stats.update_seconds;
-    split.rollout_forward += stats.time.rollout_forward;
-    split.env_steps += stats.time.env_steps;
-    split.advantages += stats.time.advantages;
-    split.gather += stats.time.gather;
-    split.update_forward += stats.time.update_forward;
-    split.backward += stats.time.backward;
-    split.optimizer += stats.time.optimizer;
+    split += stats.time;
   }
   const double seconds = core::MonotonicSeconds() - t0;
   // What the network's arithmetic asks per frame: one rollout forward, then per epoch a forward
@@ -229,8 +223,7 @@ int RunBenchTrain(const BenchTrainArgs& args) {
       static_cast<long long>(frames), seconds, args.iterations,
       seconds > 0 ? 100 * rollout / seconds : 0.0, seconds > 0 ? 100 * update / seconds : 0.0);
   if (split.rollout_forward + split.backward > 0) {
-    const double known = split.rollout_forward + split.env_steps + split.advantages + split.gather +
-                         split.update_forward + split.backward + split.optimizer;
+    const double known = split.Total();
     const auto pct = [&](double v) { return 100.0 * v / seconds; };
     std::printf(
         "  time: rollout forward %.1f%%, env steps %.1f%%, advantages and shaping %.1f%%, "

@@ -24,6 +24,7 @@
 #include "mira/llm/cache.h"
 #include "mira/llm/client.h"
 #include "support/http_server.h"
+#include "support/openai_options.h"
 #include "support/process.h"
 
 using mira::llm::ChatRequest;
@@ -37,15 +38,7 @@ using mira::test::HttpServer;
 namespace {
 
 OpenAiOptions FastOptions(const HttpServer& server) {
-  OpenAiOptions o;
-  o.base_url = server.BaseUrl();
-  o.api_key_env = "MIRA_TEST_NO_SUCH_KEY";
-  o.backoff_base_s = 0.01;
-  o.backoff_max_s = 0.02;
-  o.total_timeout_s = 2.0;
-  o.connect_timeout_s = 1.0;
-  o.max_retries = 3;
-  return o;
+  return mira::test::FastOpenAiOptions(server.BaseUrl());
 }
 
 ChatRequest Ask(const std::string& text, bool logprobs = true) {

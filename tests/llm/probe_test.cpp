@@ -8,6 +8,7 @@
 #include <string>
 
 #include "support/http_server.h"
+#include "support/openai_options.h"
 #include "support/process.h"
 #include "support/quirk_servers.h"
 
@@ -21,14 +22,9 @@ using mira::test::QuirkServer;
 
 namespace {
 
+// The probe cuts the retries to one whatever these say.
 OpenAiOptions Options(const std::string& url) {
-  OpenAiOptions o;
-  o.base_url = url;
-  o.api_key_env = "MIRA_TEST_NO_SUCH_KEY";
-  o.backoff_base_s = 0.01;
-  o.backoff_max_s = 0.02;
-  o.total_timeout_s = 2.0;
-  o.connect_timeout_s = 1.0;
+  OpenAiOptions o = mira::test::FastOpenAiOptions(url);
   o.run_seed = 7;
   return o;
 }

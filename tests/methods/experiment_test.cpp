@@ -12,19 +12,15 @@
 
 using mira::core::ConfigError;
 using mira::methods::Experiment;
+using mira::test::LoadExperimentText;
 using mira::test::TempDir;
 
 namespace {
 
-Experiment Load(const TempDir& dir, const std::string& yaml,
-                const std::vector<std::string>& sets = {}) {
-  return mira::test::LoadExperimentText(dir, yaml, sets);
-}
-
 std::string ErrorOf(const TempDir& dir, const std::string& yaml,
                     const std::vector<std::string>& sets = {}) {
   try {
-    Load(dir, yaml, sets);
+    LoadExperimentText(dir, yaml, sets);
   } catch (const ConfigError& e) {
     return e.what();
   }
@@ -38,14 +34,16 @@ TEST_CASE("env.num_distractors sets the distractors of redball and of distracted
           "[methods][config]") {
   TempDir dir;
   const Experiment ball =
-      Load(dir, "method: random\nenv:\n  name: redball\n  num_distractors: 2\n");
+      LoadExperimentText(dir, "method: random\nenv:\n  name: redball\n  num_distractors: 2\n");
   CHECK(ball.env.num_distractors == 2);
-  const Experiment old_name = Load(dir, "method: random\nenv:\n  name: redball\n  num_dists: 2\n");
+  const Experiment old_name =
+      LoadExperimentText(dir, "method: random\nenv:\n  name: redball\n  num_dists: 2\n");
   CHECK(old_name.env == ball.env);
   CHECK(old_name.config.ToYaml() == ball.config.ToYaml());
-  CHECK(Load(dir, "method: random\nenv:\n  name: redball\n").env.num_distractors == 7);
-  const Experiment ddk =
-      Load(dir, "method: random\nenv:\n  name: distracted_doorkey\n  num_distractors: 2\n");
+  CHECK(LoadExperimentText(dir, "method: random\nenv:\n  name: redball\n").env.num_distractors ==
+        7);
+  const Experiment ddk = LoadExperimentText(
+      dir, "method: random\nenv:\n  name: distracted_doorkey\n  num_distractors: 2\n");
   CHECK(ddk.env.num_distractors == 2);
   CHECK_THAT(ErrorOf(dir, "method: random\nenv:\n  name: redball\n  num_distractors: 11\n"),
              Catch::Contains(":4:3: key 'env.num_distractors': redball num_distractors must be "
@@ -57,15 +55,16 @@ TEST_CASE("env.num_distractors sets the distractors of redball and of distracted
 TEST_CASE("redball's distractor count is hashed under its former name env.num_dists",
           "[methods][config]") {
   TempDir dir;
-  Experiment ball = Load(dir, "method: random\nenv:\n  name: redball\n  num_distractors: 2\n");
+  Experiment ball =
+      LoadExperimentText(dir, "method: random\nenv:\n  name: redball\n  num_distractors: 2\n");
   // Under its own name the hash would differ from the one redball runs recorded before the
   // rename (core's HashAs test: under the former name it is that one).
   const std::string hash = ball.config.Hash();
   ball.config.HashAs("env.num_distractors", "env.num_distractors");
   CHECK(ball.config.Hash() != hash);
   // distracted_doorkey always had the name.
-  Experiment ddk =
-      Load(dir, "method: random\nenv:\n  name: distracted_doorkey\n  num_distractors: 2\n");
+  Experiment ddk = LoadExperimentText(
+      dir, "method: random\nenv:\n  name: distracted_doorkey\n  num_distractors: 2\n");
   const std::string ddk_hash = ddk.config.Hash();
   ddk.config.HashAs("env.num_distractors", "env.num_distractors");
   CHECK(ddk.config.Hash() == ddk_hash);
@@ -84,7 +83,7 @@ TEST_CASE("an oracle prior over too many levels is refused before it is built, w
                     Catch::Contains("give env.train_levels at most ") &&
                     Catch::Contains("or set memory.oracle_from_stage: -1"));
   // The same on 64 levels (about 300 segments) is a normal run.
-  const Experiment ok = Load(dir, base, {"env.train_levels={count: 64, start: 0}"});
+  const Experiment ok = LoadExperimentText(dir, base, {"env.train_levels={count: 64, start: 0}"});
   CHECK(ok.train_levels.size() == 64);
   // Fewer segments per level (a later stage) allow more levels: the limit is on segments.
   const std::vector<uint64_t> some = {0, 1, 2, 3, 4, 5, 6, 7};

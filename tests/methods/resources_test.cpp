@@ -13,14 +13,10 @@ using mira::core::ConfigError;
 using mira::methods::CheckRolloutMemory;
 using mira::methods::EstimateRolloutMemory;
 using mira::methods::Experiment;
+using mira::test::LoadExperimentText;
 using mira::test::TempDir;
 
 namespace {
-
-Experiment Load(const TempDir& dir, const std::string& yaml,
-                const std::vector<std::string>& sets = {}) {
-  return mira::test::LoadExperimentText(dir, yaml, sets);
-}
 
 constexpr uint64_t kGiB = uint64_t{1} << 30;
 
@@ -29,9 +25,10 @@ constexpr uint64_t kGiB = uint64_t{1} << 30;
 TEST_CASE("complete-episode batches count every env's episode to its step limit",
           "[methods][resources]") {
   TempDir dir;
-  const Experiment x = Load(dir,
-                            "method: ppo\nenv:\n  name: doorkey\n  obs: rgb\n  max_steps: 300\n"
-                            "  num_envs: 4096\ntrain:\n  batch_size: 1024\n");
+  const Experiment x =
+      LoadExperimentText(dir,
+                         "method: ppo\nenv:\n  name: doorkey\n  obs: rgb\n  max_steps: 300\n"
+                         "  num_envs: 4096\ntrain:\n  batch_size: 1024\n");
   const auto m = EstimateRolloutMemory(x);
   CHECK(m.steps == 1024 + 4096 * 300);
   CHECK(m.obs_bytes == 56 * 56 * 3);
@@ -40,27 +37,28 @@ TEST_CASE("complete-episode batches count every env's episode to its step limit"
   CHECK(m.bytes_per_step >= 2 * (56 * 56 * 3 + 7 * 4 + 3 * 4));
   CHECK(m.Bytes() > 20 * kGiB);  // what ended in std::bad_alloc
   // Fragments hold the batch only.
-  const Experiment f =
-      Load(dir,
-           "method: ppo\nenv:\n  name: doorkey\n  obs: rgb\n  num_envs: 4096\ntrain:\n"
-           "  batch_size: 8192\n  batch_mode: fragments\n");
+  const Experiment f = LoadExperimentText(
+      dir,
+      "method: ppo\nenv:\n  name: doorkey\n  obs: rgb\n  num_envs: 4096\ntrain:\n"
+      "  batch_size: 8192\n  batch_mode: fragments\n");
   CHECK(EstimateRolloutMemory(f).steps == 8192);
   // MIRA records states as well; random actions and executed plans keep no batch.
   const Experiment mira =
-      Load(dir, "method: mira\nenv:\n  name: doorkey\n  obs: rgb\n  num_envs: 16\n");
+      LoadExperimentText(dir, "method: mira\nenv:\n  name: doorkey\n  obs: rgb\n  num_envs: 16\n");
   const Experiment ppo =
-      Load(dir, "method: ppo\nenv:\n  name: doorkey\n  obs: rgb\n  num_envs: 16\n");
+      LoadExperimentText(dir, "method: ppo\nenv:\n  name: doorkey\n  obs: rgb\n  num_envs: 16\n");
   CHECK(EstimateRolloutMemory(mira).bytes_per_step >=
         EstimateRolloutMemory(ppo).bytes_per_step +
             2 * (sizeof(mira::env::SymbolicState) + sizeof(mira::env::Subgoal)));
-  CHECK(EstimateRolloutMemory(Load(dir, "method: random\nenv:\n  name: doorkey\n")).Bytes() == 0);
+  CHECK(EstimateRolloutMemory(LoadExperimentText(dir, "method: random\nenv:\n  name: doorkey\n"))
+            .Bytes() == 0);
 }
 
 TEST_CASE("a run whose rollout buffers exceed the available memory is refused with the numbers",
           "[methods][resources]") {
   TempDir dir;
   const std::string yaml = "method: ppo\nenv:\n  name: doorkey\n  obs: rgb\n  max_steps: 300\n";
-  const Experiment big = Load(dir, yaml, {"env.num_envs=4096"});
+  const Experiment big = LoadExperimentText(dir, yaml, {"env.num_envs=4096"});
   try {
     CheckRolloutMemory(big, 8 * kGiB, "MemAvailable");
     FAIL("expected a ConfigError");
@@ -77,10 +75,10 @@ TEST_CASE("a run whose rollout buffers exceed the available memory is refused wi
   }
   // The same run on a machine that holds it, and the default 16 envs on this one's 8 GiB.
   CHECK_NOTHROW(CheckRolloutMemory(big, 64 * kGiB, "MemAvailable"));
-  CHECK_NOTHROW(CheckRolloutMemory(Load(dir, yaml), 8 * kGiB, "MemAvailable"));
+  CHECK_NOTHROW(CheckRolloutMemory(LoadExperimentText(dir, yaml), 8 * kGiB, "MemAvailable"));
   // Fragments: only the batch size matters.
   const Experiment frag =
-      Load(dir, yaml + "train:\n  batch_mode: fragments\n  batch_size: 8388608\n");
+      LoadExperimentText(dir, yaml + "train:\n  batch_mode: fragments\n  batch_size: 8388608\n");
   try {
     CheckRolloutMemory(frag, 8 * kGiB, "cgroup memory.max");
     FAIL("expected a ConfigError");

@@ -198,10 +198,6 @@ std::optional<double> LogprobOf(const json& entry) {
   return it->get<double>();
 }
 
-constexpr const char* FieldName(TokenLimitField field) {
-  return field == TokenLimitField::kMaxCompletionTokens ? "max_completion_tokens" : "max_tokens";
-}
-
 // True when the 400 in `body` (its error `e`) refuses the request parameter `name`: the error
 // names it as its "param", or (servers without one) its text names it and says it is not
 // supported. `any_mention`: the text naming it is enough (the logprobs fallback of old).
@@ -217,6 +213,10 @@ bool Refuses(const std::string& body, const std::optional<ServerError>& e, const
 }
 
 }  // namespace
+
+const char* TokenLimitFieldName(TokenLimitField field) {
+  return field == TokenLimitField::kMaxCompletionTokens ? "max_completion_tokens" : "max_tokens";
+}
 
 bool IsLoopbackUrl(const std::string& url) {
   const size_t scheme_end = url.find("://");
@@ -348,7 +348,7 @@ std::optional<ChatResponse> OpenAiProvider::Complete(const ChatRequest& request,
   error->fatal = false;
   for (int attempt = 0;; ++attempt) {
     const bool want_logprobs = request.logprobs && !logprobs_refused_;
-    const char* token_field = FieldName(token_field_);
+    const char* token_field = TokenLimitFieldName(token_field_);
     json body = {{"model", request.model},
                  {token_field, request.max_tokens},
                  {"n", options_.send_n ? request.n : 1},
@@ -397,7 +397,7 @@ std::optional<ChatResponse> OpenAiProvider::Complete(const ChatRequest& request,
                            ? TokenLimitField::kMaxCompletionTokens
                            : TokenLimitField::kMaxTokens;
         spdlog::info("LLM server refuses '{}'; sending the token limit as '{}' from now on",
-                     token_field, FieldName(token_field_));
+                     token_field, TokenLimitFieldName(token_field_));
         --attempt;
         continue;
       }

@@ -38,6 +38,9 @@ enum class TokenLimitField {
   kMaxCompletionTokens  // max_completion_tokens only (OpenAI's o-series need it)
 };
 
+// "max_tokens" or "max_completion_tokens" (kAuto sends max_tokens until it is refused).
+const char* TokenLimitFieldName(TokenLimitField field);
+
 struct OpenAiOptions {
   std::string base_url = "http://127.0.0.1:8000/v1";
   std::string api_key_env = "OPENAI_API_KEY";

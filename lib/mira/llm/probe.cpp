@@ -18,10 +18,6 @@ ChatRequest Question(const ClientOptions& s, const std::string& text, int max_to
   return r;
 }
 
-const char* FieldText(TokenLimitField f) {
-  return f == TokenLimitField::kMaxCompletionTokens ? "max_completion_tokens" : "max_tokens";
-}
-
 std::string Shorten(std::string text, size_t max = 40) {
   std::replace(text.begin(), text.end(), '\n', ' ');
   if (text.size() > max) text = text.substr(0, max) + "...";
@@ -69,7 +65,7 @@ ProbeReport ProbeServer(OpenAiOptions options, const ClientOptions& s) {
   }
   {
     const TokenLimitField field = provider.TokenField();
-    ProbeRow row{"token limit", FieldText(field), true, ""};
+    ProbeRow row{"token limit", TokenLimitFieldName(field), true, ""};
     if (options.token_limit_field == TokenLimitField::kAuto &&
         field != TokenLimitField::kMaxTokens) {
       row.result += " (it refuses max_tokens; llm.token_limit_field auto switches)";
