@@ -79,6 +79,17 @@ size_t EditDistance(const std::string& a, const std::string& b) {
   return prev[b.size()];
 }
 
+std::string ClosestMatch(const std::string& name, const std::vector<std::string>& candidates,
+                         size_t max_distance) {
+  std::string best;
+  size_t best_distance = std::string::npos;
+  for (const std::string& c : candidates) {
+    const size_t d = EditDistance(name, c);
+    if (d < best_distance) best_distance = d, best = c;
+  }
+  return best_distance <= max_distance ? best : "";
+}
+
 // ---------------------------------------------------------------------------------------------
 // Value text (YAML flow syntax), shared by ToYaml and Describe
 
@@ -566,15 +577,10 @@ class Typer {
     if (node && node.IsScalar()) {
       const std::string& s = node.Scalar();
       if (std::find(spec_.choices.begin(), spec_.choices.end(), s) != spec_.choices.end()) return s;
-      std::string best;
-      size_t best_d = std::string::npos;
-      for (const auto& c : spec_.choices) {
-        const size_t d = EditDistance(s, c);
-        if (d < best_d) best_d = d, best = c;
-      }
+      const std::string best = ClosestMatch(s, spec_.choices, SuggestionDistance(s));
       std::string message =
           "key '" + spec_.key + "': expected one of " + choices + "; got '" + s + "'";
-      if (best_d <= std::max<size_t>(2, s.size() / 3)) message += " (did you mean '" + best + "'?)";
+      if (!best.empty()) message += " (did you mean '" + best + "'?)";
       throw ErrorAtLocation(where_, message);
     }
     Fail("one of " + choices, node);

@@ -4,6 +4,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <filesystem>
 #include <map>
@@ -162,5 +163,14 @@ std::string ConfigValueText(const ConfigValue& value);
 
 // Levenshtein edit distance (for key suggestions).
 size_t EditDistance(const std::string& a, const std::string& b);
+
+// The candidate nearest to `name` by edit distance (the first of equals), or "" when none is
+// within `max_distance`: the "did you mean" of unknown keys, fields and values.
+std::string ClosestMatch(const std::string& name, const std::vector<std::string>& candidates,
+                         size_t max_distance);
+// The distance within which a misspelling of `name` is suggested: max(2, a third of it).
+inline size_t SuggestionDistance(const std::string& name) {
+  return std::max<size_t>(2, name.size() / 3);
+}
 
 }  // namespace mira::core

@@ -116,17 +116,13 @@ void CheckFields(const json& obj, const char* const (&known)[N], const std::stri
                      [&](const char* k) { return key == k; }) != std::end(known)) {
       continue;
     }
-    std::string best;
-    size_t best_distance = std::string::npos;
-    for (const char* k : known) {
-      const size_t d = core::EditDistance(key, k);
-      if (d < best_distance) best_distance = d, best = k;
-    }
+    const std::string best =
+        core::ClosestMatch(key, std::vector<std::string>(std::begin(known), std::end(known)),
+                           core::SuggestionDistance(key));
     std::string all;
     for (const char* k : known) all += (all.empty() ? "" : ", ") + std::string(k);
-    const std::string hint = best_distance <= std::max<size_t>(2, key.size() / 3)
-                                 ? "; did you mean \"" + best + "\"?"
-                                 : " (known: " + all + ")";
+    const std::string hint =
+        !best.empty() ? "; did you mean \"" + best + "\"?" : " (known: " + all + ")";
     Fail(name, where, "unknown field " + json(key).dump() + hint);
   }
 }

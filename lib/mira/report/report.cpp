@@ -541,16 +541,9 @@ void CheckGroupingKey(const std::string& k, const std::vector<RunData>& runs) {
     for (const auto& [key, v] : r.config) config_keys.insert(key);
   }
   if (config_keys.count(k) > 0) return;
-  std::string best;
-  size_t best_distance = 4;
-  for (const std::string& c : config_keys) {
-    const size_t d = core::EditDistance(k, c);
-    if (d < best_distance) best_distance = d, best = c;
-  }
-  for (const std::string& c : RunKeys()) {
-    const size_t d = core::EditDistance(k, c);
-    if (d < best_distance) best_distance = d, best = c;
-  }
+  std::vector<std::string> candidates(config_keys.begin(), config_keys.end());
+  candidates.insert(candidates.end(), RunKeys().begin(), RunKeys().end());
+  const std::string best = core::ClosestMatch(k, candidates, 3);
   throw core::UsageError("--by " + k +
                          ": not a run key (experiment, variant, method, env, seed, status) nor "
                          "a key of the runs' config.yaml (such as llm.online_budget)" +
