@@ -10,7 +10,8 @@ file(GLOB_RECURSE MIRA_TEST_SOURCES CONFIGURE_DEPENDS
      ${CMAKE_CURRENT_SOURCE_DIR}/nn/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/rl/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/memory/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/shaping/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/llm/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/methods/*.cpp
-     ${CMAKE_CURRENT_SOURCE_DIR}/skills/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/baselines/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/skills/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/experiment/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/run/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/report/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/conformance/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/e2e/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/apps/*.cpp)

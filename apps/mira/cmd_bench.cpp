@@ -19,11 +19,11 @@
 #include "mira/core/rng.h"
 #include "mira/core/sys.h"
 #include "mira/env/env.h"
-#include "mira/methods/experiment.h"
+#include "mira/experiment/experiment.h"
 #include "mira/methods/method.h"
-#include "mira/methods/resources.h"
-#include "mira/methods/train.h"
 #include "mira/nn/actor_critic.h"
+#include "mira/run/resources.h"
+#include "mira/run/train.h"
 
 namespace mira::app {
 
@@ -60,7 +60,7 @@ uint64_t RandomSteps(const env::EnvParams& params, env::ObsMode mode, int64_t st
 
 int RunBenchEnv(const BenchEnvArgs& args) {
   RequireKnownEnv(args.name, "mira bench env");
-  const methods::Experiment x = methods::EnvOnlyExperiment(args.name, args.sets, args.obs);
+  const experiment::Experiment x = experiment::EnvOnlyExperiment(args.name, args.sets, args.obs);
 
   const int64_t per_thread = std::max<int64_t>(1, args.steps / args.threads);
   std::vector<uint64_t> checksums(args.threads);
@@ -178,8 +178,8 @@ struct BenchTrainArgs {
 
 // End-to-end training throughput: the method's own iterations, no run folder written.
 int RunBenchTrain(const BenchTrainArgs& args) {
-  const methods::Experiment x = methods::LoadExperiment(args.config, args.sets);
-  methods::CheckTrainingMemory(x);
+  const experiment::Experiment x = experiment::LoadExperiment(args.config, args.sets);
+  run::CheckTrainingMemory(x);
   // The peak first: once the method exists, its thread pool's idle workers share the cores.
   const int threads = static_cast<int>(x.config.Int("threads"));
   const double peak_all = MeasurePeak(threads, 0.5).second;

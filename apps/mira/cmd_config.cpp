@@ -3,7 +3,7 @@
 
 #include "cli.h"
 #include "mira/core/error.h"
-#include "mira/methods/experiment.h"
+#include "mira/experiment/experiment.h"
 
 namespace mira::app {
 
@@ -17,11 +17,11 @@ struct ConfigArgs {
 
 int RunConfig(const ConfigArgs& args) {
   if (args.schema) {
-    std::fputs(methods::ExperimentSchema().Describe().c_str(), stdout);
+    std::fputs(experiment::ExperimentSchema().Describe().c_str(), stdout);
     return kExitOk;
   }
   if (args.config.empty()) throw core::UsageError("config: give a CONFIG file or --schema");
-  const methods::Experiment x = methods::LoadExperiment(args.config, args.sets);
+  const experiment::Experiment x = experiment::LoadExperiment(args.config, args.sets);
   std::fputs(x.config.ToYaml().c_str(), stdout);
   return kExitOk;
 }

@@ -9,7 +9,7 @@
 #include "mira/env/env.h"
 #include "mira/env/golden.h"
 #include "mira/env/text.h"
-#include "mira/methods/experiment.h"
+#include "mira/experiment/experiment.h"
 
 namespace mira::app {
 
@@ -40,7 +40,7 @@ struct ShowArgs {
 
 int RunShow(const ShowArgs& args) {
   RequireKnownEnv(args.name, "mira envs show");
-  const methods::Experiment x = methods::EnvOnlyExperiment(args.name, args.sets);
+  const experiment::Experiment x = experiment::EnvOnlyExperiment(args.name, args.sets);
   auto e = env::MakeEnv(x.env);
   e->Reset(args.level);
   std::printf("%s level %llu: %s (max_steps %d)\n%s", x.env.name.c_str(),

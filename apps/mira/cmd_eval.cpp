@@ -13,12 +13,13 @@
 #include "mira/core/error.h"
 #include "mira/core/fs.h"
 #include "mira/core/hash.h"
-#include "mira/methods/hrl.h"
+#include "mira/methods/baselines/hrl.h"
+#include "mira/methods/baselines/sole_llm.h"
 #include "mira/methods/method.h"
-#include "mira/methods/sole_llm.h"
-#include "mira/methods/train.h"
 #include "mira/report/report.h"
+#include "mira/report/stats.h"
 #include "mira/rl/evaluate.h"
+#include "mira/run/train.h"
 
 namespace mira::app {
 namespace fs = std::filesystem;
@@ -35,7 +36,7 @@ struct EvalArgs {
 };
 
 // The level seeds `which` names: unseen, train, or a range A-B.
-std::vector<uint64_t> Levels(const methods::Experiment& x, const std::string& which) {
+std::vector<uint64_t> Levels(const experiment::Experiment& x, const std::string& which) {
   if (which == "unseen") return x.unseen_levels;
   if (which == "train") return x.train_levels;
   const size_t dash = which.find('-');
@@ -78,7 +79,7 @@ int RunEval(const EvalArgs& args) {
     throw core::UsageError("no run at " + run.string() +
                            " (expected its config.yaml); give a RUN_DIR or train first");
   }
-  const methods::Experiment x = methods::LoadExperiment(run / "config.yaml", {});
+  const experiment::Experiment x = experiment::LoadExperiment(run / "config.yaml", {});
   rl::EvalOptions options;
   options.episodes =
       args.episodes > 0 ? args.episodes : static_cast<int>(x.config.Int("eval.episodes"));
@@ -95,7 +96,7 @@ int RunEval(const EvalArgs& args) {
     try {
       return load();
     } catch (const core::RuntimeError& e) {
-      const auto other = methods::OtherIntactCheckpoint(run, checkpoint, x.config.Hash());
+      const auto other = run::OtherIntactCheckpoint(run, checkpoint, x.config.Hash());
       if (!other) throw;
       throw core::RuntimeError(fmt::format(
           "{}; {} is intact (iteration {}, {} frames): evaluate it with --checkpoint {}", e.what(),
@@ -103,18 +104,16 @@ int RunEval(const EvalArgs& args) {
     }
   };
   std::vector<rl::EvalEpisode> episodes;
-  methods::CheckpointInfo info;
+  run::CheckpointInfo info;
   if (x.method == "sole_llm") {
     // Nothing learned: the LLM's plans are executed on the levels (answers from the cache when
     // it holds them); the frames reported are those the run had reached.
-    if (fs::exists(checkpoint))
-      info = read([&] { return methods::ReadCheckpointInfo(checkpoint); });
+    if (fs::exists(checkpoint)) info = read([&] { return run::ReadCheckpointInfo(checkpoint); });
     episodes = methods::EvaluateSoleLlm(x, levels, options.episodes, {});
   } else {
     if (!fs::exists(checkpoint)) throw core::UsageError("no checkpoint " + checkpoint.string());
-    const std::string blob =
-        read([&] { return methods::LoadPolicyBlob(checkpoint, x.config.Hash()); });
-    info = methods::ReadCheckpointInfo(checkpoint);
+    const std::string blob = read([&] { return run::LoadPolicyBlob(checkpoint, x.config.Hash()); });
+    info = run::ReadCheckpointInfo(checkpoint);
     if (x.method == "hrl") {
       episodes = methods::EvaluateHrl(x, run, blob, levels, options);
     } else {
@@ -153,13 +152,8 @@ int RunEval(const EvalArgs& args) {
   const double mean = sum / n;
   const double var = n > 1 ? std::max(0.0, (sum_sq - n * mean * mean) / (n - 1)) : 0.0;
   const double half = 1.96 * std::sqrt(var / n);
-  // Wilson score interval for the success rate.
-  const double p = wins / n, z = 1.96, z2 = z * z;
-  const double centre = (p + z2 / (2 * n)) / (1 + z2 / n);
-  const double spread = z * std::sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / (1 + z2 / n);
-  // The interval lies in [0, 1]; clamping keeps rounding from printing -0.0% or 100.0...1%.
-  const double low = std::clamp(centre - spread, 0.0, 1.0);
-  const double high = std::clamp(centre + spread, 0.0, 1.0);
+  const double p = wins / n;
+  const report::Interval wilson = report::WilsonInterval(wins, n);
   const std::string on = args.seeds == "unseen" || args.seeds == "train"
                              ? fmt::format("{} {} levels", levels.size(), args.seeds)
                              : fmt::format("{} levels (seeds {})", levels.size(), args.seeds);
@@ -170,8 +164,8 @@ int RunEval(const EvalArgs& args) {
       x.method == "sole_llm" ? "LLM plans"
       : options.greedy       ? "greedy"
                              : "sampled",
-      on.c_str(), static_cast<long long>(info.total_timesteps), mean, half, 100 * p, 100 * low,
-      100 * high);
+      on.c_str(), static_cast<long long>(info.total_timesteps), mean, half, 100 * p,
+      100 * wilson.low, 100 * wilson.high);
   spdlog::info("wrote {}", out.string());
   return kExitOk;
 }

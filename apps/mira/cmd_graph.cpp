@@ -11,10 +11,10 @@
 #include "mira/core/csv.h"
 #include "mira/core/error.h"
 #include "mira/core/fs.h"
+#include "mira/experiment/experiment.h"
 #include "mira/memory/graph_file.h"
 #include "mira/memory/oracle.h"
 #include "mira/memory/segments.h"
-#include "mira/methods/experiment.h"
 
 namespace mira::app {
 namespace {
@@ -42,7 +42,7 @@ struct GraphShowArgs {
 int RunGraphShow(const GraphShowArgs& a) {
   memory::GraphFile g = memory::LoadGraphFile(a.file);
   if (!a.config.empty()) {
-    const methods::Experiment x = methods::LoadExperiment(a.config, a.sets);
+    const experiment::Experiment x = experiment::LoadExperiment(a.config, a.sets);
     if (g.env != x.env.name) {
       throw core::ConfigError(a.file + ": a graph for env '" + g.env + "', the experiment trains on '" +
                               x.env.name + "' (" + a.config + ")");
@@ -125,7 +125,7 @@ struct OracleArgs {
 };
 
 int RunOracle(const OracleArgs& a) {
-  const methods::Experiment x = methods::LoadExperiment(a.config, a.sets);
+  const experiment::Experiment x = experiment::LoadExperiment(a.config, a.sets);
   memory::OracleOptions o;
   o.from_stage = a.from_stage;
   o.confidence = a.confidence;

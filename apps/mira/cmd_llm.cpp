@@ -5,8 +5,8 @@
 
 #include "cli.h"
 #include "mira/core/error.h"
+#include "mira/experiment/experiment.h"
 #include "mira/llm/probe.h"
-#include "mira/methods/experiment.h"
 #include "mira/methods/llm_setup.h"
 
 namespace mira::app {
@@ -18,7 +18,7 @@ struct ProbeArgs {
 };
 
 int RunProbe(const ProbeArgs& a) {
-  const methods::Experiment x = methods::LoadExperiment(a.config, a.sets);
+  const experiment::Experiment x = experiment::LoadExperiment(a.config, a.sets);
   const std::string provider = x.config.Str("llm.provider");
   if (provider != "openai") {
     std::printf(

@@ -5,9 +5,9 @@
 
 #include "cli.h"
 #include "mira/core/error.h"
+#include "mira/experiment/experiment.h"
 #include "mira/llm/offline.h"
 #include "mira/memory/graph_file.h"
-#include "mira/methods/experiment.h"
 #include "mira/methods/llm_setup.h"
 
 namespace mira::app {
@@ -21,7 +21,7 @@ struct PriorArgs {
 };
 
 int RunBuild(const PriorArgs& a) {
-  const methods::Experiment x = methods::LoadExperiment(a.config, a.sets);
+  const experiment::Experiment x = experiment::LoadExperiment(a.config, a.sets);
   if (x.method != "mira") throw core::UsageError(a.config + ": method is '" + x.method + "', not mira");
   if (x.config.Int("llm.offline_queries") <= 0) {
     throw x.config.ErrorAt("llm.offline_queries", "0: no offline prompts to ask");

@@ -1,5 +1,5 @@
 // mira sweep SWEEP.yaml --emit jobs|slurm: one `mira train ... --resume` line per run of a
-// sweep file, or a Slurm array batch script running them (lib/mira/methods/sweep.h).
+// sweep file, or a Slurm array batch script running them (lib/mira/run/sweep.h).
 #include <unistd.h>
 
 #include <cstdio>
@@ -9,7 +9,7 @@
 #include "cli.h"
 #include "mira/core/error.h"
 #include "mira/core/fs.h"
-#include "mira/methods/sweep.h"
+#include "mira/run/sweep.h"
 
 namespace mira::app {
 namespace {
@@ -37,15 +37,15 @@ std::string SelfPath() {
 }
 
 int RunSweep(const SweepArgs& a) {
-  const methods::Sweep sweep = methods::LoadSweep(a.file, {a.seeds, a.sets, a.runs_root});
+  const run::Sweep sweep = run::LoadSweep(a.file, {a.seeds, a.sets, a.runs_root});
   const std::vector<std::string> lines =
-      methods::JobCommands(sweep, a.mira.empty() ? SelfPath() : a.mira);
+      run::JobCommands(sweep, a.mira.empty() ? SelfPath() : a.mira);
   std::string text;
   if (a.emit == "jobs") {
     for (const std::string& l : lines) text += l + "\n";
   } else {
     const fs::path logs = fs::absolute(a.log_dir);
-    text = methods::SlurmScript(sweep, lines, fs::current_path(), a.sbatch, logs, a.cpus);
+    text = run::SlurmScript(sweep, lines, fs::current_path(), a.sbatch, logs, a.cpus);
   }
   if (a.out.empty()) {
     std::fwrite(text.data(), 1, text.size(), stdout);

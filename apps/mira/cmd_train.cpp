@@ -8,8 +8,8 @@
 #include "mira/core/fs.h"
 #include "mira/core/run_dir.h"
 #include "mira/methods/llm_setup.h"
-#include "mira/methods/resources.h"
-#include "mira/methods/train.h"
+#include "mira/run/resources.h"
+#include "mira/run/train.h"
 #include "progress.h"
 
 namespace mira::app {
@@ -42,10 +42,10 @@ struct TrainArgs {
 };
 
 int RunTrain(const TrainArgs& args, const GlobalOptions& global) {
-  const methods::Experiment x = methods::LoadExperiment(args.config, args.sets);
+  const experiment::Experiment x = experiment::LoadExperiment(args.config, args.sets);
   const bool explicit_dir = !args.run_dir.empty();
   const fs::path dir_path =
-      explicit_dir ? fs::path(args.run_dir) : methods::DefaultRunDir(x, args.runs_root);
+      explicit_dir ? fs::path(args.run_dir) : experiment::DefaultRunDir(x, args.runs_root);
   const core::RunOpenMode mode = args.overwrite ? core::RunOpenMode::kOverwrite
                                  : args.resume  ? core::RunOpenMode::kResume
                                                 : core::RunOpenMode::kNew;
@@ -56,10 +56,10 @@ int RunTrain(const TrainArgs& args, const GlobalOptions& global) {
   // is asks nothing and allocates nothing.
   if (!(args.resume && core::InspectRunDir(dir_path) == core::RunState::kFinished)) {
     methods::CheckLlmSetup(x);
-    methods::CheckTrainingMemory(x);
+    run::CheckTrainingMemory(x);
   }
   core::RunDir dir = core::RunDir::Open(dir_path, mode);
-  methods::CheckSameConfig(x, dir);  // a resumed or finished run must have this config
+  run::CheckSameConfig(x, dir);  // a resumed or finished run must have this config
   if (dir.Finished()) {
     spdlog::info("run {} is already finished with this config; nothing to do (--overwrite "
                  "starts it again)",
@@ -81,13 +81,13 @@ int RunTrain(const TrainArgs& args, const GlobalOptions& global) {
   }
 
   TerminalProgress progress(global.progress);
-  methods::TrainOptions options;
+  run::TrainOptions options;
   options.argv = global.argv;
   options.stop = &g_stop;
   options.progress = &progress;
   InstallSignalHandlers();
-  const methods::TrainOutcome outcome = methods::Train(x, dir, options);
-  if (outcome.status == methods::TrainOutcome::Status::kInterrupted) {
+  const run::TrainOutcome outcome = run::Train(x, dir, options);
+  if (outcome.status == run::TrainOutcome::Status::kInterrupted) {
     progress.Finish(outcome.last, "interrupted (resume with --resume)");
     return kExitInterrupted;
   }

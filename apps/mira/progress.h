@@ -3,13 +3,13 @@
 
 #include <string>
 
-#include "mira/methods/train.h"
+#include "mira/run/train.h"
 
 namespace mira::app {
 
 // Draws training progress. Mode "bar" redraws one line at most 10 times a second; "plain" prints
 // a line every `plain_interval` seconds (and the first iteration); "none" draws nothing.
-class TerminalProgress final : public methods::ProgressSink {
+class TerminalProgress final : public run::ProgressSink {
  public:
   // `mode` is auto|bar|plain|none; auto picks bar when stderr is a terminal.
   TerminalProgress(const std::string& mode, double plain_interval = 10.0);

@@ -11,7 +11,7 @@
 #include <thread>
 
 #include "mira/core/csv.h"
-#include "mira/methods/train.h"
+#include "mira/run/train.h"
 #include "support/process.h"
 
 namespace fs = std::filesystem;

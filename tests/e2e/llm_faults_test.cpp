@@ -19,7 +19,7 @@
 #include <string>
 #include <vector>
 
-#include "mira/methods/train.h"
+#include "mira/run/train.h"
 #include "support/http_server.h"
 #include "support/process.h"
 #include "support/quirk_servers.h"
@@ -685,7 +685,7 @@ TEST_CASE("MIRA training with a flaky server keeps every answer that came throug
   const Outcome o = TrainAndCheck(dir, r);
   const fs::path run = dir / "run";
   // The offline questions are the first four training levels, in order.
-  const std::vector<uint64_t> levels = mira::methods::LevelSeedsFromJson(
+  const std::vector<uint64_t> levels = mira::run::LevelSeedsFromJson(
       json::parse(ReadText(run / "meta.json"))["seeds"]["train_levels"]);
   std::set<int64_t> answered = {static_cast<int64_t>(levels[0]), static_cast<int64_t>(levels[2])};
   std::set<int64_t> in_prior;

@@ -5,7 +5,7 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
-#include "mira/methods/train.h"
+#include "mira/run/train.h"
 #include "support/process.h"
 
 namespace fs = std::filesystem;
@@ -35,11 +35,11 @@ TEST_CASE("a million training levels are recorded in meta.json as their range, n
   // Listed, the seeds took 15 MB.
   CHECK(fs::file_size(dir / "run/meta.json") < 4096);
   const json seeds = json::parse(ReadText(dir / "run/meta.json"))["seeds"];
-  const std::vector<uint64_t> train = mira::methods::LevelSeedsFromJson(seeds["train_levels"]);
+  const std::vector<uint64_t> train = mira::run::LevelSeedsFromJson(seeds["train_levels"]);
   REQUIRE(train.size() == 1000000);
   CHECK(train.front() == 1000000);
   CHECK(train.back() == 1999999);
-  const std::vector<uint64_t> unseen = mira::methods::LevelSeedsFromJson(seeds["unseen_levels"]);
+  const std::vector<uint64_t> unseen = mira::run::LevelSeedsFromJson(seeds["unseen_levels"]);
   REQUIRE(unseen.size() == 100);  // the default, {count: 100, start: 100000}
   CHECK(unseen.front() == 100000);
 }

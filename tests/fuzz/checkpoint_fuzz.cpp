@@ -10,9 +10,9 @@
 #include "fuzz/fuzz_util.h"
 #include "mira/core/error.h"
 #include "mira/core/rng.h"
-#include "mira/methods/train.h"
 #include "mira/nn/actor_critic.h"
 #include "mira/nn/optim.h"
+#include "mira/run/train.h"
 
 namespace {
 
@@ -54,11 +54,11 @@ void LoadCheckpoint(std::string_view blob) {
   static const std::filesystem::path path = fuzz::Scratch() / "checkpoints" / "last.ckpt";
   fuzz::WriteScratchFile(path, blob);
   try {
-    (void)methods::ReadCheckpointInfo(path);
+    (void)run::ReadCheckpointInfo(path);
   } catch (const core::RuntimeError&) {
   }
   try {
-    LoadNetwork(methods::LoadPolicyBlob(path, ""));
+    LoadNetwork(run::LoadPolicyBlob(path, ""));
   } catch (const core::RuntimeError&) {
   }
 }

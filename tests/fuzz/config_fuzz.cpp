@@ -10,7 +10,7 @@
 
 #include "fuzz/fuzz_util.h"
 #include "mira/core/error.h"
-#include "mira/methods/experiment.h"
+#include "mira/experiment/experiment.h"
 
 namespace {
 
@@ -52,13 +52,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   fuzz::WriteScratchFile(file, file_text);
   std::string yaml;
   try {
-    yaml = methods::LoadExperiment(file, sets).config.ToYaml();
+    yaml = experiment::LoadExperiment(file, sets).config.ToYaml();
   } catch (const core::ConfigError&) {
     return 0;
   }
   const std::filesystem::path resolved = Folder() / "resolved.yaml";
   fuzz::WriteScratchFile(resolved, yaml);
-  const std::string again = methods::LoadExperiment(resolved, {}).config.ToYaml();
+  const std::string again = experiment::LoadExperiment(resolved, {}).config.ToYaml();
   if (again != yaml) std::abort();
   return 0;
 }

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "baselines/baseline_util.h"
+#include "methods/baselines/baseline_util.h"
 #include "mira/core/error.h"
 #include "support/http_server.h"
 #include "support/process.h"
@@ -23,8 +23,8 @@ using mira::test::TempDir;
 std::optional<std::string> AnyAnswer(const std::string& text, std::string*) { return text; }
 
 // LLM-RS (it always asks the LLM) with the openai provider at `server` and `sets` on top.
-Experiment OpenAiExperiment(const TempDir& dir, const HttpServer& server,
-                            std::vector<std::string> sets) {
+experiment::Experiment OpenAiExperiment(const TempDir& dir, const HttpServer& server,
+                                        std::vector<std::string> sets) {
   sets.insert(sets.begin(), {"llm.provider=openai", "llm.base_url=" + server.BaseUrl(),
                              "llm.model=test-model", "llm.max_retries=0"});
   return test::ExperimentFrom(dir, test::BaselineYaml("llm_rs", "doorkey", 5), sets);
@@ -35,7 +35,7 @@ TEST_CASE("the LLM set-up check refuses a named key variable that is not set and
   HttpServer server({{200, {}, ChatBody("ok", true)}});
   TempDir dir;
   ::unsetenv("MIRA_SETUP_TEST_UNSET_KEY");
-  const Experiment named =
+  const experiment::Experiment named =
       OpenAiExperiment(dir, server, {"llm.api_key_env=MIRA_SETUP_TEST_UNSET_KEY"});
   CHECK_THROWS_AS(CheckLlmSetup(named), core::ConfigError);
   CHECK_THROWS_WITH(CheckLlmSetup(named), Catch::Contains("llm.api_key_env") &&
@@ -43,14 +43,15 @@ TEST_CASE("the LLM set-up check refuses a named key variable that is not set and
   CHECK_THROWS_AS(MakeLlmClient(named), core::ConfigError);
   CHECK(server.Requests().empty());
   // The default variable, not named: a loopback server needs no key.
-  const Experiment unnamed = OpenAiExperiment(dir, server, {});
+  const experiment::Experiment unnamed = OpenAiExperiment(dir, server, {});
   CHECK_NOTHROW(CheckLlmSetup(unnamed));
   // A method that asks no LLM is not checked.
-  const Experiment ppo = test::ExperimentFrom(dir, test::BaselineYaml("ppo", "doorkey", 5));
+  const experiment::Experiment ppo =
+      test::ExperimentFrom(dir, test::BaselineYaml("ppo", "doorkey", 5));
   CHECK_FALSE(AsksLlm(ppo));
   CHECK_NOTHROW(CheckLlmSetup(ppo));
   // A template file the config names must exist.
-  const Experiment missing =
+  const experiment::Experiment missing =
       OpenAiExperiment(dir, server, {"llm.plan_prompt=" + (dir / "no-such-prompt.txt").string()});
   CHECK_THROWS_AS(CheckLlmSetup(missing), core::ConfigError);
   CHECK(server.Requests().empty());
@@ -61,7 +62,7 @@ TEST_CASE("a cache folder that cannot be made is named by its key before anythin
   HttpServer server({{200, {}, ChatBody("ok", true)}});
   TempDir dir;
   test::WriteText(dir / "a-file", "not a folder");
-  const Experiment bad = OpenAiExperiment(
+  const experiment::Experiment bad = OpenAiExperiment(
       dir, server,
       {"llm.cache_dir=" + (dir / "a-file" / "cache").string(), "llm.cache_mode=read_write"});
   CHECK_THROWS_AS(CheckLlmSetup(bad), core::ConfigError);

@@ -5,15 +5,15 @@
 #include <string>
 #include <vector>
 
-#include "mira/methods/experiment.h"
+#include "mira/experiment/experiment.h"
 #include "support/process.h"
 
 namespace mira::test {
 
-inline methods::Experiment LoadExperimentText(const TempDir& dir, const std::string& yaml,
-                                              const std::vector<std::string>& sets = {}) {
+inline experiment::Experiment LoadExperimentText(const TempDir& dir, const std::string& yaml,
+                                                 const std::vector<std::string>& sets = {}) {
   WriteText(dir / "x.yaml", yaml);
-  return methods::LoadExperiment(dir / "x.yaml", sets);
+  return experiment::LoadExperiment(dir / "x.yaml", sets);
 }
 
 }  // namespace mira::test

@@ -19,7 +19,7 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr const char* kLockName = ".lock";
-constexpr const char* kMetaFormat = "mira-meta-v1";  // methods/train.cpp writes it
+constexpr const char* kMetaFormat = "mira-meta-v1";  // run/train.cpp writes it
 
 // Temporaries of meta.json's first atomic write: a run killed while it started leaves only these.
 bool IsMetaTemporary(const fs::path& p) {

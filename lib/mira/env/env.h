@@ -17,6 +17,11 @@ inline constexpr int kTilePixels = 8;                        // RGB tile size
 inline constexpr int kRgbSide = kViewSize * kTilePixels;     // 56
 inline constexpr int kRgbObsSize = kRgbSide * kRgbSide * 3;  // rgb[row][col][c]
 
+// Success as MiniGrid counts it (and every table of ours): the episode terminated, not
+// truncated, with a positive reward. `reward` may be the last step's or the episode's return:
+// these envs reward only the step that ends the episode.
+inline bool IsSuccess(bool terminated, double reward) { return terminated && reward > 0.0; }
+
 // What an observation holds: MiniGrid's 7x7x3 encoding, its 56x56x3 agent-view picture, or
 // FrozenLake's state index (one byte).
 enum class ObsMode { kSymbolic, kRgb, kIndex };

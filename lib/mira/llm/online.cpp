@@ -3,6 +3,8 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <optional>
+#include <utility>
 
 #include "mira/env/subgoal.h"
 #include "mira/env/text.h"
@@ -117,6 +119,75 @@ int GraftPlan(const OnlineAnswer& plan, const env::EnvParams& params, uint64_t l
     ++added;
   }
   return added;
+}
+
+OnlineGuide::OnlineGuide(const env::EnvParams& params, PromptTemplate prompt,
+                         const OnlineOptions& options)
+    : params_(params), prompt_(std::move(prompt)), options_(options) {}
+
+void OnlineGuide::AfterBatch(const rl::Rollout& rollout, const std::vector<shaping::PhaseRun>& runs,
+                             const std::vector<float>& u, double xi, double progress, Client& first,
+                             Client* late, memory::Graph& graph, Injection& injection) {
+  const rl::Rollout& r = rollout;
+  size_t k = 0;
+  while (k < runs.size()) {
+    // One episode: runs [k, e].
+    size_t e = k;
+    while (e < runs.size() && !runs[e].last_in_episode) ++e;
+    if (e == runs.size()) break;  // its episode goes on in the next batch
+    const int begin = runs[k].begin, end = runs[e].end;
+    k = e + 1;
+    if (!runs[e].episode_ended) continue;
+    const shaping::PhaseRun& last = runs[e];
+    EpisodeSummary summary;
+    summary.success = last.episode_success;
+    summary.last_stage = last.subgoal.stage;
+    summary.stage_zero = true;
+    for (int t = last.begin; t < last.end && summary.stage_zero; ++t) {
+      summary.stage_zero = u[t] == 0.0f;
+    }
+    summary.episode_zero = summary.stage_zero;
+    for (int t = begin; t < end && summary.episode_zero; ++t) summary.episode_zero = u[t] == 0.0f;
+    const int64_t asked =
+        first.Counters().queries_online + (late ? late->Counters().queries_online : 0);
+    const bool may_ask = asked < options_.budget && xi >= options_.min_xi;
+    if (!TriggerOnEpisode(trigger_, options_.trigger, summary, may_ask)) continue;
+    const uint64_t level = r.levels[end - 1];
+    std::vector<env::SymbolicState> views;
+    if (options_.trigger.per_stage) {
+      const std::span<const env::SymbolicState> run_states(r.states.data() + last.begin,
+                                                           last.Length());
+      for (int i :
+           ViewsOfTarget(run_states, last.subgoal.target, options_.has_direction, options_.views)) {
+        views.push_back(run_states[i]);
+      }
+    } else {
+      const int from = std::max(begin, end - options_.views);
+      views.assign(r.states.begin() + from, r.states.begin() + end);
+    }
+    const std::string prompt = Render(prompt_, {{"views", DescribeViews(params_, level, views)}});
+    Client& teacher = late != nullptr && progress >= options_.switch_at ? *late : first;
+    const Screened answer =
+        teacher.Ask(prompt, prompt_.hash, true, [&](const std::string& t, std::string* why) {
+          const auto a = ParseOnlineAnswer(t, params_.name, why);
+          return a ? std::optional<std::string>(Canonical(*a)) : std::nullopt;
+        });
+    if (!answer.accepted) continue;
+    std::string why;
+    const auto parsed = ParseOnlineAnswer(answer.text, params_.name, &why);
+    if (!parsed) continue;
+    if (parsed->kind == OnlineAnswer::Kind::kPlan) {
+      grafts_ += GraftPlan(*parsed, params_, level, views.back(),
+                           std::clamp(answer.confidence, 0.0, 1.0), graph, options_.frame);
+      continue;
+    }
+    // A situation injection has its own lifetime (until the stage is completed, fading by
+    // llm.injection_half_life); the all-envs one fades with xi.
+    const bool situation = options_.scope == InjectionOptions::Scope::kSituation;
+    const double scale = situation ? 1.0 : (options_.xi0 > 0.0 ? xi / options_.xi0 : 0.0);
+    const double penalty = std::min(options_.penalty_cap, options_.penalty * scale);
+    if (penalty > 0.0) injection.Start(level, last.subgoal.stage, parsed->actions, penalty);
+  }
 }
 
 }  // namespace mira::llm

@@ -1,7 +1,8 @@
-// Online guidance pieces: the agent's recent partial views in words (the online prompt's
-// {{views}}), and a screened plan grafted into the graph as a segment anchored where it was
-// asked from. When to ask, and the soft logit injection of "discourage" answers, belong to MIRA
-// (methods/mira.cpp).
+// Online guidance (paper section 3.2, appendix "Online Grafting and Triggers"): when to ask (the
+// trigger), what to show (the agent's recent partial views in words, the online prompt's
+// {{views}}), and what a screened answer does: a plan is grafted into the graph as segments
+// anchored where it was asked from, a "discourage" answer starts a soft logit injection
+// (injection.h). OnlineGuide runs all of it after each of MIRA's batches.
 #pragma once
 
 #include <cstdint>
@@ -13,7 +14,12 @@
 #include "mira/env/env.h"
 #include "mira/env/minigrid.h"
 #include "mira/llm/answer.h"
+#include "mira/llm/client.h"
+#include "mira/llm/injection.h"
+#include "mira/llm/prompts.h"
 #include "mira/memory/graph.h"
+#include "mira/rl/ppo.h"
+#include "mira/shaping/utility.h"
 
 namespace mira::llm {
 
@@ -71,5 +77,48 @@ std::vector<int> ViewsOfTarget(std::span<const env::SymbolicState> states, env::
 int GraftPlan(const OnlineAnswer& plan, const env::EnvParams& params, uint64_t level,
               const env::SymbolicState& start, double confidence, memory::Graph& graph,
               memory::Frame frame);
+
+struct OnlineOptions {
+  TriggerOptions trigger;
+  int64_t budget = 0;        // llm.online_budget: questions over the run, both teachers together
+  double min_xi = 0.05;      // llm.online_min_xi: no question once xi is below this
+  int views = 4;             // llm.online_views: views shown per question
+  double switch_at = 1.0;    // llm.switch_at: progress from which the late teacher is asked
+  double penalty = 2.0;      // llm.injection_penalty
+  double penalty_cap = 3.0;  // llm.injection_cap
+  InjectionOptions::Scope scope = InjectionOptions::Scope::kSituation;
+  double xi0 = 0.0;  // xi at the start: the all-envs injection fades with xi / xi0
+  memory::Frame frame = memory::Frame::kTarget;  // of grafted segments
+  bool has_direction = true;  // the env's agent faces a direction (not FrozenLake)
+};
+
+// MIRA's online questions. After each batch, for every episode that ended in it, the trigger
+// counts the episode; when a question is due (budget left, xi >= min_xi), the online prompt is
+// asked with the views of the stuck stage where its target was in sight (per-stage trigger) or
+// the episode's last views. A screened plan is grafted from the last of those views as new nodes
+// for that stage; a screened "discourage" answer starts an injection for that situation.
+class OnlineGuide {
+ public:
+  OnlineGuide(const env::EnvParams& params, PromptTemplate prompt, const OnlineOptions& options);
+
+  // The batch `rollout` as the shaper split (`runs`) and scored (`u`) it, with this batch's xi
+  // and the run's progress in [0, 1]. `late` (may be null) answers from options.switch_at on.
+  void AfterBatch(const rl::Rollout& rollout, const std::vector<shaping::PhaseRun>& runs,
+                  const std::vector<float>& u, double xi, double progress, Client& teacher,
+                  Client* late, memory::Graph& graph, Injection& injection);
+
+  // The trigger's counts and the segments grafted so far (both part of MIRA's checkpoint).
+  TriggerState& Trigger() { return trigger_; }
+  const TriggerState& Trigger() const { return trigger_; }
+  int64_t Grafts() const { return grafts_; }
+  void SetGrafts(int64_t grafts) { grafts_ = grafts; }
+
+ private:
+  env::EnvParams params_;
+  PromptTemplate prompt_;
+  OnlineOptions options_;
+  TriggerState trigger_;
+  int64_t grafts_ = 0;
+};
 
 }  // namespace mira::llm

@@ -49,7 +49,7 @@ Graph OraclePrior(const env::EnvParams& params, const std::vector<uint64_t>& lev
       reward += r.reward;
       terminated = r.terminated;
     }
-    const bool success = terminated && reward > 0.0;
+    const bool success = env::IsSuccess(terminated, reward);
     for (const auto& [b, r] : Phases(plan)) {
       const env::Subgoal& sub = plan[b].subgoal;
       const bool last = r == plan.size();

@@ -153,7 +153,7 @@ std::vector<PhasePiece> ReplaySegment(const Segment& s, const env::EnvParams& pa
     if (k + 1 == s.steps.size()) {
       PhasePiece& last = pieces.back();
       const env::Subgoal after = env::CurrentSubgoal(*env);
-      last.completed = (r.terminated && r.reward > 0) || (!env->Done() && after.stage > last.subgoal.stage);
+      last.completed = env::IsSuccess(r.terminated, r.reward) || (!env->Done() && after.stage > last.subgoal.stage);
       const int d_end =
           last.completed ? 0 : (env->Done() ? -1 : env::PhaseCompletionDistance(*env, last.subgoal));
       last.r_hat = SegmentReward(d_start, d_end, static_cast<int>(last.steps.size()));
@@ -247,6 +247,28 @@ int AnchorToTargets(Graph& graph, const env::EnvParams& params) {
   }
   graph = std::move(out);
   return anchored;
+}
+
+bool OfferAgentPhase(Graph& graph, AgentPhase phase, const std::string& final_goal,
+                     const AgentSegmentOptions& options) {
+  const double r_hat = SegmentReward(phase.distance, 0, static_cast<int>(phase.steps.size()));
+  if (r_hat < options.min_r_hat) return false;
+  Segment c;
+  c.zeta = phase.final_goal ? final_goal : graph.EnsureSubgoal(env::SubgoalText(phase.subgoal));
+  c.level = phase.level;
+  c.r_hat = r_hat;
+  c.confidence = 1.0;
+  c.source = Source::kAgent;
+  c.steps = std::move(phase.steps);
+  if (options.frame == Frame::kTarget) AnchorSegment(c, phase.subgoal);
+  bool revalidates = false;
+  if (const Segment* best = graph.Best(c.level, c.zeta)) {
+    for (const auto& [segment, fraction] : phase.followed) {
+      if (segment == best->id && fraction >= options.validate_fraction) revalidates = true;
+    }
+  }
+  graph.Offer(std::move(c), revalidates, options.maintenance);
+  return true;
 }
 
 }  // namespace mira::memory

@@ -2,7 +2,9 @@
 // simulator, and checking (and splitting) a segment from a file or an LLM by replaying it.
 #pragma once
 
+#include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "mira/env/env.h"
@@ -62,5 +64,32 @@ bool AnchorSegment(Segment& s, const env::Subgoal& subgoal);
 // AnchorSegment for every level-frame segment of a prepared graph (PrepareGraph), the subgoal
 // read from the segment's first state on its level. Returns how many were re-expressed.
 int AnchorToTargets(Graph& graph, const env::EnvParams& params);
+
+// One completed subgoal phase of the agent's, as the Evolving-Memory-Graph algorithm offers it
+// to the graph after a batch.
+struct AgentPhase {
+  uint64_t level = 0;
+  env::Subgoal subgoal;     // the phase's subgoal (the env's plan at its first state)
+  bool final_goal = false;  // the last phase of a successful episode: it serves the final goal
+  int distance = 0;         // shortest path from its first state to completing its subgoal
+  std::vector<Step> steps;
+  // The segments the phase met, with the share of each it followed (shaping's Follow).
+  std::vector<std::pair<uint64_t, double>> followed;
+};
+
+struct AgentSegmentOptions {
+  double min_r_hat = 0.5;          // memory.agent_min_r_hat: phases scoring less are not offered
+  double validate_fraction = 0.5;  // memory.validate_fraction: following this much of the best
+                                   // segment of its subgoal re-validates it
+  Frame frame = Frame::kTarget;    // memory.frame: target-frame segments are anchored first
+  MaintenanceOptions maintenance;
+};
+
+// Offers `phase` as an agent segment (confidence 1, r̂ = SegmentReward over the phase) serving
+// `final_goal` (a goal id) or the subgoal node of its subgoal's text; re-validates the best
+// segment of that subgoal when the phase followed it closely enough. Returns false when the
+// phase's r̂ is below the options' minimum (nothing offered).
+bool OfferAgentPhase(Graph& graph, AgentPhase phase, const std::string& final_goal,
+                     const AgentSegmentOptions& options);
 
 }  // namespace mira::memory

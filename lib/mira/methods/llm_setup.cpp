@@ -6,11 +6,12 @@
 #include "mira/core/rng.h"
 #include "mira/llm/cache.h"
 #include "mira/llm/openai.h"
+#include "mira/llm/replay.h"
 #include "mira/llm/teacher.h"
 
 namespace mira::methods {
 
-llm::ClientOptions ClientOptionsFor(const Experiment& x) {
+llm::ClientOptions ClientOptionsFor(const experiment::Experiment& x) {
   const core::Config& c = x.config;
   llm::ClientOptions o;
   o.model = c.Str("llm.model");
@@ -28,7 +29,7 @@ llm::ClientOptions ClientOptionsFor(const Experiment& x) {
   return o;
 }
 
-llm::OpenAiOptions OpenAiOptionsFor(const Experiment& x) {
+llm::OpenAiOptions OpenAiOptionsFor(const experiment::Experiment& x) {
   const core::Config& c = x.config;
   llm::OpenAiOptions o;
   o.base_url = c.Str("llm.base_url");
@@ -49,29 +50,6 @@ llm::OpenAiOptions OpenAiOptionsFor(const Experiment& x) {
 
 namespace {
 
-// The replay provider: every answer must come from the cache.
-class ReplayProvider final : public llm::Provider {
- public:
-  // `run_seed`: the run's seed when the replayed provider derived its sample seeds from it.
-  ReplayProvider(std::string identity, std::optional<uint64_t> run_seed)
-      : identity_(std::move(identity)), run_seed_(run_seed) {}
-  std::string Name() const override { return "replay"; }
-  std::string Identity(const llm::ChatRequest&) const override { return identity_; }
-  std::optional<uint64_t> SampleSeed(int sample) const override {
-    if (!run_seed_) return std::nullopt;
-    return llm::RunSampleSeed(*run_seed_, sample);
-  }
-  std::optional<llm::ChatResponse> Complete(const llm::ChatRequest&,
-                                            llm::ProviderError* error) override {
-    error->message = "not in the cache (replay provider)";
-    return std::nullopt;
-  }
-
- private:
-  std::string identity_;
-  std::optional<uint64_t> run_seed_;
-};
-
 llm::TeacherProfile ProfileFrom(const core::Config& c) {
   const auto profile = llm::MakeTeacherProfile(c.Str("llm.profile"));
   if (!profile) throw c.ErrorAt("llm.profile", "unknown profile");
@@ -86,7 +64,7 @@ llm::TeacherProfile ProfileFrom(const core::Config& c) {
 }
 
 // The provider llm.provider names; throws core::ConfigError (the key variable unset, ...).
-std::unique_ptr<llm::Provider> MakeProvider(const Experiment& x) {
+std::unique_ptr<llm::Provider> MakeProvider(const experiment::Experiment& x) {
   const core::Config& c = x.config;
   const std::string name = c.Str("llm.provider");
   if (name == "simulated") return std::make_unique<llm::SimulatedTeacher>(ProfileFrom(c));
@@ -105,7 +83,7 @@ std::unique_ptr<llm::Provider> MakeProvider(const Experiment& x) {
   const bool of_openai = c.Str("llm.replay_of") == "openai";
   const std::string identity =
       of_openai ? "openai:" + probe.model : llm::SimulatedTeacher(ProfileFrom(c)).Identity(probe);
-  return std::make_unique<ReplayProvider>(
+  return std::make_unique<llm::ReplayProvider>(
       identity, of_openai ? std::optional<uint64_t>(x.seed) : std::nullopt);
 }
 
@@ -132,7 +110,7 @@ std::optional<llm::ResponseCache> OpenCache(const core::Config& c) {
 
 }  // namespace
 
-std::unique_ptr<llm::Client> MakeLlmClient(const Experiment& x) {
+std::unique_ptr<llm::Client> MakeLlmClient(const experiment::Experiment& x) {
   const core::Config& c = x.config;
   std::optional<llm::ResponseCache> cache = OpenCache(c);
   std::unique_ptr<llm::Provider> provider = MakeProvider(x);
@@ -143,7 +121,7 @@ std::unique_ptr<llm::Client> MakeLlmClient(const Experiment& x) {
 namespace {
 
 // llm.<kind>_prompt, or the env's built-in <kind> template.
-llm::PromptTemplate TemplateFor(const Experiment& x, const std::string& kind) {
+llm::PromptTemplate TemplateFor(const experiment::Experiment& x, const std::string& kind) {
   const std::string key = "llm." + kind + "_prompt";
   const std::string file = x.config.Str(key);
   if (file.empty()) return llm::BuiltinTemplate(x.env.name, kind);
@@ -156,21 +134,27 @@ llm::PromptTemplate TemplateFor(const Experiment& x, const std::string& kind) {
 
 }  // namespace
 
-llm::PromptTemplate OfflineTemplate(const Experiment& x) { return TemplateFor(x, "offline"); }
+llm::PromptTemplate OfflineTemplate(const experiment::Experiment& x) {
+  return TemplateFor(x, "offline");
+}
 
-llm::PromptTemplate OnlineTemplate(const Experiment& x) { return TemplateFor(x, "online"); }
+llm::PromptTemplate OnlineTemplate(const experiment::Experiment& x) {
+  return TemplateFor(x, "online");
+}
 
-llm::PromptTemplate PlanTemplate(const Experiment& x) { return TemplateFor(x, "plan"); }
+llm::PromptTemplate PlanTemplate(const experiment::Experiment& x) { return TemplateFor(x, "plan"); }
 
-llm::PromptTemplate TeachTemplate(const Experiment& x) { return TemplateFor(x, "teach"); }
+llm::PromptTemplate TeachTemplate(const experiment::Experiment& x) {
+  return TemplateFor(x, "teach");
+}
 
-std::vector<uint64_t> OfflineLevels(const Experiment& x) {
+std::vector<uint64_t> OfflineLevels(const experiment::Experiment& x) {
   const size_t n = std::min<size_t>(static_cast<size_t>(x.config.Int("llm.offline_queries")),
                                     x.train_levels.size());
   return std::vector<uint64_t>(x.train_levels.begin(), x.train_levels.begin() + n);
 }
 
-bool AsksLlm(const Experiment& x) {
+bool AsksLlm(const experiment::Experiment& x) {
   if (x.method == "mira") {
     return x.config.Int("llm.offline_queries") > 0 || x.config.Int("llm.online_budget") > 0;
   }
@@ -178,7 +162,7 @@ bool AsksLlm(const Experiment& x) {
          x.method == "llm4teach";
 }
 
-void CheckLlmSetup(const Experiment& x) {
+void CheckLlmSetup(const experiment::Experiment& x) {
   if (!AsksLlm(x)) return;
   (void)OpenCache(x.config);
   (void)MakeProvider(x);  // sends nothing: checks the key variable

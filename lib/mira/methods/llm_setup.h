@@ -3,36 +3,36 @@
 
 #include <memory>
 
+#include "mira/experiment/experiment.h"
 #include "mira/llm/client.h"
 #include "mira/llm/openai.h"
 #include "mira/llm/prompts.h"
-#include "mira/methods/experiment.h"
 
 namespace mira::methods {
 
 // The provider (simulated teacher with its profile, an OpenAI-compatible server, or replay), the
 // cache and the screening settings of llm.*. Throws core::ConfigError for an unusable setting.
-std::unique_ptr<llm::Client> MakeLlmClient(const Experiment& x);
+std::unique_ptr<llm::Client> MakeLlmClient(const experiment::Experiment& x);
 // The client settings of llm.* (model, temperature, samples, log-probs, screening).
-llm::ClientOptions ClientOptionsFor(const Experiment& x);
+llm::ClientOptions ClientOptionsFor(const experiment::Experiment& x);
 // The openai provider's settings of llm.* (llm.provider openai).
-llm::OpenAiOptions OpenAiOptionsFor(const Experiment& x);
+llm::OpenAiOptions OpenAiOptionsFor(const experiment::Experiment& x);
 // llm.offline_prompt, or the built-in offline template of the env.
-llm::PromptTemplate OfflineTemplate(const Experiment& x);
+llm::PromptTemplate OfflineTemplate(const experiment::Experiment& x);
 // llm.online_prompt, or the built-in online template of the env.
-llm::PromptTemplate OnlineTemplate(const Experiment& x);
+llm::PromptTemplate OnlineTemplate(const experiment::Experiment& x);
 // llm.plan_prompt, or the built-in plan template of the env (LLM-RS, Sole-LLM, HRL options).
-llm::PromptTemplate PlanTemplate(const Experiment& x);
+llm::PromptTemplate PlanTemplate(const experiment::Experiment& x);
 // llm.teach_prompt, or the built-in next-skill template of the env (LLM4Teach).
-llm::PromptTemplate TeachTemplate(const Experiment& x);
+llm::PromptTemplate TeachTemplate(const experiment::Experiment& x);
 // The first llm.offline_queries training levels.
-std::vector<uint64_t> OfflineLevels(const Experiment& x);
+std::vector<uint64_t> OfflineLevels(const experiment::Experiment& x);
 // True when the experiment's method asks an LLM (MIRA only with llm.offline_queries or
 // llm.online_budget).
-bool AsksLlm(const Experiment& x);
+bool AsksLlm(const experiment::Experiment& x);
 // Checks, without creating a file or sending a request, what MakeLlmClient and the prompt
 // templates need: cache settings, the API key variable, the template files named. Throws
 // core::ConfigError; `mira train` calls it before it opens a run folder.
-void CheckLlmSetup(const Experiment& x);
+void CheckLlmSetup(const experiment::Experiment& x);
 
 }  // namespace mira::methods

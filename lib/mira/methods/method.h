@@ -2,19 +2,49 @@
 // checkpoint. MIRA and every baseline are Methods.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
 
-#include "mira/methods/experiment.h"
+#include "mira/experiment/experiment.h"
 #include "mira/nn/actor_critic.h"
+#include "mira/rl/ppo.h"
 
 namespace mira::methods {
 
-struct IterationStats;
+inline constexpr double kNotApplicable = std::numeric_limits<double>::quiet_NaN();
+
+// One row of progress.csv (column names follow Stable-Baselines3's logger).
+struct IterationStats {
+  int64_t total_timesteps = 0;          // time/total_timesteps
+  int64_t iterations = 0;               // time/iterations
+  int64_t episodes = 0;                 // time/episodes
+  double time_elapsed = 0.0;            // time/time_elapsed (s since training started)
+  double fps = 0.0;                     // time/fps (frames per second of this iteration)
+  double ep_rew_mean = kNotApplicable;  // rollout/*: over the last train.stats_window episodes
+  double ep_len_mean = kNotApplicable;
+  double success_rate = kNotApplicable;
+  double approx_kl = kNotApplicable;  // train/*: only for methods that learn
+  double clip_fraction = kNotApplicable;
+  double entropy_loss = kNotApplicable;
+  double explained_variance = kNotApplicable;
+  double policy_gradient_loss = kNotApplicable;
+  double value_loss = kNotApplicable;
+  double loss = kNotApplicable;
+  double learning_rate = kNotApplicable;
+  double grad_norm = kNotApplicable;
+  // The method's own columns (Method::ExtraColumns), in order.
+  std::vector<double> extra;
+  // Wall time of the iteration's two halves (for `mira bench train`; not in progress.csv).
+  double rollout_seconds = 0.0;
+  double update_seconds = 0.0;
+  rl::PpoIterationStats::TimeSplit time;  // the PPO agent's split of those (zeros otherwise)
+};
 
 // One finished episode, as episodes.csv records it.
 struct EpisodeRecord {
@@ -54,9 +84,9 @@ class Method {
 };
 
 // The method `experiment.method` names.
-std::unique_ptr<Method> MakeMethod(const Experiment& experiment);
+std::unique_ptr<Method> MakeMethod(const experiment::Experiment& experiment);
 
 // The actor-critic the experiment's `model.*` keys and observation mode describe.
-nn::ActorCriticSpec ModelSpec(const Experiment& experiment);
+nn::ActorCriticSpec ModelSpec(const experiment::Experiment& experiment);
 
 }  // namespace mira::methods

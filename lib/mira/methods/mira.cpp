@@ -15,18 +15,20 @@
 #include "mira/core/check.h"
 #include "mira/core/error.h"
 #include "mira/env/subgoal.h"
-#include "mira/memory/graph.h"
-#include "mira/memory/graph_file.h"
+#include "mira/llm/injection.h"
 #include "mira/llm/offline.h"
 #include "mira/llm/online.h"
+#include "mira/memory/graph.h"
+#include "mira/memory/graph_file.h"
 #include "mira/memory/oracle.h"
 #include "mira/memory/segments.h"
-#include "mira/methods/baseline_parts.h"
-#include "mira/methods/injection.h"
+#include "mira/methods/llm_columns.h"
 #include "mira/methods/llm_setup.h"
-#include "mira/methods/method_parts.h"
+#include "mira/methods/ppo_method.h"
+#include "mira/methods/registry.h"
 #include "mira/shaping/advantage.h"
 #include "mira/shaping/schedule.h"
+#include "mira/shaping/shaper.h"
 #include "mira/shaping/utility.h"
 
 namespace mira::methods {
@@ -56,20 +58,11 @@ struct MiraSettings {
   int64_t snapshot_every = 10;
   int64_t total_frames = 1;
   size_t success_window = 100;
-  // Online guidance.
-  int64_t online_budget = 0;
-  double switch_at = 1.0;  // progress from which online questions go to the switched teacher
-  bool phase_trigger = true;  // llm.online_trigger_scope phase (else episode)
-  int64_t online_trigger = 5;
-  int64_t online_cooldown = 20;
-  double online_min_xi = 0.05;
-  int online_views = 4;
-  double injection_penalty = 2.0;
-  double injection_cap = 3.0;
-  InjectionOptions injection;
+  llm::OnlineOptions online;  // online guidance (llm/online.h)
+  llm::InjectionOptions injection;
 };
 
-MiraSettings SettingsFrom(const Experiment& x) {
+MiraSettings SettingsFrom(const experiment::Experiment& x) {
   const core::Config& c = x.config;
   MiraSettings s;
   s.maintenance.prune_window = c.Int("memory.prune_window");
@@ -85,8 +78,8 @@ MiraSettings SettingsFrom(const Experiment& x) {
                                                              : shaping::Alignment::kUnfold;
   s.utility.colour_tokens = c.Str("shaping.goal_tokens") == "entity_colour_phase";
   s.frame = c.Str("memory.frame") == "level" ? memory::Frame::kLevel : memory::Frame::kTarget;
-  s.xi = ScheduleFrom(c, "shaping.xi");
-  s.eta = ScheduleFrom(c, "shaping.eta");
+  s.xi = experiment::ScheduleFrom(c, "shaping.xi");
+  s.eta = experiment::ScheduleFrom(c, "shaping.eta");
   s.delta = c.Float("shaping.delta");
   s.adv_floor = c.Float("shaping.adv_floor");
   s.before_normalisation = c.Str("shaping.order") == "before_normalisation";
@@ -99,72 +92,30 @@ MiraSettings SettingsFrom(const Experiment& x) {
   s.snapshot_every = c.Int("memory.snapshot_every");
   s.total_frames = c.Int("train.total_frames");
   s.success_window = static_cast<size_t>(c.Int("train.stats_window"));
-  s.online_budget = c.Int("llm.online_budget");
-  s.switch_at = c.Float("llm.switch_at");
-  s.phase_trigger = c.Str("llm.online_trigger_scope") == "phase";
-  s.online_trigger = c.Int("llm.online_trigger");
-  s.online_cooldown = c.Int("llm.online_cooldown");
-  s.online_min_xi = c.Float("llm.online_min_xi");
-  s.online_views = static_cast<int>(c.Int("llm.online_views"));
-  s.injection_penalty = c.Float("llm.injection_penalty");
-  s.injection_cap = c.Float("llm.injection_cap");
+  s.online.budget = c.Int("llm.online_budget");
+  s.online.switch_at = c.Float("llm.switch_at");
+  s.online.trigger.per_stage = c.Str("llm.online_trigger_scope") == "phase";
+  s.online.trigger.streak = c.Int("llm.online_trigger");
+  s.online.trigger.cooldown = c.Int("llm.online_cooldown");
+  s.online.min_xi = c.Float("llm.online_min_xi");
+  s.online.views = static_cast<int>(c.Int("llm.online_views"));
+  s.online.penalty = c.Float("llm.injection_penalty");
+  s.online.penalty_cap = c.Float("llm.injection_cap");
+  s.online.xi0 = std::max(0.0, s.xi.Value(0.0, NAN));
+  s.online.frame = s.frame;
+  s.online.has_direction = x.env.name != "frozenlake";
   s.injection.scope = c.Str("llm.injection_scope") == "all_envs"
-                          ? InjectionOptions::Scope::kAllEnvs
-                          : InjectionOptions::Scope::kSituation;
-  s.injection.in_loss =
-      s.injection.scope == InjectionOptions::Scope::kSituation && c.Bool("llm.injection_in_loss");
+                          ? llm::InjectionOptions::Scope::kAllEnvs
+                          : llm::InjectionOptions::Scope::kSituation;
+  s.injection.in_loss = s.injection.scope == llm::InjectionOptions::Scope::kSituation &&
+                        c.Bool("llm.injection_in_loss");
   s.injection.max_steps = static_cast<int>(c.Int("llm.injection_steps"));
+  s.online.scope = s.injection.scope;
   s.injection.half_life = c.Float("llm.injection_half_life");
   return s;
 }
 
-// The rollout as the utility reads it.
-shaping::AgentTrace TraceOf(const rl::Rollout& r) {
-  shaping::AgentTrace t;
-  t.states = r.states;
-  t.actions = r.actions;
-  t.subgoals = r.subgoals;
-  t.distances = r.distances;
-  t.levels = r.levels;
-  t.env_index = r.env_index;
-  t.episode_step = r.episode_step;
-  t.ends = r.ends;
-  t.rewards = r.rewards;
-  return t;
-}
-
-// Ã = η·A + ξ·Ū·U on the collected batch; keeps what it computed for the graph's maintenance.
-class UtilityShaper final : public rl::AdvantageShaper {
- public:
-  UtilityShaper(const memory::Graph& graph, const MiraSettings& settings)
-      : graph_(graph), settings_(settings) {}
-
-  void SetWeights(const shaping::ShapingWeights& w) { weights_ = w; }
-  bool BeforeNormalisation() const override { return settings_.before_normalisation; }
-
-  void Shape(rl::Rollout& r) override {
-    const shaping::AgentTrace trace = TraceOf(r);
-    runs_ = shaping::PhaseRuns(trace);
-    result_ = shaping::ComputeUtility(graph_, trace, runs_, settings_.utility);
-    stats_ = shaping::ShapeAdvantages(std::span<float>(r.advantages).first(r.size),
-                                      std::span<const float>(result_.u).first(r.size), weights_,
-                                      settings_.adv_floor);
-  }
-
-  const std::vector<shaping::PhaseRun>& Runs() const { return runs_; }
-  const shaping::UtilityResult& Result() const { return result_; }
-  const shaping::ShapingStats& Stats() const { return stats_; }
-
- private:
-  const memory::Graph& graph_;
-  const MiraSettings& settings_;
-  shaping::ShapingWeights weights_;
-  std::vector<shaping::PhaseRun> runs_;
-  shaping::UtilityResult result_;
-  shaping::ShapingStats stats_;
-};
-
-rl::PpoOptions MiraPpoOptions(const Experiment& x) {
+rl::PpoOptions MiraPpoOptions(const experiment::Experiment& x) {
   rl::PpoOptions o = PpoOptionsFrom(x);
   o.record_states = true;
   return o;
@@ -181,23 +132,23 @@ fs::path InitPath(const core::Config& c) {
 
 class MiraMethod final : public Method {
  public:
-  explicit MiraMethod(const Experiment& x)
+  explicit MiraMethod(const experiment::Experiment& x)
       : settings_(SettingsFrom(x)),
         env_name_(x.env.name),
+        online_(x.env, settings_.online.budget > 0 ? OnlineTemplate(x) : llm::PromptTemplate{},
+                settings_.online),
         envs_(MakeVecEnv(x)),
         agent_(MiraPpoOptions(x), ModelSpec(x), envs_, x.seed),
-        shaper_(graph_, settings_),
+        shaper_(graph_, {settings_.utility, settings_.adv_floor, settings_.before_normalisation}),
         stages_(envs_.NumEnvs()),
         injection_(envs_, settings_.injection) {
     env_params_ = x.env;
-    xi0_ = std::max(0.0, settings_.xi.Value(0.0, NAN));
-    if (x.config.Int("llm.offline_queries") > 0 || settings_.online_budget > 0) {
+    if (x.config.Int("llm.offline_queries") > 0 || settings_.online.budget > 0) {
       client_ = MakeLlmClient(x);
     }
-    if (settings_.online_budget > 0) online_prompt_ = OnlineTemplate(x);
-    if (settings_.online_budget > 0 && settings_.switch_at < 1.0) {
+    if (settings_.online.budget > 0 && settings_.online.switch_at < 1.0) {
       // The paper's Q5: later online questions go to another teacher, screened or not.
-      Experiment late = x;
+      experiment::Experiment late = x;
       late.config.Replace("llm.profile", x.config.Str("llm.switch_profile"));
       late.config.Replace("llm.screening", x.config.Bool("llm.switch_screening"));
       late.config.Replace("llm.confident", x.config.Bool("llm.switch_confident"));
@@ -274,7 +225,7 @@ class MiraMethod final : public Method {
     }
   }
 
-  void EnsureFinalGoal(const Experiment& x) {
+  void EnsureFinalGoal(const experiment::Experiment& x) {
     // The final goal the agent's successful last phases serve.
     for (const memory::GoalNode& g : graph_.Goals()) {
       if (g.final_goal) {
@@ -339,15 +290,18 @@ class MiraMethod final : public Method {
     for (uint64_t id : shaper_.Result().contributors) graph_.Touch(id);
     if (settings_.agent_segments != AgentSegments::kOff) OfferAgentSegments();
     for (const shaping::EpisodeStages::Ended& e :
-         stages_.Add(TraceOf(agent_.LastRollout()), shaper_.Runs())) {
+         stages_.Add(shaping::TraceOf(agent_.LastRollout()), shaper_.Runs())) {
       graph_.CountEpisode(e.level, e.stage);
     }
     for (const auto& e : episodes_) {
-      successes_.push_back(e.terminated && e.episode_return > 0.0);
+      successes_.push_back(env::IsSuccess(e.terminated, e.episode_return));
       if (successes_.size() > settings_.success_window) successes_.pop_front();
     }
     graph_.Prune(settings_.maintenance);
-    if (settings_.online_budget > 0) OnlineGuidance(w, progress);
+    if (settings_.online.budget > 0) {
+      online_.AfterBatch(agent_.LastRollout(), shaper_.Runs(), shaper_.Result().u, w.xi, progress,
+                         *client_, late_client_.get(), graph_, injection_);
+    }
     injection_.Advance(s.frames);
     frames_ += s.steps;
 
@@ -366,7 +320,7 @@ class MiraMethod final : public Method {
                    static_cast<double>(after.pruned - before.pruned)};
     const llm::ClientCounters q = AllCounters();
     for (int64_t v : {q.queries_offline, q.queries_online, q.completions, q.cache_hits,
-                      q.screened_out, q.errors, grafts_}) {
+                      q.screened_out, q.errors, online_.Grafts()}) {
       stats.extra.push_back(static_cast<double>(v));
     }
     stats.extra.push_back(static_cast<double>(injection_.TakeBiasedSteps()));
@@ -394,13 +348,13 @@ class MiraMethod final : public Method {
     // The first teacher's counters here, the switched one's at the end (version 2).
     SaveCounters(client_ ? client_->Counters() : llm_counters_, w);
     w.String(final_goal_);
-    w.U64(static_cast<uint64_t>(trigger_.zero_streak));
-    w.U64(static_cast<uint64_t>(trigger_.since_query));
-    w.U64(static_cast<uint64_t>(grafts_));
+    w.U64(static_cast<uint64_t>(online_.Trigger().zero_streak));
+    w.U64(static_cast<uint64_t>(online_.Trigger().since_query));
+    w.U64(static_cast<uint64_t>(online_.Grafts()));
     injection_.Save(w);
     SaveCounters(late_client_ ? late_client_->Counters() : llm::ClientCounters{}, w);
-    w.U32(static_cast<uint32_t>(trigger_.stage_streaks.size()));
-    for (const auto& [stage, streak] : trigger_.stage_streaks) {
+    w.U32(static_cast<uint32_t>(online_.Trigger().stage_streaks.size()));
+    for (const auto& [stage, streak] : online_.Trigger().stage_streaks) {
       w.I32(stage);
       w.U64(static_cast<uint64_t>(streak));
     }
@@ -451,11 +405,11 @@ class MiraMethod final : public Method {
     for (int& stage : reached) stage = in.I32();
     in.ExpectEnd();
     stages_.Restore(std::move(reached));
-    trigger_.stage_streaks = std::move(streaks);
+    online_.Trigger().stage_streaks = std::move(streaks);
     if (late_client_) late_client_->Counters() = late;
-    trigger_.zero_streak = zero_streak;
-    trigger_.since_query = since_query;
-    grafts_ = grafts;
+    online_.Trigger().zero_streak = zero_streak;
+    online_.Trigger().since_query = since_query;
+    online_.SetGrafts(grafts);
     if (client_) {
       client_->Counters() = q;
     } else {
@@ -480,114 +434,32 @@ class MiraMethod final : public Method {
     return n / static_cast<double>(successes_.size());
   }
 
-  // Online guidance (llm/online.h): after each finished episode the trigger counts it; when a
-  // question is due (budget left, xi still >= online_min_xi), the online prompt is asked with the
-  // views of the stuck stage where its target was in sight (per-stage trigger) or the episode's
-  // last views. A screened plan is grafted from the last of those views as new nodes for that
-  // stage; a screened "discourage" answer starts a soft logit injection for that situation.
-  void OnlineGuidance(const shaping::ShapingWeights& w, double progress) {
-    const rl::Rollout& r = agent_.LastRollout();
-    const auto& runs = shaper_.Runs();
-    const auto& u = shaper_.Result().u;
-    llm::TriggerOptions options;
-    options.per_stage = settings_.phase_trigger;
-    options.streak = settings_.online_trigger;
-    options.cooldown = settings_.online_cooldown;
-    const bool has_direction = env_name_ != "frozenlake";
-    size_t k = 0;
-    while (k < runs.size()) {
-      // One episode: runs [k, e].
-      size_t e = k;
-      while (e < runs.size() && !runs[e].last_in_episode) ++e;
-      if (e == runs.size()) break;  // its episode goes on in the next batch
-      const int begin = runs[k].begin, end = runs[e].end;
-      k = e + 1;
-      if (!runs[e].episode_ended) continue;
-      const shaping::PhaseRun& last = runs[e];
-      llm::EpisodeSummary summary;
-      summary.success = last.episode_success;
-      summary.last_stage = last.subgoal.stage;
-      summary.stage_zero = true;
-      for (int t = last.begin; t < last.end && summary.stage_zero; ++t) {
-        summary.stage_zero = u[t] == 0.0f;
-      }
-      summary.episode_zero = summary.stage_zero;
-      for (int t = begin; t < end && summary.episode_zero; ++t) summary.episode_zero = u[t] == 0.0f;
-      const int64_t asked = client_->Counters().queries_online +
-                            (late_client_ ? late_client_->Counters().queries_online : 0);
-      const bool may_ask = asked < settings_.online_budget && w.xi >= settings_.online_min_xi;
-      if (!llm::TriggerOnEpisode(trigger_, options, summary, may_ask)) continue;
-      const uint64_t level = r.levels[end - 1];
-      std::vector<env::SymbolicState> views;
-      if (settings_.phase_trigger) {
-        const std::span<const env::SymbolicState> run_states(r.states.data() + last.begin,
-                                                             last.Length());
-        for (int i : llm::ViewsOfTarget(run_states, last.subgoal.target, has_direction,
-                                        settings_.online_views)) {
-          views.push_back(run_states[i]);
-        }
-      } else {
-        const int from = std::max(begin, end - settings_.online_views);
-        views.assign(r.states.begin() + from, r.states.begin() + end);
-      }
-      const std::string prompt =
-          llm::Render(online_prompt_, {{"views", llm::DescribeViews(env_params_, level, views)}});
-      llm::Client& teacher =
-          late_client_ && progress >= settings_.switch_at ? *late_client_ : *client_;
-      const llm::Screened answer =
-          teacher.Ask(prompt, online_prompt_.hash, true, [&](const std::string& t, std::string* why) {
-            const auto a = llm::ParseOnlineAnswer(t, env_name_, why);
-            return a ? std::optional<std::string>(llm::Canonical(*a)) : std::nullopt;
-          });
-      if (!answer.accepted) continue;
-      std::string why;
-      const auto parsed = llm::ParseOnlineAnswer(answer.text, env_name_, &why);
-      if (!parsed) continue;
-      if (parsed->kind == llm::OnlineAnswer::Kind::kPlan) {
-        grafts_ += llm::GraftPlan(*parsed, env_params_, level, views.back(),
-                                  std::clamp(answer.confidence, 0.0, 1.0), graph_,
-                                  settings_.frame);
-        continue;
-      }
-      // A situation injection has its own lifetime (until the stage is completed, fading by
-      // llm.injection_half_life); the all-envs one fades with xi.
-      const bool situation = settings_.injection.scope == InjectionOptions::Scope::kSituation;
-      const double scale = situation ? 1.0 : (xi0_ > 0.0 ? w.xi / xi0_ : 0.0);
-      const double penalty = std::min(settings_.injection_cap, settings_.injection_penalty * scale);
-      if (penalty > 0.0) injection_.Start(level, last.subgoal.stage, parsed->actions, penalty);
-    }
-  }
-
   // Completed subgoal phases of the batch's finished episodes (of successful ones by default)
   // are offered to the graph as agent segments, r̂ from the env's shortest paths.
   void OfferAgentSegments() {
     const rl::Rollout& r = agent_.LastRollout();
     const auto& runs = shaper_.Runs();
     const auto& follows = shaper_.Result().follows;
+    memory::AgentSegmentOptions options;
+    options.min_r_hat = settings_.agent_min_r_hat;
+    options.validate_fraction = settings_.validate_fraction;
+    options.frame = settings_.frame;
+    options.maintenance = settings_.maintenance;
     for (size_t k = 0; k < runs.size(); ++k) {
       const shaping::PhaseRun& run = runs[k];
       if (!run.completed || !run.episode_ended) continue;
       if (settings_.agent_segments == AgentSegments::kSuccessful && !run.episode_success) continue;
       MIRA_CHECK(r.distances[run.begin] != rl::kDistanceNotComputed,
                  "a phase run starts where the rollout did not search a distance");
-      const double r_hat = memory::SegmentReward(r.distances[run.begin], 0, run.Length());
-      if (r_hat < settings_.agent_min_r_hat) continue;
-      memory::Segment c;
-      const bool final_goal = run.last_in_episode && run.episode_success;
-      c.zeta = final_goal ? final_goal_ : graph_.EnsureSubgoal(env::SubgoalText(run.subgoal));
-      c.level = run.level;
-      c.r_hat = r_hat;
-      c.confidence = 1.0;
-      c.source = memory::Source::kAgent;
-      for (int t = run.begin; t < run.end; ++t) c.steps.push_back({r.states[t], r.actions[t]});
-      if (settings_.frame == memory::Frame::kTarget) memory::AnchorSegment(c, run.subgoal);
-      bool revalidates = false;
-      if (const memory::Segment* best = graph_.Best(c.level, c.zeta)) {
-        for (const shaping::Follow& f : follows[k]) {
-          if (f.segment == best->id && f.fraction >= settings_.validate_fraction) revalidates = true;
-        }
-      }
-      graph_.Offer(std::move(c), revalidates, settings_.maintenance);
+      memory::AgentPhase phase;
+      phase.level = run.level;
+      phase.subgoal = run.subgoal;
+      phase.final_goal = run.last_in_episode && run.episode_success;
+      phase.distance = r.distances[run.begin];
+      for (int t = run.begin; t < run.end; ++t) phase.steps.push_back({r.states[t], r.actions[t]});
+      for (const shaping::Follow& f : follows[k])
+        phase.followed.emplace_back(f.segment, f.fraction);
+      memory::OfferAgentPhase(graph_, std::move(phase), final_goal_, options);
     }
   }
 
@@ -606,16 +478,13 @@ class MiraMethod final : public Method {
     if (late_client_) AddCounters(q, late_client_->Counters());
     return q;
   }
-  llm::PromptTemplate online_prompt_;
-  double xi0_ = 0.0;
-  llm::TriggerState trigger_;  // the online trigger's counts (llm/online.h)
-  int64_t grafts_ = 0;       // segments grafted from online plans
+  llm::OnlineGuide online_;  // the online trigger, grafts and injections (llm/online.h)
   env::VecEnv envs_;
   rl::PpoAgent agent_;
   memory::Graph graph_;
-  UtilityShaper shaper_;
+  shaping::UtilityShaper shaper_;
   shaping::EpisodeStages stages_;  // the stage each env's episode has reached
-  Injection injection_;  // after envs_, which it steps with
+  llm::Injection injection_;       // after envs_, which it steps with
   std::string final_goal_;
   std::vector<rl::FinishedEpisode> episodes_;
   std::deque<bool> successes_;
@@ -624,6 +493,8 @@ class MiraMethod final : public Method {
 
 }  // namespace
 
-std::unique_ptr<Method> MakeMira(const Experiment& x) { return std::make_unique<MiraMethod>(x); }
+std::unique_ptr<Method> MakeMira(const experiment::Experiment& x) {
+  return std::make_unique<MiraMethod>(x);
+}
 
 }  // namespace mira::methods

@@ -19,7 +19,7 @@
 #include "mira/core/error.h"
 #include "mira/core/fs.h"
 #include "mira/core/json_depth.h"
-#include "mira/methods/experiment.h"
+#include "mira/experiment/experiment.h"
 
 namespace mira::report {
 
@@ -128,7 +128,7 @@ void ReadConfig(const fs::path& dir, RunData& run) {
 // `mira eval --seeds unseen` writes for it (from its config; the schema's defaults where it has
 // none).
 void ReadEvals(const fs::path& dir, RunData& run) {
-  const core::Schema& schema = methods::ExperimentSchema();
+  const core::Schema& schema = experiment::ExperimentSchema();
   int64_t episodes = std::get<int64_t>(*schema.Find("eval.episodes")->value);
   bool greedy = std::get<bool>(*schema.Find("eval.greedy")->value);
   const fs::path config = dir / "config.yaml";
@@ -469,7 +469,7 @@ const std::string& SchemaDefault(const std::string& k) {
   std::lock_guard<std::mutex> lock(mutex);
   if (const auto it = cache.find(k); it != cache.end()) return it->second;
   std::string text = kUnset;
-  if (const core::KeySpec* spec = methods::ExperimentSchema().Find(k); spec && spec->value) {
+  if (const core::KeySpec* spec = experiment::ExperimentSchema().Find(k); spec && spec->value) {
     std::map<std::string, std::string> flat;
     Flatten(YAML::Load("v: " + core::ConfigValueText(*spec->value)), "", flat);
     if (const auto it = flat.find("v"); it != flat.end()) text = it->second;

@@ -157,4 +157,11 @@ WelchResult WelchTTest(const std::vector<double>& a, const std::vector<double>& 
   return r;
 }
 
+Interval WilsonInterval(double successes, double n, double z) {
+  const double p = successes / n, z2 = z * z;
+  const double centre = (p + z2 / (2 * n)) / (1 + z2 / n);
+  const double spread = z * std::sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / (1 + z2 / n);
+  return {std::clamp(centre - spread, 0.0, 1.0), std::clamp(centre + spread, 0.0, 1.0)};
+}
+
 }  // namespace mira::report

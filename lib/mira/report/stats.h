@@ -47,4 +47,8 @@ struct WelchResult {
 };
 WelchResult WelchTTest(const std::vector<double>& a, const std::vector<double>& b);
 
+// The Wilson score interval of a success rate, `successes` of `n` > 0 trials, at normal quantile
+// `z` (1.96: 95%), clamped to [0, 1] so that rounding never reports below 0 or above 1.
+Interval WilsonInterval(double successes, double n, double z = 1.96);
+
 }  // namespace mira::report

@@ -78,7 +78,7 @@ std::vector<EvalEpisode> Evaluate(const nn::ActorCritic& net, const env::EnvPara
       if (r.terminated || r.truncated) {
         e.terminated = r.terminated;
         e.truncated = r.truncated;
-        e.success = r.terminated && e.episode_return > 0.0;
+        e.success = env::IsSuccess(r.terminated, e.episode_return);
         start(i);
       }
     }

@@ -56,7 +56,7 @@ Plan ShortestPlan(const env::MiniGridEnv& env) {
   bool solved = false;
   for (const env::PlannedStep& step : steps) {
     const env::StepResult r = copy->Step(step.action);
-    solved = r.terminated && r.reward > 0.0;
+    solved = env::IsSuccess(r.terminated, r.reward);
   }
   if (!solved) return {};
   Plan plan;
@@ -129,7 +129,7 @@ Verdict VerifyPlan(const env::MiniGridEnv& start, const Plan& plan, int step_cap
         return v;
       }
       const env::StepResult r = e.Step(step.action);
-      success = r.terminated && r.reward > 0.0;
+      success = env::IsSuccess(r.terminated, r.reward);
       ++v.actions;
       world.Observe(e, true);
     }

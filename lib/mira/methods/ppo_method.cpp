@@ -1,0 +1,153 @@
+// PPO as a method, and the pieces every PPO-based method builds on.
+#include "mira/methods/ppo_method.h"
+
+#include <cmath>
+
+#include "mira/core/blob.h"
+#include "mira/core/check.h"
+#include "mira/core/error.h"
+#include "mira/core/rng.h"
+#include "mira/env/vec_env.h"
+#include "mira/methods/method.h"
+#include "mira/methods/registry.h"
+#include "mira/rl/ppo.h"
+
+namespace mira::methods {
+
+// Success is MiniGrid's: the episode terminated with a positive reward.
+EpisodeRecord Record(const rl::FinishedEpisode& e) {
+  return {
+      e.env_index,  e.level,    e.episode_return, e.length, env::IsSuccess(e.terminated, e.episode_return),
+      e.terminated, e.truncated};
+}
+
+env::VecEnv MakeVecEnv(const experiment::Experiment& x) {
+  return env::VecEnv(x.env, x.obs, static_cast<int>(x.config.Int("env.num_envs")), x.train_levels,
+                     core::DeriveSeed(x.seed, "levels"));
+}
+
+void FillPpoStats(const rl::PpoIterationStats& s, IterationStats& stats) {
+  stats.approx_kl = s.approx_kl;
+  stats.clip_fraction = s.clip_fraction;
+  stats.entropy_loss = s.entropy_loss;
+  stats.explained_variance = s.explained_variance;
+  stats.policy_gradient_loss = s.policy_gradient_loss;
+  stats.value_loss = s.value_loss;
+  stats.loss = s.loss;
+  stats.learning_rate = s.learning_rate;
+  stats.grad_norm = s.grad_norm;
+  stats.rollout_seconds = s.rollout_seconds;
+  stats.update_seconds = s.update_seconds;
+  stats.time = s.time;
+}
+
+void CheckFinite(const rl::PpoIterationStats& s, const nn::ActorCritic& net) {
+  if (!std::isfinite(s.loss)) throw core::RuntimeError("the PPO loss is not finite");
+  const auto params = net.Params();
+  for (const auto& t : net.ParamTensors()) {
+    for (int k = 0; k < t.Size(); ++k) {
+      if (!std::isfinite(params[t.offset + k])) {
+        throw core::RuntimeError("parameter tensor '" + t.name + "' holds a non-finite value");
+      }
+    }
+  }
+}
+
+rl::PpoOptions PpoOptionsFrom(const experiment::Experiment& x) {
+  const core::Config& c = x.config;
+  rl::PpoOptions o;
+  o.batch_mode = c.Str("train.batch_mode") == "fragments" ? rl::BatchMode::kFragments
+                                                          : rl::BatchMode::kCompleteEpisodes;
+  o.batch_size = c.Int("train.batch_size");
+  o.gamma = c.Float("ppo.gamma");
+  o.gae_lambda = c.Float("ppo.gae_lambda");
+  o.normalize_advantages = c.Bool("ppo.normalize_advantages");
+  o.epochs = static_cast<int>(c.Int("ppo.epochs"));
+  o.minibatch_size = static_cast<int>(c.Int("ppo.minibatch_size"));
+  o.loss.clip = c.Float("ppo.clip");
+  o.loss.value_coef = c.Float("ppo.value_coef");
+  o.loss.value_clip = c.Float("ppo.value_clip");
+  o.loss.entropy_coef = c.Float("ppo.entropy_coef");
+  o.loss.kl_coef = c.Float("ppo.kl_coef");
+  o.kl_target = c.Float("ppo.kl_target");
+  o.kl_stop = c.Float("ppo.kl_stop");
+  o.max_grad_norm = c.Float("ppo.max_grad_norm");
+  o.adam.eps = c.Float("ppo.adam_eps");
+  o.threads = static_cast<int>(c.Int("threads"));
+  const double lr = c.Float("ppo.learning_rate");
+  if (c.Str("ppo.lr_schedule") == "linear") {
+    // One update per minibatch: estimate the run's updates from its batches.
+    const int64_t iterations =
+        (c.Int("train.total_frames") + o.batch_size - 1) / std::max<int64_t>(o.batch_size, 1);
+    const int64_t per_iteration =
+        o.epochs * ((o.batch_size + o.minibatch_size - 1) / o.minibatch_size);
+    o.lr = nn::LrSchedule::Linear(lr, c.Float("ppo.lr_final"),
+                                  std::max<int64_t>(1, iterations * per_iteration));
+  } else {
+    o.lr = nn::LrSchedule::Constant(lr);
+  }
+  return o;
+}
+
+namespace {
+
+// PPO on the experiment's VecEnv.
+class PpoMethod final : public Method {
+ public:
+  explicit PpoMethod(const experiment::Experiment& x)
+      : envs_(MakeVecEnv(x)), agent_(PpoOptionsFrom(x), ModelSpec(x), envs_, x.seed) {}
+
+  int64_t Iterate(std::vector<EpisodeRecord>& finished, IterationStats& stats) override {
+    episodes_.clear();
+    const rl::PpoIterationStats s = agent_.Iterate(episodes_);
+    for (const auto& e : episodes_) finished.push_back(Record(e));
+    FillPpoStats(s, stats);
+    CheckFinite(s, agent_.Network());
+    return s.steps;
+  }
+
+  std::string SaveState() const override { return agent_.SaveState(); }
+  void LoadState(std::string_view blob) override { agent_.LoadState(blob); }
+  const nn::ActorCritic* Policy() const override { return &agent_.Network(); }
+
+ private:
+  env::VecEnv envs_;
+  rl::PpoAgent agent_;
+  std::vector<rl::FinishedEpisode> episodes_;
+};
+
+}  // namespace
+
+nn::ActorCriticSpec ModelSpec(const experiment::Experiment& x) {
+  const core::Config& c = x.config;
+  nn::ActorCriticSpec spec;
+  switch (x.obs) {
+    case env::ObsMode::kSymbolic: spec.encoder = nn::ActorCriticSpec::Encoder::kSymbolicCnn; break;
+    case env::ObsMode::kRgb: spec.encoder = nn::ActorCriticSpec::Encoder::kRgbCnn; break;
+    case env::ObsMode::kIndex:
+      spec.encoder = nn::ActorCriticSpec::Encoder::kOneHotMlp;
+      spec.num_states = x.env.size * x.env.size;
+      break;
+  }
+  spec.conv_channels.clear();
+  for (int64_t v : c.IntList("model.conv_channels"))
+    spec.conv_channels.push_back(static_cast<int>(v));
+  spec.rgb_tile_channels = static_cast<int>(c.Int("model.rgb_tile_channels"));
+  spec.mlp_hidden.clear();
+  for (int64_t v : c.IntList("model.mlp_hidden")) spec.mlp_hidden.push_back(static_cast<int>(v));
+  spec.use_direction = c.Bool("model.use_direction") && x.obs != env::ObsMode::kIndex;
+  spec.head_hidden = static_cast<int>(c.Int("model.head_hidden"));
+  spec.shared_trunk = c.Bool("model.shared_trunk");
+  spec.init = c.Str("model.init") == "torch_ac" ? nn::ActorCriticSpec::Init::kTorchAc
+                                                : nn::ActorCriticSpec::Init::kOrthogonal;
+  const env::EnvDescription* desc = env::FindEnv(x.env.name);
+  MIRA_CHECK(desc != nullptr, "unknown env");
+  spec.num_actions = desc->num_actions;
+  return spec;
+}
+
+std::unique_ptr<Method> MakePpo(const experiment::Experiment& x) {
+  return std::make_unique<PpoMethod>(x);
+}
+
+}  // namespace mira::methods
