@@ -484,5 +484,95 @@ TEST_CASE("AnchorToTargets re-expresses each phase relative to its target, and i
   CHECK(drop.frame == Frame::kLevel);
 }
 
+// An agent phase of `length` steps on level 7 that starts `distance` steps from its subgoal.
+AgentPhase PhaseOf(int distance, int length, bool final_goal) {
+  AgentPhase p;
+  p.level = 7;
+  p.subgoal.stage = 1;
+  p.subgoal.entity = env::Entity::kDoor;
+  p.subgoal.colour = 4;
+  p.subgoal.phase = env::Phase::kToggle;
+  p.subgoal.target = {3, 2};
+  p.final_goal = final_goal;
+  p.distance = distance;
+  for (int i = 0; i < length; ++i) p.steps.push_back({env::SymbolicState{}, 2});
+  return p;
+}
+
+Graph WithFinalGoal() {
+  Graph g;
+  GoalNode goal;
+  goal.id = "g0";
+  goal.text = "get to the green goal square";
+  goal.final_goal = true;
+  g.AddGoal(goal);
+  return g;
+}
+
+TEST_CASE("OfferAgentPhase offers a phase with its r_hat, for the final goal or its subgoal",
+          "[memory][segments]") {
+  AgentSegmentOptions o;
+  o.frame = Frame::kLevel;
+  Graph g = WithFinalGoal();
+  REQUIRE(OfferAgentPhase(g, PhaseOf(4, 4, true), "g0", o));
+  REQUIRE(g.Segments().size() == 1);
+  const Segment& last = g.Segments()[0];
+  CHECK(last.zeta == "g0");
+  CHECK(last.level == std::optional<uint64_t>(7));
+  CHECK(last.r_hat == 1.0);
+  CHECK(last.confidence == 1.0);
+  CHECK(last.source == Source::kAgent);
+  CHECK(last.steps.size() == 4);
+
+  // Not the last phase: it serves the subgoal node of its text, made when missing.
+  REQUIRE(OfferAgentPhase(g, PhaseOf(4, 8, false), "g0", o));
+  REQUIRE(g.Segments().size() == 2);
+  const Segment& door = g.Segments()[1];
+  CHECK(door.zeta != "g0");
+  REQUIRE(g.FindGoal(door.zeta) != nullptr);
+  CHECK(g.FindGoal(door.zeta)->text == env::SubgoalText(PhaseOf(4, 8, false).subgoal));
+  CHECK(door.r_hat == 0.5);  // a detour of twice the shortest path
+}
+
+TEST_CASE("OfferAgentPhase leaves the graph alone below the minimum r_hat", "[memory][segments]") {
+  AgentSegmentOptions o;
+  o.frame = Frame::kLevel;
+  o.min_r_hat = 0.5;
+  Graph g = WithFinalGoal();
+  CHECK_FALSE(OfferAgentPhase(g, PhaseOf(4, 10, false), "g0", o));  // r_hat 0.4
+  CHECK(g.Segments().empty());
+  CHECK(g.Goals().size() == 1);  // no subgoal node made for it either
+  CHECK(g.Counters().added == 0);
+}
+
+TEST_CASE("OfferAgentPhase re-validates the best segment it followed closely enough",
+          "[memory][segments]") {
+  AgentSegmentOptions o;
+  o.frame = Frame::kLevel;
+  o.validate_fraction = 0.5;
+  o.maintenance.delta_c = 0.1;
+  Graph g = WithFinalGoal();
+  Segment best;
+  best.zeta = "g0";
+  best.level = 7;
+  best.r_hat = 1.0;
+  best.confidence = 0.5;
+  best.source = Source::kOfflineLlm;
+  best.steps.push_back({env::SymbolicState{}, 2});
+  g.Insert(best);
+  const uint64_t id = g.Segments()[0].id;
+
+  AgentPhase loose = PhaseOf(4, 4, true);
+  loose.followed = {{id + 100, 0.9}, {id, 0.4}};  // another segment closely, the best loosely
+  OfferAgentPhase(g, loose, "g0", o);
+  CHECK(g.FindSegment(id)->confidence == 0.5);
+
+  AgentPhase close = PhaseOf(4, 4, true);
+  close.followed = {{id, 0.6}};
+  OfferAgentPhase(g, close, "g0", o);
+  CHECK(g.FindSegment(id)->confidence == Approx(0.6));
+  CHECK(g.Counters().validated == 1);
+}
+
 }  // namespace
 }  // namespace mira::memory

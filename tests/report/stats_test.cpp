@@ -114,3 +114,27 @@ TEST_CASE("the bootstrap interval covers the IQM and is reproducible", "[report]
   CHECK(wide.low <= ci.low);
   CHECK(wide.high >= ci.high);
 }
+
+TEST_CASE("Wilson intervals match the published values and stay between 0 and 1",
+          "[report][stats]") {
+  // 5 of 10: the textbook example, [0.2366, 0.7634] at 95%.
+  const Interval half = WilsonInterval(5, 10);
+  CHECK(half.low == Approx(0.2366).margin(1e-4));
+  CHECK(half.high == Approx(0.7634).margin(1e-4));
+  // None and all of 10: one end exactly at the bound, the other at 1 - 0.7225.
+  const Interval none = WilsonInterval(0, 10);
+  CHECK(none.low == 0.0);
+  CHECK(none.high == Approx(0.2775).margin(1e-4));
+  const Interval all = WilsonInterval(10, 10);
+  CHECK(all.low == Approx(0.7225).margin(1e-4));
+  CHECK(all.high == 1.0);
+  // 98 of 100, as `mira eval` prints it: [93.0%, 99.4%].
+  const Interval eval = WilsonInterval(98, 100);
+  CHECK(eval.low == Approx(0.9300).margin(1e-4));
+  CHECK(eval.high == Approx(0.9945).margin(1e-4));
+  // A wider z widens the interval around the same centre.
+  const Interval wide = WilsonInterval(5, 10, 2.576);
+  CHECK(wide.low < half.low);
+  CHECK(wide.high > half.high);
+  CHECK(wide.low + wide.high == Approx(1.0));
+}
