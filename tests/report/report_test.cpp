@@ -158,6 +158,26 @@ TEST_CASE("a key newer runs write at its default does not split them from older 
   CHECK(Metric(r, "mira/doorkey train.tensorboard=false", "final_return").total == 1);
 }
 
+TEST_CASE("a run recorded under a key's former name groups with runs under its new name",
+          "[report]") {
+  TempDir dir;
+  const auto write = [&](const std::string& name, int seed, const std::string& env) {
+    WriteConfiguredRun(dir / name, "ppo", seed, 0, 1, 0.5);
+    WriteText(dir / name / "config.yaml",
+              "experiment: x\nvariant: ppo\nseed: " + std::to_string(seed) +
+                  "\nmethod: ppo\nthreads: 1\nenv:\n  name: redball\n" + env);
+  };
+  write("old", 0, "  num_dists: 7\n");  // before env.num_dists became env.num_distractors
+  write("new", 1, "  num_distractors: 7\n");
+  write("fewer", 2, "  num_distractors: 3\n");
+  std::vector<RunData> runs;
+  for (const auto& d : FindRuns({dir.path().string()})) runs.push_back(LoadRun(d));
+  const Report r = BuildReport(runs, ReportOptions{});
+  REQUIRE(r.groups.size() == 2);
+  CHECK(Metric(r, "ppo/doorkey env.num_distractors=7", "final_return").total == 2);
+  CHECK(Metric(r, "ppo/doorkey env.num_distractors=3", "final_return").total == 1);
+}
+
 TEST_CASE("report labels name a section by its kind where kinds differ, and stay distinct",
           "[report]") {
   TempDir dir;

@@ -122,6 +122,18 @@ void ReadConfig(const fs::path& dir, RunData& run) {
   } catch (const YAML::Exception& e) {
     throw FileError(config, std::string("not a readable config (") + e.what() + ")");
   }
+  // A key under its former name (a run recorded before the rename) is read as the key it
+  // became, as `mira train` reads it, so that older and newer runs of one config group together.
+  const core::Schema& schema = experiment::ExperimentSchema();
+  for (auto it = run.config.begin(); it != run.config.end();) {
+    const core::KeySpec* renamed = schema.FindAlias(it->first);
+    if (renamed == nullptr) {
+      ++it;
+      continue;
+    }
+    run.config.emplace(renamed->key, it->second);
+    it = run.config.erase(it);
+  }
 }
 
 // Every evaluation file of a run (eval/<protocol>_<frames>.csv) and the protocol a plain
