@@ -1,6 +1,5 @@
 // mira bench: throughput measurements (never a timed test).
 #include <fmt/format.h>
-
 #include <unistd.h>
 
 #if defined(__AVX512F__) || defined(__FMA__)

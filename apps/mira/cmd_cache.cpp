@@ -87,10 +87,11 @@ Scan ScanCache(const std::string& dir) {
 
 int RunStats(const std::string& dir) {
   const Scan s = ScanCache(dir);
-  std::printf("%s: %lld entries (%lld bytes), %lld with token log-probs, %zu corrupt, %zu "
-              "temporary\n",
-              dir.c_str(), static_cast<long long>(s.entries), static_cast<long long>(s.bytes),
-              static_cast<long long>(s.with_logprobs), s.bad.size(), s.temporary.size());
+  std::printf(
+      "%s: %lld entries (%lld bytes), %lld with token log-probs, %zu corrupt, %zu "
+      "temporary\n",
+      dir.c_str(), static_cast<long long>(s.entries), static_cast<long long>(s.bytes),
+      static_cast<long long>(s.with_logprobs), s.bad.size(), s.temporary.size());
   for (const auto& [provider, n] : s.by_provider) {
     std::printf("  %s: %lld\n", provider.c_str(), static_cast<long long>(n));
   }
@@ -101,10 +102,11 @@ int RunVerify(const std::string& dir) {
   const Scan s = ScanCache(dir);
   for (const auto& [path, why] : s.bad) std::printf("corrupt: %s: %s\n", path.c_str(), why.c_str());
   // Entries older than checksums pass on their key alone: counted apart, not called corrupt.
-  std::printf("%s: %lld good, %zu corrupt, %lld unchecked (written before entries carried a "
-              "checksum: only their key was checked)\n",
-              dir.c_str(), static_cast<long long>(s.entries), s.bad.size(),
-              static_cast<long long>(s.unchecked));
+  std::printf(
+      "%s: %lld good, %zu corrupt, %lld unchecked (written before entries carried a "
+      "checksum: only their key was checked)\n",
+      dir.c_str(), static_cast<long long>(s.entries), s.bad.size(),
+      static_cast<long long>(s.unchecked));
   return s.bad.empty() ? kExitOk : kExitRuntime;
 }
 
@@ -179,8 +181,8 @@ int RunImport(const std::string& file, const std::string& dir) {
     cache.Put(*e);
     ++added;
   }
-  std::printf("%s: %zu entries added to %s, %zu already there, %zu refused\n", file.c_str(),
-              added, dir.c_str(), present, bad);
+  std::printf("%s: %zu entries added to %s, %zu already there, %zu refused\n", file.c_str(), added,
+              dir.c_str(), present, bad);
   return bad == 0 ? kExitOk : kExitRuntime;
 }
 

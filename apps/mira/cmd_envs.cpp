@@ -58,9 +58,10 @@ int RunShow(const ShowArgs& args) {
         "arrows, >> VV << ^^ facing east, south, west, north\n");
   }
   if (args.text) {
-    std::printf("\n-- the level in words (offline prompts) --\n%s\n-- the agent's view in words "
-                "(online prompts) --\n%s",
-                env::DescribeLevel(*e).c_str(), env::DescribeView(*e).c_str());
+    std::printf(
+        "\n-- the level in words (offline prompts) --\n%s\n-- the agent's view in words "
+        "(online prompts) --\n%s",
+        env::DescribeLevel(*e).c_str(), env::DescribeView(*e).c_str());
   }
   return kExitOk;
 }

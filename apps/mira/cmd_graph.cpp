@@ -44,8 +44,9 @@ int RunGraphShow(const GraphShowArgs& a) {
   if (!a.config.empty()) {
     const experiment::Experiment x = experiment::LoadExperiment(a.config, a.sets);
     if (g.env != x.env.name) {
-      throw core::ConfigError(a.file + ": a graph for env '" + g.env + "', the experiment trains on '" +
-                              x.env.name + "' (" + a.config + ")");
+      throw core::ConfigError(a.file + ": a graph for env '" + g.env +
+                              "', the experiment trains on '" + x.env.name + "' (" + a.config +
+                              ")");
     }
     memory::PrepareGraph(g.graph, x.env, a.file);
   }

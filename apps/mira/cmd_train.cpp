@@ -61,9 +61,10 @@ int RunTrain(const TrainArgs& args, const GlobalOptions& global) {
   core::RunDir dir = core::RunDir::Open(dir_path, mode);
   run::CheckSameConfig(x, dir);  // a resumed or finished run must have this config
   if (dir.Finished()) {
-    spdlog::info("run {} is already finished with this config; nothing to do (--overwrite "
-                 "starts it again)",
-                 dir_path.string());
+    spdlog::info(
+        "run {} is already finished with this config; nothing to do (--overwrite "
+        "starts it again)",
+        dir_path.string());
     return kExitOk;
   }
   spdlog::info("{} run {} ({} on {}, seed {})", dir.Resuming() ? "resuming" : "starting",
@@ -73,8 +74,8 @@ int RunTrain(const TrainArgs& args, const GlobalOptions& global) {
   const fs::path latest = fs::path(args.runs_root) / "latest";
   try {
     core::CreateDirectories(args.runs_root);
-    core::ReplaceSymlink(
-        dir_path.is_absolute() ? dir_path : fs::relative(dir_path, args.runs_root), latest);
+    core::ReplaceSymlink(dir_path.is_absolute() ? dir_path : fs::relative(dir_path, args.runs_root),
+                         latest);
   } catch (const std::exception& e) {  // core::RuntimeError, or filesystem_error from relative()
     spdlog::warn("{} does not point at this run ({}); give `mira eval` its folder", latest.string(),
                  e.what());

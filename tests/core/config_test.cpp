@@ -132,8 +132,7 @@ TEST_CASE("the resolved YAML reads back to the same config and hash", "[config]"
         std::string::npos);
 }
 
-TEST_CASE("the hash covers what differs from the defaults, not keys added later",
-          "[config]") {
+TEST_CASE("the hash covers what differs from the defaults, not keys added later", "[config]") {
   TempDir dir;
   WriteText(dir / "a.yaml", "method: mira\nppo:\n  epochs: 3\n");
   const Config a = Load(dir / "a.yaml");

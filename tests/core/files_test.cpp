@@ -190,18 +190,19 @@ TEST_CASE("run folder: a finished run needs --overwrite, and --resume leaves it 
   CHECK_FALSE(fs::exists(run / "summary.json"));
 }
 
-TEST_CASE("run folder: a folder that is not a mira run is never emptied or written", "[files][rundir]") {
+TEST_CASE("run folder: a folder that is not a mira run is never emptied or written",
+          "[files][rundir]") {
   TempDir dir;
   const fs::path thesis = dir / "thesis";
   WriteText(thesis / "thesis.tex", "\\documentclass{book}");
   WriteText(thesis / "summary.json", "{}");  // not ours either: no meta.json
   CHECK(mira::core::InspectRunDir(thesis) == RunState::kNotARun);
-  for (const RunOpenMode mode : {RunOpenMode::kNew, RunOpenMode::kResume, RunOpenMode::kOverwrite}) {
+  for (const RunOpenMode mode :
+       {RunOpenMode::kNew, RunOpenMode::kResume, RunOpenMode::kOverwrite}) {
     CHECK_THROWS_AS(RunDir::Open(thesis, mode), mira::core::UsageError);
     CHECK_THROWS_WITH(RunDir::Open(thesis, mode),
                       Catch::Contains("is not a mira run folder (no meta.json") &&
-                          Catch::Contains("nothing was deleted") &&
-                          !Catch::Contains("unfinished"));
+                          Catch::Contains("nothing was deleted") && !Catch::Contains("unfinished"));
   }
   CHECK(ReadText(thesis / "thesis.tex") == "\\documentclass{book}");
   CHECK_FALSE(fs::exists(thesis / ".lock"));

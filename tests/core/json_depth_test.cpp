@@ -1,9 +1,10 @@
 // The nesting guard in front of every parser of outside JSON.
+#include "mira/core/json_depth.h"
+
 #include <catch2/catch.hpp>
 #include <string>
 
 #include "mira/core/error.h"
-#include "mira/core/json_depth.h"
 #include "mira/llm/cache.h"
 #include "mira/memory/graph_file.h"
 
@@ -19,11 +20,11 @@ TEST_CASE("JsonNestingDepth counts brackets and braces outside strings", "[core]
 
 TEST_CASE("deeply nested graph files and cache entries are refused, not parsed", "[core][json]") {
   const std::string deep = std::string(100000, '[') + std::string(100000, ']');
-  const std::string graph = R"({"format": "mira-graph", "version": 1, "env": "doorkey", "x": )" +
-                            deep + "}";
+  const std::string graph =
+      R"({"format": "mira-graph", "version": 1, "env": "doorkey", "x": )" + deep + "}";
   CHECK_THROWS_AS(mira::memory::ParseGraph(graph, "deep.json"), mira::core::RuntimeError);
   std::string why;
-  CHECK_FALSE(mira::llm::ParseCacheEntry(R"({"format": "mira-llm-cache-v1", "x": )" + deep + "}",
-                                         &why));
+  CHECK_FALSE(
+      mira::llm::ParseCacheEntry(R"({"format": "mira-llm-cache-v1", "x": )" + deep + "}", &why));
   CHECK(why.find("deeply") != std::string::npos);
 }

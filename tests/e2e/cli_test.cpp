@@ -294,8 +294,9 @@ TEST_CASE("a folder that is not a mira run is never emptied, not even with --ove
   fs::create_directories(dir / "empty");
   REQUIRE(RunMira({"train", "tiny.yaml", "--run-dir", "empty"}, dir.path()).exit_code == 0);
   CHECK(fs::exists(dir / "empty/summary.json"));
-  REQUIRE(RunMira({"train", "tiny.yaml", "--run-dir", "empty", "--overwrite"}, dir.path())
-              .exit_code == 0);
+  REQUIRE(
+      RunMira({"train", "tiny.yaml", "--run-dir", "empty", "--overwrite"}, dir.path()).exit_code ==
+      0);
 }
 
 TEST_CASE("resume on a finished run: a no-op with its config, refused with another", "[e2e]") {
@@ -326,7 +327,8 @@ TEST_CASE("runs/latest follows the run started last, also one given with --run-d
   WriteText(dir / "tiny.yaml", kSmallConfig);
   REQUIRE(RunMira({"train", "tiny.yaml"}, dir.path()).exit_code == 0);
   CHECK(fs::equivalent(dir / "runs/latest", dir / "runs/tiny/random/seed3"));
-  REQUIRE(RunMira({"train", "tiny.yaml", "--run-dir", "elsewhere/mine"}, dir.path()).exit_code == 0);
+  REQUIRE(RunMira({"train", "tiny.yaml", "--run-dir", "elsewhere/mine"}, dir.path()).exit_code ==
+          0);
   CHECK(fs::equivalent(dir / "runs/latest", dir / "elsewhere/mine"));
   CHECK(fs::read_symlink(dir / "runs/latest").is_relative());
   const fs::path absolute = dir / "abs";

@@ -55,9 +55,9 @@ void ResumeRefused(const std::function<void(const fs::path&)>& damage,
                    const std::vector<std::string>& expected) {
   TempDir dir;
   WriteText(dir / "ppo.yaml", kConfig);
-  REQUIRE(RunMira({"train", "ppo.yaml", "--run-dir", "run"}, dir.path(),
-                  {"MIRA_CRASH_AT=rollout:400"})
-              .exit_code == 128 + 9);
+  REQUIRE(
+      RunMira({"train", "ppo.yaml", "--run-dir", "run"}, dir.path(), {"MIRA_CRASH_AT=rollout:400"})
+          .exit_code == 128 + 9);
   damage(dir / "run");
   const auto before = Files(dir / "run");
   const auto r = RunMira({"train", "ppo.yaml", "--run-dir", "run", "--resume"}, dir.path());
@@ -132,8 +132,8 @@ TEST_CASE("a graph file of another grid size or level is refused, naming file an
     for (json& s : g["segments"]) s["level"] = (s["level"].get<int>() + 1) % 8;
     WriteText(dir / "graph.json", g.dump());
   }
-  WriteText(dir / "mira.yaml", std::string(kConfig).replace(std::string(kConfig).find("method: ppo"),
-                                                             11, "method: mira") +
+  WriteText(dir / "mira.yaml", std::string(kConfig).replace(
+                                   std::string(kConfig).find("method: ppo"), 11, "method: mira") +
                                    "memory:\n  init: graph.json\n");
   const auto r = RunMira({"train", "mira.yaml", "--run-dir", "run"}, dir.path());
   INFO(r.err);

@@ -46,8 +46,8 @@ const char* kConfig =
 void KilledRun(const TempDir& dir) {
   WriteText(dir / "ppo.yaml", kConfig);
   REQUIRE(RunMira({"train", "ppo.yaml", "--run-dir", "whole"}, dir.path()).exit_code == 0);
-  const auto killed = RunMira({"train", "ppo.yaml", "--run-dir", "run"}, dir.path(),
-                              {"MIRA_CRASH_AT=rollout:400"});
+  const auto killed =
+      RunMira({"train", "ppo.yaml", "--run-dir", "run"}, dir.path(), {"MIRA_CRASH_AT=rollout:400"});
   REQUIRE(killed.exit_code == 128 + 9);
   REQUIRE(fs::exists(dir / "run/checkpoints/last.ckpt"));
 }
@@ -108,7 +108,7 @@ TEST_CASE("a read-only run folder is refused with exit 1 and left untouched", "[
     fs::copy_file(mira::test::MiraBinary(), dir / "mira");
     fs::permissions(dir.path(), fs::perms::others_exec | fs::perms::others_read,
                     fs::perm_options::add);
-    argv = {"/usr/bin/setpriv", "--reuid=65534", "--regid=65534", "--clear-groups", "--",
+    argv = {"/usr/bin/setpriv",     "--reuid=65534", "--regid=65534", "--clear-groups", "--",
             (dir / "mira").string()};
   } else {
     argv = {mira::test::MiraBinary().string()};

@@ -323,8 +323,9 @@ TEST_CASE("graph commands name a missing or bad file and exit non-zero", "[e2e][
   CHECK(typo_train.exit_code == typo.exit_code);
   CHECK_THAT(typo_train.err, Catch::Contains(where));
   // With a config, show also checks what training checks next: the env.
-  CHECK(RunMira({"graph", "show", "prior.json", "--config", "doorkey.yaml"}, dir.path())
-            .exit_code == 0);
+  CHECK(
+      RunMira({"graph", "show", "prior.json", "--config", "doorkey.yaml"}, dir.path()).exit_code ==
+      0);
   WriteText(dir / "lake.yaml", "method: ppo\nenv:\n  name: frozenlake\n");
   const auto lake = RunMira({"graph", "show", "prior.json", "--config", "lake.yaml"}, dir.path());
   CHECK(lake.exit_code == 2);

@@ -167,9 +167,9 @@ TEST_CASE("a run killed at a chosen moment resumes to the uninterrupted run's re
       {"update:37", false},         // iteration 5
       {"write@last.ckpt:3", true},  // half-way through the third checkpoint
       {"write@best.ckpt:2", true},
-      {"write@graph_:5", true},     // a graph snapshot
+      {"write@graph_:5", true},  // a graph snapshot
       {"write@meta.json:2", true},
-      {"write@.tmp.:3", true},      // a cache entry (written as .tmp.<tag>, then linked)
+      {"write@.tmp.:3", true},  // a cache entry (written as .tmp.<tag>, then linked)
   }));
   INFO("MIRA_CRASH_AT=" << point);
   TempDir dir;
@@ -193,10 +193,11 @@ TEST_CASE("a run killed at random moments, again and again, resumes to the same 
   const auto random_point = [&](int round) {
     // The run passes 1536 rollout steps, 192 minibatch updates and ~70 atomic writes: each
     // point comes within the first quarter of what is left, so most rounds kill.
-    static const std::pair<const char*, int> kinds[] = {{"rollout", 400}, {"update", 50},
-                                                       {"write@", 20}};
+    static const std::pair<const char*, int> kinds[] = {
+        {"rollout", 400}, {"update", 50}, {"write@", 20}};
     const auto& [kind, most] = kinds[round % 3];
-    return std::string(kind) + ":" + std::to_string(std::uniform_int_distribution<int>(1, most)(rng));
+    return std::string(kind) + ":" +
+           std::to_string(std::uniform_int_distribution<int>(1, most)(rng));
   };
   std::vector<std::string> args = Train("killed", "cache_killed");
   int kills = 0;
@@ -217,9 +218,9 @@ TEST_CASE("a run killed at random moments, again and again, resumes to the same 
 TEST_CASE("a malformed MIRA_CRASH_AT is reported, not silently ignored", "[e2e][kill]") {
   TempDir dir;
   WriteText(dir / "mira.yaml", kConfig);
-  const auto r = RunMira({"train", "mira.yaml", "--run-dir", "run", "--set",
-                          "train.total_frames=512"},
-                         dir.path(), {"MIRA_CRASH_AT=rollout"});
+  const auto r =
+      RunMira({"train", "mira.yaml", "--run-dir", "run", "--set", "train.total_frames=512"},
+              dir.path(), {"MIRA_CRASH_AT=rollout"});
   CHECK(r.exit_code == 0);
   CHECK_THAT(r.err, Catch::Contains("MIRA_CRASH_AT='rollout' is not <point>"));
 }

@@ -95,8 +95,9 @@ TEST_CASE("every evaluation protocol has its own file, and report uses one proto
   const std::string sampled_text = ReadText(sampled);
   // A greedy evaluation with other episodes, and one from the best checkpoint, replace nothing.
   REQUIRE(RunMira({"eval", "run", "--greedy", "--episodes", "5"}, dir.path()).exit_code == 0);
-  REQUIRE(RunMira({"eval", "run", "--checkpoint", "best", "--episodes", "5"}, dir.path())
-              .exit_code == 0);
+  REQUIRE(
+      RunMira({"eval", "run", "--checkpoint", "best", "--episodes", "5"}, dir.path()).exit_code ==
+      0);
   CHECK(ReadText(sampled) == sampled_text);
   CHECK(fs::exists(dir / "run/eval/unseen_5ep_greedy_last_4096.csv"));
   size_t files = 0;
@@ -108,8 +109,8 @@ TEST_CASE("every evaluation protocol has its own file, and report uses one proto
   const auto rows = Lines(sampled_text);
   for (size_t i = 1; i < rows.size(); ++i) mean += std::stod(mira::core::ParseCsvLine(rows[i])[2]);
   mean /= static_cast<double>(rows.size() - 1);
-  const auto r = RunMira({"report", "run", "--metric", "eval_return", "--format", "csv"},
-                         dir.path());
+  const auto r =
+      RunMira({"report", "run", "--metric", "eval_return", "--format", "csv"}, dir.path());
   REQUIRE(r.exit_code == 0);
   CHECK_THAT(r.err, Catch::Contains("evaluation protocol unseen_20ep_sampled_last (unseen "
                                     "levels, 20 episodes, sampled actions, last checkpoint") &&

@@ -21,8 +21,7 @@ FrozenLakeEnv MakeLake(int side, bool slippery, int max_steps = 0) {
 }
 
 TEST_CASE("FrozenLake tables equal Gymnasium's P for both variants", "[env][frozenlake]") {
-  const std::string path =
-      std::string(MIRA_GOLDEN_DIR) + "/FrozenLake-v1-8x8-P.json";
+  const std::string path = std::string(MIRA_GOLDEN_DIR) + "/FrozenLake-v1-8x8-P.json";
   std::ifstream in(path);
   REQUIRE(in.good());  // a missing reference file fails the test
   const nlohmann::json doc = nlohmann::json::parse(in);

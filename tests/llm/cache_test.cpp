@@ -277,8 +277,9 @@ TEST_CASE("a truncated or corrupt entry file is a miss, not an error", "[llm][ca
   CHECK_FALSE(got);
 }
 
-TEST_CASE("an entry whose content was edited fails its checksum, one without a checksum is unchecked",
-          "[llm][cache]") {
+TEST_CASE(
+    "an entry whose content was edited fails its checksum, one without a checksum is unchecked",
+    "[llm][cache]") {
   TempDir dir;
   const ResponseCache cache(dir / "cache", CacheMode::kReadWrite);
   CHECK(fs::exists(dir / "cache" / kCacheMarker));  // the folder says what it is

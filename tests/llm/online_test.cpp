@@ -53,7 +53,7 @@ TEST_CASE("the trigger waits for the cooldown and for leave to ask", "[llm][onli
   o.cooldown = 5;
   TriggerState st;
   st.since_query = 3;
-  CHECK_FALSE(TriggerOnEpisode(st, o, Failed(1, true), true));  // streak 1
+  CHECK_FALSE(TriggerOnEpisode(st, o, Failed(1, true), true));   // streak 1
   CHECK_FALSE(TriggerOnEpisode(st, o, Failed(1, true), false));  // due, no budget: counts stay
   CHECK(st.stage_streaks.at(1) == 2);
   CHECK(st.since_query == 5);
@@ -63,8 +63,7 @@ TEST_CASE("the trigger waits for the cooldown and for leave to ask", "[llm][onli
   CHECK_FALSE(TriggerOnEpisode(st, o, Failed(1, true), true));  // due again, but in cooldown
 }
 
-TEST_CASE("the per-episode trigger counts episodes with zero utility everywhere",
-          "[llm][online]") {
+TEST_CASE("the per-episode trigger counts episodes with zero utility everywhere", "[llm][online]") {
   TriggerOptions o;
   o.per_stage = false;
   o.streak = 2;
@@ -91,21 +90,21 @@ env::SymbolicState At(int x, int y, int dir) {
 
 TEST_CASE("TargetInView is MiniGrid's 7x7 view cone", "[llm][online]") {
   const env::Pos target{5, 5};
-  CHECK(TargetInView(At(5, 8, 3), target, true));   // 3 ahead, facing north
-  CHECK(TargetInView(At(2, 5, 0), target, true));   // 3 ahead, facing east
-  CHECK(TargetInView(At(2, 2, 0), target, true));   // 3 ahead and 3 to the right
-  CHECK_FALSE(TargetInView(At(2, 1, 0), target, true));  // 4 to the right
-  CHECK_FALSE(TargetInView(At(6, 5, 0), target, true));  // behind
+  CHECK(TargetInView(At(5, 8, 3), target, true));         // 3 ahead, facing north
+  CHECK(TargetInView(At(2, 5, 0), target, true));         // 3 ahead, facing east
+  CHECK(TargetInView(At(2, 2, 0), target, true));         // 3 ahead and 3 to the right
+  CHECK_FALSE(TargetInView(At(2, 1, 0), target, true));   // 4 to the right
+  CHECK_FALSE(TargetInView(At(6, 5, 0), target, true));   // behind
   CHECK(TargetInView(At(5, 4, 0), target, true));         // beside: 1 to the right
-  CHECK_FALSE(TargetInView(At(5, 5, 0), target, true));  // on it
+  CHECK_FALSE(TargetInView(At(5, 5, 0), target, true));   // on it
   CHECK_FALSE(TargetInView(At(5, 12, 3), target, true));  // 7 ahead
   CHECK(TargetInView(At(0, 0, 0), target, false));        // FrozenLake sees everything
 }
 
 TEST_CASE("ViewsOfTarget picks the last views with the target in sight", "[llm][online]") {
   const env::Pos target{5, 5};
-  const std::vector<env::SymbolicState> run = {At(2, 5, 0), At(2, 5, 2), At(3, 5, 0),
-                                               At(3, 5, 2), At(3, 5, 1)};
+  const std::vector<env::SymbolicState> run = {At(2, 5, 0), At(2, 5, 2), At(3, 5, 0), At(3, 5, 2),
+                                               At(3, 5, 1)};
   // Facing west the target is behind; facing south at (3, 5) it is 2 to the left (in view).
   CHECK(ViewsOfTarget(run, target, true, 2) == std::vector<int>{2, 4});
   CHECK(ViewsOfTarget(run, target, true, 8) == std::vector<int>{0, 2, 4});

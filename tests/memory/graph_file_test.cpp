@@ -325,7 +325,8 @@ TEST_CASE("an unknown field is refused with the closest known name, naming file 
           "[memory][graph_file]") {
   json doc = BaseDocument();
   doc["segments"][0]["confidance"] = 0.2;  // would have been ignored, leaving c = 1
-  CheckRefused(doc, {"prior.json: segment 4: unknown field \"confidance\"", "did you mean \"confidence\"?"});
+  CheckRefused(
+      doc, {"prior.json: segment 4: unknown field \"confidance\"", "did you mean \"confidence\"?"});
   doc = BaseDocument();
   doc["segments"][0].erase("id");
   doc["segments"][0]["rhat"] = 0.5;
@@ -339,7 +340,8 @@ TEST_CASE("an unknown field is refused with the closest known name, naming file 
   CheckRefused(doc, {"goal #1: unknown field \"idd\"; did you mean \"id\"?"});
   doc = BaseDocument();
   doc["episode_clok"] = 3;
-  CheckRefused(doc, {"prior.json: unknown field \"episode_clok\"; did you mean \"episode_clock\"?"});
+  CheckRefused(doc,
+               {"prior.json: unknown field \"episode_clok\"; did you mean \"episode_clock\"?"});
   // Nothing close: the known names are listed instead.
   doc = BaseDocument();
   doc["segments"][0]["weather"] = "sunny";

@@ -706,9 +706,9 @@ TEST_CASE("MIRA's per-stage trigger asks about the stage where episodes get stuc
           "[methods][mira][online]") {
   TempDir dir;
   WriteText(dir / "online.yaml", OnlineConfig(4, /*defaults=*/true));
-  const auto r = RunMira({"train", "online.yaml", "--run-dir", "run", "--set",
-                          "train.total_frames=16384"},
-                         dir.path());
+  const auto r =
+      RunMira({"train", "online.yaml", "--run-dir", "run", "--set", "train.total_frames=16384"},
+              dir.path());
   INFO(r.err);
   REQUIRE(r.exit_code == 0);
   const Csv p = ReadCsv(dir / "run/progress.csv");

@@ -389,7 +389,8 @@ double RefSimilarity(const Step& a, const Step& m, const SimilarityLevels& l) {
   if (!l.use_direction) return cell && action ? l.high : 0.0;
   if (cell && action && a.state.dir == m.state.dir) return l.high;
   if (cell && action) return l.mid;
-  const bool one_turn = (a.state.dir + 1) % 4 == m.state.dir || (a.state.dir + 3) % 4 == m.state.dir;
+  const bool one_turn =
+      (a.state.dir + 1) % 4 == m.state.dir || (a.state.dir + 3) % 4 == m.state.dir;
   return one_turn ? l.low : 0.0;
 }
 
@@ -599,9 +600,9 @@ TEST_CASE("unfold alignment credits the steps partway along a segment, tail alig
           "[shaping][utility]") {
   memory::Graph g = HandGraph();
   // Level 5, go to the key along row 1: c r_hat = 0.5.
-  g.Insert(MakeSegment(1, 5, "k0", 1.0, 0.5,
-                       {MakeStep(1, 1, 0, 2), MakeStep(2, 1, 0, 2), MakeStep(3, 1, 0, 2),
-                        MakeStep(4, 1, 0, 2)}));
+  g.Insert(MakeSegment(
+      1, 5, "k0", 1.0, 0.5,
+      {MakeStep(1, 1, 0, 2), MakeStep(2, 1, 0, 2), MakeStep(3, 1, 0, 2), MakeStep(4, 1, 0, 2)}));
   const Subgoal key = MakeSubgoal(0, Entity::kKey, Phase::kNavigate);
   TraceData d;
   // The agent walks the segment's first two cells, then turns off it and times out: its run
@@ -788,11 +789,11 @@ TEST_CASE("unfold ComputeUtility matches a brute-force reference with target-fra
       const double c = uniform(0, 4) == 0 ? 0.0 : rng.UniformDouble();
       const double r_hat = uniform(0, 4) == 0 ? 1.0 : rng.UniformDouble();
       if (in_target_frame) {
-        g.Insert(TargetSegment(0, static_cast<uint64_t>(std::max(level, 0)), uniform(0, 4), zeta,
-                               c, r_hat, steps));
+        g.Insert(TargetSegment(0, static_cast<uint64_t>(std::max(level, 0)), uniform(0, 4), zeta, c,
+                               r_hat, steps));
       } else {
-        g.Insert(MakeSegment(0, level < 0 ? std::nullopt : std::optional<uint64_t>(level), zeta,
-                             c, r_hat, steps));
+        g.Insert(MakeSegment(0, level < 0 ? std::nullopt : std::optional<uint64_t>(level), zeta, c,
+                             r_hat, steps));
       }
     }
     TraceData d;

@@ -231,7 +231,11 @@ Schema& Schema::Levels(std::string key, LevelSet value, std::string description)
 
 Schema& Schema::IntList(std::string key, std::vector<int64_t> value, Range element_range,
                         std::string description) {
-  return Add({std::move(key), KeyType::kIntList, std::move(value), element_range, {},
+  return Add({std::move(key),
+              KeyType::kIntList,
+              std::move(value),
+              element_range,
+              {},
               std::move(description)});
 }
 

@@ -36,7 +36,8 @@ std::string NotOurMeta(const fs::path& meta) {
   } catch (const RuntimeError& e) {
     return e.what();
   }
-  if (JsonNestingDepth(text) > kMaxJsonDepth) return "its meta.json is not mira's (nested too deeply)";
+  if (JsonNestingDepth(text) > kMaxJsonDepth)
+    return "its meta.json is not mira's (nested too deeply)";
   const nlohmann::json doc = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (doc.is_discarded()) return "its meta.json is not JSON";
   if (!doc.is_object() || doc.value("format", nlohmann::json()) != kMetaFormat) {

@@ -66,9 +66,9 @@ FrozenLakeEnv::FrozenLakeEnv(const EnvParams& params)
 
 void FrozenLakeEnv::Reset(uint64_t level_seed) {
   const uint64_t episode_seed = core::DeriveSeed(level_seed, "frozenlake.slip", episode_index_);
-  rng_.Seed(dynamics_stream_ == 0 ? episode_seed
-                                  : core::DeriveSeed(episode_seed, "frozenlake.stream",
-                                                     dynamics_stream_));
+  rng_.Seed(dynamics_stream_ == 0
+                ? episode_seed
+                : core::DeriveSeed(episode_seed, "frozenlake.stream", dynamics_stream_));
   ++episode_index_;
   state_ = 0;
   step_count_ = 0;

@@ -182,8 +182,8 @@ std::unique_ptr<Env> MakeEnv(const EnvParams& params) {
 }
 
 const std::vector<std::string>& ActionNames(const std::string& env_name) {
-  static const std::vector<std::string> kMiniGrid = {"left",   "right",  "forward", "pickup",
-                                                     "drop",   "toggle", "done"};
+  static const std::vector<std::string> kMiniGrid = {"left", "right",  "forward", "pickup",
+                                                     "drop", "toggle", "done"};
   static const std::vector<std::string> kFrozenLake = {"left", "down", "right", "up"};
   return env_name == "frozenlake" ? kFrozenLake : kMiniGrid;
 }

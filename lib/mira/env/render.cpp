@@ -158,16 +158,11 @@ constexpr bool IsDrawable(int type, int colour, int state) {
   }
   switch (type) {
     case kTypeUnseen:
-    case kTypeEmpty:
-      return colour == 0 && state == 0;
-    case kTypeDoor:
-      return true;
-    case kTypeGoal:
-      return colour == kColourGreen && state == 0;
-    case kTypeLava:
-      return colour == kColourRed && state == 0;
-    default:
-      return state == 0;
+    case kTypeEmpty: return colour == 0 && state == 0;
+    case kTypeDoor: return true;
+    case kTypeGoal: return colour == kColourGreen && state == 0;
+    case kTypeLava: return colour == kColourRed && state == 0;
+    default: return state == 0;
   }
 }
 
@@ -175,12 +170,8 @@ void DrawObject(int type, int colour, int state, SuperTile& tile) {
   const Colour& c = kPalette[colour];
   switch (type) {
     case kTypeWall:
-    case kTypeGoal:
-      tile.Rect(0, 1, 0, 1, c);
-      break;
-    case kTypeFloor:
-      tile.Rect(0.031, 1, 0.031, 1, Scale(c, 0.5));
-      break;
+    case kTypeGoal: tile.Rect(0, 1, 0, 1, c); break;
+    case kTypeFloor: tile.Rect(0.031, 1, 0.031, 1, Scale(c, 0.5)); break;
     case kTypeLava:
       tile.Rect(0, 1, 0, 1, kLavaOrange);
       for (int i = 0; i < 3; ++i) {
@@ -216,9 +207,7 @@ void DrawObject(int type, int colour, int state, SuperTile& tile) {
       tile.Disc(0.56, 0.28, 0.190, c);  // ring
       tile.Disc(0.56, 0.28, 0.064, kBlack);
       break;
-    case kTypeBall:
-      tile.Disc(0.5, 0.5, 0.31, c);
-      break;
+    case kTypeBall: tile.Disc(0.5, 0.5, 0.31, c); break;
     case kTypeBox:
       tile.Rect(0.12, 0.88, 0.12, 0.88, c);
       tile.Rect(0.18, 0.82, 0.18, 0.82, kBlack);
@@ -337,8 +326,7 @@ void RenderAgentView(const uint8_t* symbolic, uint8_t* rgb) {
   for (int vy = 0; vy < kViewSize; ++vy) {
     for (int vx = 0; vx < kViewSize; ++vx) {
       const uint8_t* cell = symbolic + (vx * kViewSize + vy) * 3;
-      const bool in_range =
-          cell[0] < kTypeCount && cell[1] < kColourCount && cell[2] < kStateCount;
+      const bool in_range = cell[0] < kTypeCount && cell[1] < kColourCount && cell[2] < kStateCount;
       MIRA_CHECK(in_range, "symbolic observation holds an out-of-range encoding");
       const int key = EncodingKey(cell[0], cell[1], cell[2]);
       const bool is_agent = vx == agent_vx && vy == agent_vy;

@@ -69,8 +69,8 @@ bool TargetInView(const env::SymbolicState& s, env::Pos target, bool has_directi
 std::vector<int> ViewsOfTarget(std::span<const env::SymbolicState> states, env::Pos target,
                                bool has_direction, int max_views) {
   std::vector<int> seen;
-  for (int i = static_cast<int>(states.size()) - 1; i >= 0 && static_cast<int>(seen.size()) < max_views;
-       --i) {
+  for (int i = static_cast<int>(states.size()) - 1;
+       i >= 0 && static_cast<int>(seen.size()) < max_views; --i) {
     if (target.x >= 0 && TargetInView(states[i], target, has_direction)) seen.push_back(i);
   }
   if (seen.empty()) {

@@ -38,13 +38,13 @@ std::string DescribeViews(const env::EnvParams& params, uint64_t level,
 // Either way, questions are at least `cooldown` finished episodes apart.
 struct TriggerOptions {
   bool per_stage = true;
-  int64_t streak = 5;    // N
+  int64_t streak = 5;  // N
   int64_t cooldown = 20;
 };
 struct TriggerState {
-  int64_t zero_streak = 0;                // per episode: episodes in a row with zero utility
-  int64_t since_query = 0;                // finished episodes since the last question
-  std::map<int, int64_t> stage_streaks;   // per stage: stuck episodes in a row, by stage
+  int64_t zero_streak = 0;               // per episode: episodes in a row with zero utility
+  int64_t since_query = 0;               // finished episodes since the last question
+  std::map<int, int64_t> stage_streaks;  // per stage: stuck episodes in a row, by stage
 };
 // One finished episode, as the trigger sees it.
 struct EpisodeSummary {

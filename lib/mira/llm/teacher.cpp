@@ -6,9 +6,9 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <regex>
-#include <nlohmann/json.hpp>
 #include <thread>
 
 #include "mira/core/hash.h"
@@ -607,7 +607,9 @@ ViewPlan PlanFromLastView(const std::string& prompt) {
     }
     return nullptr;
   };
-  const auto has = [](const std::string& p, const char* w) { return p.find(w) != std::string::npos; };
+  const auto has = [](const std::string& p, const char* w) {
+    return p.find(w) != std::string::npos;
+  };
   const bool red_blue = prompt.find("RedBlueDoors:") != std::string::npos;
   if (red_blue) {
     const SeenObject* red = find([&](const std::string& p) { return has(p, "red door"); });
@@ -708,9 +710,8 @@ std::string SimulatedTeacher::OnlineAnswer(const std::string& prompt, uint64_t s
       for (const std::string& a : v.actions) list += (list.empty() ? "" : ", ") + Quote(a);
       right = fmt::format("{{\"type\": \"plan\", \"subgoal\": \"{}\", \"actions\": [{}]}}",
                           v.subgoal, list);
-      wrong = fmt::format(
-          "{{\"type\": \"discourage\", \"actions\": [\"{}\"], \"reason\": \"{}\"}}",
-          v.actions.back(), "that would undo the progress made");
+      wrong = fmt::format("{{\"type\": \"discourage\", \"actions\": [\"{}\"], \"reason\": \"{}\"}}",
+                          v.actions.back(), "that would undo the progress made");
     } else if (v.lava_ahead) {
       right =
           "{\"type\": \"discourage\", \"actions\": [\"forward\"], \"reason\": \"lava is directly "

@@ -48,8 +48,8 @@ struct Step {
 
 // A subgoal κ, or a final goal g▷ (which also lists its subgoals, in order).
 struct GoalNode {
-  std::string id;    // "g0", "k3": unique among goals and subgoals
-  std::string text;  // as the LLM (or the env's plan) wrote it
+  std::string id;       // "g0", "k3": unique among goals and subgoals
+  std::string text;     // as the LLM (or the env's plan) wrote it
   TokenSet tokens = 0;  // entity / colour / phase tokens, parsed from the text unless given
   bool final_goal = false;
   std::vector<std::string> subgoals;  // final goals only: ids of subgoals, in plan order
@@ -58,17 +58,17 @@ struct GoalNode {
 // A trajectory segment node.
 struct Segment {
   uint64_t id = 0;
-  std::string zeta;                    // id of the goal or subgoal it serves
-  std::optional<uint64_t> level;       // the level seed it belongs to; nullopt = any level
-  Frame frame = Frame::kLevel;         // how its cells are measured (kTarget: from `anchor`'s target)
-  int anchor = -1;                     // kTarget: the plan stage whose target the cells are from
-  std::vector<Step> steps;             // at least one
-  double r_hat = 0.0;                  // estimated subgoal reward, [0, 1]
-  double confidence = 1.0;             // c, [0, 1]
+  std::string zeta;               // id of the goal or subgoal it serves
+  std::optional<uint64_t> level;  // the level seed it belongs to; nullopt = any level
+  Frame frame = Frame::kLevel;    // how its cells are measured (kTarget: from `anchor`'s target)
+  int anchor = -1;                // kTarget: the plan stage whose target the cells are from
+  std::vector<Step> steps;        // at least one
+  double r_hat = 0.0;             // estimated subgoal reward, [0, 1]
+  double confidence = 1.0;        // c, [0, 1]
   Source source = Source::kAgent;
-  int64_t accesses = 0;                // times it contributed to the utility
-  int64_t last_access = -1;            // its clock (Graph::ClockFor) at its last contribution
-  int64_t created = 0;                 // its clock when it entered the graph
+  int64_t accesses = 0;      // times it contributed to the utility
+  int64_t last_access = -1;  // its clock (Graph::ClockFor) at its last contribution
+  int64_t created = 0;       // its clock when it entered the graph
 };
 
 // Settings of the maintenance algorithm.

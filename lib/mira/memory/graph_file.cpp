@@ -32,9 +32,8 @@ constexpr const char* kDocumentFields[] = {
 };
 constexpr const char* kGoalFields[] = {"id", "text", "final", "tokens", "subgoals"};
 constexpr const char* kSegmentFields[] = {
-    "id", "zeta", "level", "source", "confidence", "r_hat", "accesses", "last_access", "created",
-    "carrying", "doors", "steps",
-    "frame", "anchor",
+    "id",          "zeta",    "level",    "source", "confidence", "r_hat", "accesses",
+    "last_access", "created", "carrying", "doors",  "steps",      "frame", "anchor",
 };
 
 // Throws with the file name and where in the document.
@@ -112,8 +111,8 @@ void CheckFields(const json& obj, const char* const (&known)[N], const std::stri
                  const std::string& where) {
   for (const auto& item : obj.items()) {
     const std::string& key = item.key();
-    if (std::find_if(std::begin(known), std::end(known),
-                     [&](const char* k) { return key == k; }) != std::end(known)) {
+    if (std::find_if(std::begin(known), std::end(known), [&](const char* k) { return key == k; }) !=
+        std::end(known)) {
       continue;
     }
     const std::string best =
@@ -251,12 +250,14 @@ GraphFile ParseGraph(std::string_view text, const std::string& name) {
       if (const auto f = node.find("frame"); f != node.end()) {
         const std::string frame = StringField(*f, name, where, "frame");
         const auto parsed_frame = ParseFrame(frame);
-        if (!parsed_frame) Fail(name, where, "unknown frame '" + frame + "' (expected level or target)");
+        if (!parsed_frame)
+          Fail(name, where, "unknown frame '" + frame + "' (expected level or target)");
         s.frame = *parsed_frame;
       }
       if (s.frame == Frame::kTarget) {
         const int64_t anchor = IntField(Field(node, "anchor", name, where), name, where, "anchor");
-        if (anchor < 0 || anchor > 64) Fail(name, where, "\"anchor\" must be a plan stage in [0, 64]");
+        if (anchor < 0 || anchor > 64)
+          Fail(name, where, "\"anchor\" must be a plan stage in [0, 64]");
         s.anchor = static_cast<int>(anchor);
       } else if (node.contains("anchor")) {
         Fail(name, where, "\"anchor\" is only for segments with \"frame\": \"target\"");
@@ -438,7 +439,8 @@ std::string GraphToJson(const Graph& graph, const std::string& env, const Snapsh
     std::string line = fmt::format(
         "{{\"id\": {}, \"zeta\": {}, \"level\": {}, \"source\": \"{}\", ", s.id,
         json(s.zeta).dump(), s.level ? std::to_string(*s.level) : "\"any\"", SourceName(s.source));
-    if (s.frame == Frame::kTarget) line += fmt::format("\"frame\": \"target\", \"anchor\": {}, ", s.anchor);
+    if (s.frame == Frame::kTarget)
+      line += fmt::format("\"frame\": \"target\", \"anchor\": {}, ", s.anchor);
     line += fmt::format("\"confidence\": {}, ", json(s.confidence).dump());
     // An r̂ still to be estimated is left out, as the file it came from left it out.
     if (s.r_hat != kRHatUnknown) line += fmt::format("\"r_hat\": {}, ", json(s.r_hat).dump());

@@ -53,8 +53,7 @@ Graph OraclePrior(const env::EnvParams& params, const std::vector<uint64_t>& lev
     for (const auto& [b, r] : Phases(plan)) {
       const env::Subgoal& sub = plan[b].subgoal;
       const bool last = r == plan.size();
-      const std::string zeta =
-          last && success ? goal.id : g.EnsureSubgoal(env::SubgoalText(sub));
+      const std::string zeta = last && success ? goal.id : g.EnsureSubgoal(env::SubgoalText(sub));
       if (zeta != goal.id) {
         GoalNode updated = *g.FindGoal(goal.id);
         if (std::find(updated.subgoals.begin(), updated.subgoals.end(), zeta) ==

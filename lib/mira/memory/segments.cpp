@@ -107,15 +107,15 @@ std::vector<PhasePiece> ReplaySegment(const Segment& s, const env::EnvParams& pa
   env->Reset(*s.level);
   const bool has_dir = params.name != "frozenlake";
   if (std::string err = PlaceState(*env, s.steps.front().state); !err.empty()) {
-    throw core::RuntimeError(where + ", step 1: " + err + " (a graph of another level or grid size?)");
+    throw core::RuntimeError(where + ", step 1: " + err +
+                             " (a graph of another level or grid size?)");
   }
   std::vector<PhasePiece> pieces;
   int d_start = 0;
   for (size_t k = 0; k < s.steps.size(); ++k) {
     const Step& step = s.steps[k];
     const env::SymbolicState now = env->Symbolic();
-    if (now.x != step.state.x || now.y != step.state.y ||
-        (has_dir && now.dir != step.state.dir)) {
+    if (now.x != step.state.x || now.y != step.state.y || (has_dir && now.dir != step.state.dir)) {
       throw core::RuntimeError(fmt::format(
           "{}, step {}: the actions lead to ({}, {}) facing {}, the step says ({}, {}) facing {}",
           where, k + 1, now.x, now.y, now.dir, step.state.x, step.state.y, step.state.dir));
@@ -145,17 +145,19 @@ std::vector<PhasePiece> ReplaySegment(const Segment& s, const env::EnvParams& pa
     }
     const env::StepResult r = env->Step(step.action);
     if ((r.terminated || r.truncated) && k + 1 < s.steps.size()) {
-      throw core::RuntimeError(fmt::format("{}, step {}: the episode ends here ({}), {} step(s) "
-                                           "before the segment does",
-                                           where, k + 1, r.reward > 0 ? "success" : "failure",
-                                           s.steps.size() - k - 1));
+      throw core::RuntimeError(
+          fmt::format("{}, step {}: the episode ends here ({}), {} step(s) "
+                      "before the segment does",
+                      where, k + 1, r.reward > 0 ? "success" : "failure", s.steps.size() - k - 1));
     }
     if (k + 1 == s.steps.size()) {
       PhasePiece& last = pieces.back();
       const env::Subgoal after = env::CurrentSubgoal(*env);
-      last.completed = env::IsSuccess(r.terminated, r.reward) || (!env->Done() && after.stage > last.subgoal.stage);
-      const int d_end =
-          last.completed ? 0 : (env->Done() ? -1 : env::PhaseCompletionDistance(*env, last.subgoal));
+      last.completed = env::IsSuccess(r.terminated, r.reward) ||
+                       (!env->Done() && after.stage > last.subgoal.stage);
+      const int d_end = last.completed
+                            ? 0
+                            : (env->Done() ? -1 : env::PhaseCompletionDistance(*env, last.subgoal));
       last.r_hat = SegmentReward(d_start, d_end, static_cast<int>(last.steps.size()));
     }
   }
@@ -182,8 +184,9 @@ void PrepareGraph(Graph& graph, const env::EnvParams& params, const std::string&
     if (!s.level || s.frame == Frame::kTarget) {
       // Not replayable on one level: kept as the file gives it.
       if (s.r_hat == kRHatUnknown) {
-        throw core::RuntimeError(where + (s.level ? ": a target-frame segment needs its \"r_hat\""
-                                                  : ": a segment of any level needs its \"r_hat\""));
+        throw core::RuntimeError(where + (s.level
+                                              ? ": a target-frame segment needs its \"r_hat\""
+                                              : ": a segment of any level needs its \"r_hat\""));
       }
       Segment copy = s;
       for (Step& st : copy.steps) {
@@ -207,7 +210,8 @@ void PrepareGraph(Graph& graph, const env::EnvParams& params, const std::string&
       piece.id = p + 1 == pieces.size() ? s.id : 0;
       piece.steps = std::move(pieces[p].steps);
       piece.r_hat = pieces[p].r_hat;
-      if (p + 1 < pieces.size()) piece.zeta = out.EnsureSubgoal(env::SubgoalText(pieces[p].subgoal));
+      if (p + 1 < pieces.size())
+        piece.zeta = out.EnsureSubgoal(env::SubgoalText(pieces[p].subgoal));
       out.Insert(std::move(piece));
     }
   }

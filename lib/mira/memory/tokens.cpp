@@ -9,9 +9,8 @@ namespace mira::memory {
 namespace {
 
 constexpr std::array<const char*, 19> kVocabulary = {
-    "key",  "door",   "goal",   "ball",   "box",  "lava",   "hole",
-    "red",  "green",  "blue",   "purple", "yellow", "grey",
-    "navigate", "pickup", "drop", "toggle", "reach", "avoid"};
+    "key",    "door",   "goal", "ball",     "box",    "lava", "hole",   "red",   "green", "blue",
+    "purple", "yellow", "grey", "navigate", "pickup", "drop", "toggle", "reach", "avoid"};
 constexpr int kFirstColour = 7;
 constexpr int kFirstPhase = 13;
 
@@ -35,10 +34,20 @@ std::vector<std::string> Words(const std::string& text) {
 // The entity a word names (plural forms too), or "".
 std::string EntityWord(const std::string& w, const std::string& next) {
   static const std::array<std::pair<const char*, const char*>, 14> kWords = {{
-      {"key", "key"},   {"keys", "key"},   {"door", "door"}, {"doors", "door"},
-      {"goal", "goal"}, {"exit", "goal"},  {"ball", "ball"}, {"balls", "ball"},
-      {"box", "box"},   {"boxes", "box"},  {"lava", "lava"}, {"hole", "hole"},
-      {"holes", "hole"}, {"water", "hole"},
+      {"key", "key"},
+      {"keys", "key"},
+      {"door", "door"},
+      {"doors", "door"},
+      {"goal", "goal"},
+      {"exit", "goal"},
+      {"ball", "ball"},
+      {"balls", "ball"},
+      {"box", "box"},
+      {"boxes", "box"},
+      {"lava", "lava"},
+      {"hole", "hole"},
+      {"holes", "hole"},
+      {"water", "hole"},
   }};
   for (const auto& [word, entity] : kWords) {
     if (w == word) return entity;

@@ -170,12 +170,13 @@ class MiraMethod final : public Method {
           ++foreign;
         }
       }
-      spdlog::info("memory graph from {}: {} goal(s) and subgoal(s), {} segment(s)",
-                   path.string(), graph_.Goals().size(), graph_.Segments().size());
+      spdlog::info("memory graph from {}: {} goal(s) and subgoal(s), {} segment(s)", path.string(),
+                   graph_.Goals().size(), graph_.Segments().size());
       if (foreign > 0 && settings_.frame == memory::Frame::kLevel) {
-        spdlog::warn("{}: {} segment(s) belong to levels outside env.train_levels and will not "
-                     "shape anything",
-                     path.string(), foreign);
+        spdlog::warn(
+            "{}: {} segment(s) belong to levels outside env.train_levels and will not "
+            "shape anything",
+            path.string(), foreign);
       }
     }
     if (const int64_t stage = x.config.Int("memory.oracle_from_stage"); stage >= 0) {
@@ -199,7 +200,8 @@ class MiraMethod final : public Method {
     if (late_client_) late_client_->SetCallLog(run_dir / "llm" / "calls.jsonl");
     if (!client_ || resumed || offline_levels_.empty()) return;
     llm::OfflineReport report;
-    graph_ = llm::BuildOfflinePrior(env_params_, offline_levels_, offline_prompt_, *client_, &report);
+    graph_ =
+        llm::BuildOfflinePrior(env_params_, offline_levels_, offline_prompt_, *client_, &report);
     spdlog::info(
         "offline prior ({} provider): {} queries, {} accepted, {} segment(s) ({} dropped, {} "
         "step(s) cut), {} cache hit(s)",
@@ -330,7 +332,8 @@ class MiraMethod final : public Method {
   }
 
   void AfterIteration(const IterationStats& stats, const fs::path& run_dir, bool final) override {
-    const bool due = settings_.snapshot_every > 0 && stats.iterations % settings_.snapshot_every == 0;
+    const bool due =
+        settings_.snapshot_every > 0 && stats.iterations % settings_.snapshot_every == 0;
     if (!due && !final) return;
     memory::SaveGraphFile(run_dir / "memory" / fmt::format("graph_{:06d}.json", stats.iterations),
                           graph_, env_name_, {stats.iterations, stats.total_timesteps});
@@ -366,9 +369,10 @@ class MiraMethod final : public Method {
   void LoadState(std::string_view blob) override {
     core::BlobReader in(blob, kMiraStateMagic, kMiraStateVersion, "MIRA state");
     if (in.version() < kMiraStateVersion) {
-      in.Fail(fmt::format("a checkpoint of MIRA state version {}; this mira reads version {} (the "
-                          "injection and trigger state changed): start the run again",
-                          in.version(), kMiraStateVersion));
+      in.Fail(
+          fmt::format("a checkpoint of MIRA state version {}; this mira reads version {} (the "
+                      "injection and trigger state changed): start the run again",
+                      in.version(), kMiraStateVersion));
     }
     const std::string agent = in.String();
     memory::GraphFile file = memory::ParseGraph(in.String(), "checkpoint memory graph");
@@ -469,7 +473,7 @@ class MiraMethod final : public Method {
   std::unique_ptr<llm::Client> client_;  // for an offline prior or online guidance
   llm::PromptTemplate offline_prompt_;
   std::vector<uint64_t> offline_levels_;
-  llm::ClientCounters llm_counters_;  // zeros when no LLM is asked
+  llm::ClientCounters llm_counters_;          // zeros when no LLM is asked
   std::unique_ptr<llm::Client> late_client_;  // llm.switch_at: the teacher asked later
 
   // Both teachers' counters, summed (the llm/* columns).

@@ -16,9 +16,13 @@ namespace mira::methods {
 
 // Success is MiniGrid's: the episode terminated with a positive reward.
 EpisodeRecord Record(const rl::FinishedEpisode& e) {
-  return {
-      e.env_index,  e.level,    e.episode_return, e.length, env::IsSuccess(e.terminated, e.episode_return),
-      e.terminated, e.truncated};
+  return {e.env_index,
+          e.level,
+          e.episode_return,
+          e.length,
+          env::IsSuccess(e.terminated, e.episode_return),
+          e.terminated,
+          e.truncated};
 }
 
 env::VecEnv MakeVecEnv(const experiment::Experiment& x) {

@@ -80,8 +80,8 @@ void ReadEvalFile(const fs::path& file, EvalResult& out) {
   for (size_t i = 1; i < lines.size(); ++i) {
     const std::vector<std::string> cells = core::ParseCsvLine(lines[i]);
     if (cells.size() != header.size()) {
-      throw FileError(file, fmt::format("line {}: {} cells, the header has {}", i + 1,
-                                        cells.size(), header.size()));
+      throw FileError(file, fmt::format("line {}: {} cells, the header has {}", i + 1, cells.size(),
+                                        header.size()));
     }
     sum += Cell(cells[ret]);
     wins += Cell(cells[success]);
@@ -225,7 +225,7 @@ std::string EvalProtocol::Name() const {
 }
 
 std::string EvalProtocol::Describe() const {
-  const std::string levels = seeds == "unseen" ? "unseen levels"
+  const std::string levels = seeds == "unseen"  ? "unseen levels"
                              : seeds == "train" ? "training levels"
                                                 : "levels " + seeds;
   const std::string actions = mode == "plans" ? "the LLM's plans" : mode + " actions";
@@ -375,9 +375,8 @@ std::vector<fs::path> FindRuns(const std::vector<std::string>& patterns) {
 
 const std::vector<std::string>& MetricNames() {
   static const std::vector<std::string> names = {
-      "final_return",   "final_success", "frames_to_success", "sr90_return",
-      "time_to_return", "iteration_time", "queries",           "return_per_query",
-      "eval_return",    "eval_success"};
+      "final_return",   "final_success", "frames_to_success", "sr90_return", "time_to_return",
+      "iteration_time", "queries",       "return_per_query",  "eval_return", "eval_success"};
   return names;
 }
 
@@ -628,7 +627,8 @@ Report BuildReport(const std::vector<RunData>& all_runs, const ReportOptions& op
     }
     if (defaults.size() > 1) {
       std::string all;
-      for (const auto& [name, n] : defaults) all += fmt::format("{}{} ({} runs)", all.empty() ? "" : ", ", name, n);
+      for (const auto& [name, n] : defaults)
+        all += fmt::format("{}{} ({} runs)", all.empty() ? "" : ", ", name, n);
       report.eval_note = "The runs' configs differ in their default evaluation (" + all +
                          "); the most common is used for every run (--eval chooses). ";
     }

@@ -55,11 +55,11 @@ struct RunData {
   // config.yaml flattened to dotted keys ("ppo.learning_rate" -> "0.00025"; sequences in YAML
   // flow style); empty when the run has no config.yaml.
   std::map<std::string, std::string> config;
-  std::vector<std::string> columns;         // progress.csv header
-  std::vector<std::vector<double>> rows;    // progress.csv rows (NaN for empty cells)
-  std::vector<EvalResult> evals;            // every eval/<protocol>_<frames>.csv
-  std::string default_eval;                 // the protocol `mira eval --seeds unseen` writes
-  int legacy_evals = 0;                     // eval/<seeds>_<frames>.csv of older builds (unused)
+  std::vector<std::string> columns;       // progress.csv header
+  std::vector<std::vector<double>> rows;  // progress.csv rows (NaN for empty cells)
+  std::vector<EvalResult> evals;          // every eval/<protocol>_<frames>.csv
+  std::string default_eval;               // the protocol `mira eval --seeds unseen` writes
+  int legacy_evals = 0;                   // eval/<seeds>_<frames>.csv of older builds (unused)
   // The evaluation under `protocol` with the most frames, or nullptr.
   const EvalResult* Eval(const std::string& protocol) const;
   // The column's index, or -1.
@@ -91,16 +91,16 @@ struct ReportOptions {
   // (llm.online_budget). Empty = by resolved config: runs whose config.yaml agree in every key
   // but RunOnlyConfigKeys() form a group.
   std::vector<std::string> by;
-  bool all_runs = false;  // also runs that are not done (running, interrupted, failed)
-  std::vector<std::string> metrics;                 // empty = MetricNames()
-  double threshold = 0.9;         // success rate for frames_to_success and sr90_return
-  double return_threshold = 0.5;  // return for time_to_return
+  bool all_runs = false;             // also runs that are not done (running, interrupted, failed)
+  std::vector<std::string> metrics;  // empty = MetricNames()
+  double threshold = 0.9;            // success rate for frames_to_success and sr90_return
+  double return_threshold = 0.5;     // return for time_to_return
   // The evaluation protocol of eval_return and eval_success (a name such as
   // "unseen_20ep_greedy_last"); "" = the one a default `mira eval --seeds unseen` writes for
   // these runs (the most common when their configs differ). One protocol for every run.
   std::string eval_protocol;
-  int bootstrap = 2000;           // bootstrap resamples for the IQM interval
-  uint64_t seed = 0;              // bootstrap stream
+  int bootstrap = 2000;  // bootstrap resamples for the IQM interval
+  uint64_t seed = 0;     // bootstrap stream
 };
 
 // The value of `metric` for one run; NaN when the run has none (e.g. never reached the

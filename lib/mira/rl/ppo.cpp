@@ -166,7 +166,8 @@ int64_t PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const Iteratio
     for (int j = 0; j < k; ++j) {
       const int i = fwd_env_[j];
       if (bias) {
-        const std::span<float> row = std::span<float>(fwd_logits_).subspan(static_cast<size_t>(j) * a, a);
+        const std::span<float> row =
+            std::span<float>(fwd_logits_).subspan(static_cast<size_t>(j) * a, a);
         if (bias_in_loss) {
           // Record what the bias added, so that the update adds the same (ActionBias::InLoss).
           EnvSteps& t = steps_[i];

@@ -16,11 +16,11 @@ const std::vector<std::string>& ScheduleKindNames();
 
 struct Schedule {
   ScheduleKind kind = ScheduleKind::kConstant;
-  double start = 0.0;  // value at p <= begin_at (constant: the value)
-  double end = 0.0;    // value the schedule moves to
-  double begin_at = 0.0;  // linear, cosine, exponential: where the change starts
-  double end_at = 1.0;    // linear, cosine: where it reaches `end`
-  double half_life = 0.1;  // exponential: progress over which the distance to `end` halves
+  double start = 0.0;              // value at p <= begin_at (constant: the value)
+  double end = 0.0;                // value the schedule moves to
+  double begin_at = 0.0;           // linear, cosine, exponential: where the change starts
+  double end_at = 1.0;             // linear, cosine: where it reaches `end`
+  double half_life = 0.1;          // exponential: progress over which the distance to `end` halves
   std::vector<double> values;      // step: value i holds from boundaries[i-1] to boundaries[i]
   std::vector<double> boundaries;  // step: ascending progress points, values.size() - 1 of them
   double success_target = 0.9;     // adaptive: success rate at which the value reaches `end`

@@ -21,10 +21,10 @@ double Similarity(const memory::Step& agent, const memory::Step& node, const Sim
 
 std::vector<PhaseRun> PhaseRuns(const AgentTrace& trace) {
   const int n = trace.Size();
-  MIRA_CHECK(static_cast<int>(trace.states.size()) == n &&
-                 static_cast<int>(trace.subgoals.size()) == n &&
-                 static_cast<int>(trace.levels.size()) == n && static_cast<int>(trace.ends.size()) == n,
-             "AgentTrace: spans of different sizes (was the rollout recorded with states?)");
+  MIRA_CHECK(
+      static_cast<int>(trace.states.size()) == n && static_cast<int>(trace.subgoals.size()) == n &&
+          static_cast<int>(trace.levels.size()) == n && static_cast<int>(trace.ends.size()) == n,
+      "AgentTrace: spans of different sizes (was the rollout recorded with states?)");
   std::vector<PhaseRun> runs;
   // Episode return and end of the episode each step belongs to, found per episode.
   int t = 0;
@@ -39,8 +39,8 @@ std::vector<PhaseRun> PhaseRuns(const AgentTrace& trace) {
     const bool ended = last_end != static_cast<uint8_t>(rl::StepEnd::kNone);
     double ret = 0.0;
     for (int k = t; k < e; ++k) ret += trace.rewards[k];
-    const bool success = last_end == static_cast<uint8_t>(rl::StepEnd::kTerminated) &&
-                         trace.rewards[e - 1] > 0.0f;
+    const bool success =
+        last_end == static_cast<uint8_t>(rl::StepEnd::kTerminated) && trace.rewards[e - 1] > 0.0f;
     const size_t first_run = runs.size();
     int b = t;
     while (b < e) {
@@ -92,7 +92,7 @@ namespace {
 // A segment step's cell under one scope: a level's cells, any level's, or a plan stage's
 // target frame.
 struct CellKey {
-  uint8_t kind = 0;  // 0 level, 1 any level, 2 target frame
+  uint8_t kind = 0;    // 0 level, 1 any level, 2 target frame
   uint64_t scope = 0;  // the level seed, or the anchor stage
   int x = 0, y = 0;
   bool operator==(const CellKey&) const = default;
@@ -152,8 +152,8 @@ UtilityResult ComputeUtility(const memory::Graph& graph, const AgentTrace& trace
   UtilityResult out;
   out.u.assign(trace.Size(), 0.0f);
   out.follows.resize(runs.size());
-  const memory::TokenSet mask = options.colour_tokens ? ~memory::TokenSet{0}
-                                                      : ~memory::ColourTokenMask();
+  const memory::TokenSet mask =
+      options.colour_tokens ? ~memory::TokenSet{0} : ~memory::ColourTokenMask();
   const auto& segments = graph.Segments();
   // Each segment's ζ tokens, once per batch.
   std::vector<memory::TokenSet> zeta_tokens(segments.size(), 0);
@@ -273,7 +273,8 @@ UtilityResult ComputeUtility(const memory::Graph& graph, const AgentTrace& trace
           pair(t, {2, static_cast<uint64_t>(sub.stage), st.x - sub.target.x, st.y - sub.target.y});
         }
       }
-      std::sort(met.begin(), met.end(), [](const Met& a, const Met& b) { return a.index < b.index; });
+      std::sort(met.begin(), met.end(),
+                [](const Met& a, const Met& b) { return a.index < b.index; });
       for (const Met& x : met) {
         const memory::Segment& m = segments[static_cast<size_t>(x.index)];
         const int n = std::min<int>(run.Length(), static_cast<int>(m.steps.size()));

@@ -15,9 +15,9 @@ namespace mira::shaping {
 
 // The levels of the Similarity Score algorithm.
 struct SimilarityLevels {
-  double high = 1.0;  // same cell, same direction, same action
-  double mid = 0.7;   // same cell and action, another direction
-  double low = 0.4;   // otherwise, directions one turn apart (d_a ± 1 mod 4 = d_m)
+  double high = 1.0;          // same cell, same direction, same action
+  double mid = 0.7;           // same cell and action, another direction
+  double low = 0.4;           // otherwise, directions one turn apart (d_a ± 1 mod 4 = d_m)
   bool use_direction = true;  // false for FrozenLake: cell and action only (a match is `high`)
 };
 
@@ -74,9 +74,9 @@ struct PhaseRun {
   env::Subgoal subgoal;
   memory::TokenSet tokens = 0;
   uint64_t level = 0;
-  bool completed = false;      // the run ends with its subgoal done
+  bool completed = false;        // the run ends with its subgoal done
   bool last_in_episode = false;  // no run of its episode follows it in the trace
-  bool episode_ended = false;  // its episode ends within the trace
+  bool episode_ended = false;    // its episode ends within the trace
   bool episode_success = false;  // ... terminated with a positive reward
   double episode_return = 0.0;   // the undiscounted return of its episode (when it ended)
   int Length() const { return end - begin; }
