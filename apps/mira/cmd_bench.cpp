@@ -16,6 +16,7 @@
 #include "mira/core/error.h"
 #include "mira/core/fs.h"
 #include "mira/core/rng.h"
+#include "mira/core/run_files.h"
 #include "mira/core/sys.h"
 #include "mira/env/env.h"
 #include "mira/experiment/experiment.h"
@@ -186,7 +187,10 @@ int RunBenchTrain(const BenchTrainArgs& args) {
   // Methods that ask an LLM before training do it into a scratch folder, removed afterwards.
   const std::filesystem::path scratch =
       std::filesystem::temp_directory_path() / ("mira-bench-" + std::to_string(::getpid()));
-  for (const char* sub : {"memory", "llm"}) core::CreateDirectories(scratch / sub);
+  for (const std::filesystem::path& sub :
+       {core::run_files::MemoryDir(scratch), core::run_files::LlmDir(scratch)}) {
+    core::CreateDirectories(sub);
+  }
   method->Begin(scratch, false);
   std::error_code ec;
   std::filesystem::remove_all(scratch, ec);

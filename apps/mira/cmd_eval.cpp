@@ -13,6 +13,7 @@
 #include "mira/core/error.h"
 #include "mira/core/fs.h"
 #include "mira/core/hash.h"
+#include "mira/core/run_files.h"
 #include "mira/methods/baselines/hrl.h"
 #include "mira/methods/baselines/sole_llm.h"
 #include "mira/methods/method.h"
@@ -62,7 +63,7 @@ std::string CheckpointName(const fs::path& run, const std::string& asked, const 
   if (asked == "last" || asked == "best") return asked;
   std::error_code ec;
   for (const char* own : {"last", "best"}) {
-    if (fs::equivalent(file, run / "checkpoints" / (std::string(own) + ".ckpt"), ec)) return own;
+    if (fs::equivalent(file, core::run_files::Checkpoint(run, own), ec)) return own;
   }
   std::string stem = file.stem().string();
   for (char& c : stem) {
@@ -75,11 +76,11 @@ std::string CheckpointName(const fs::path& run, const std::string& asked, const 
 int RunEval(const EvalArgs& args) {
   const fs::path run =
       args.run_dir.empty() ? fs::path(args.runs_root) / "latest" : fs::path(args.run_dir);
-  if (!fs::exists(run / "config.yaml")) {
+  if (!fs::exists(core::run_files::Config(run))) {
     throw core::UsageError("no run at " + run.string() +
                            " (expected its config.yaml); give a RUN_DIR or train first");
   }
-  const experiment::Experiment x = experiment::LoadExperiment(run / "config.yaml", {});
+  const experiment::Experiment x = experiment::LoadExperiment(core::run_files::Config(run), {});
   rl::EvalOptions options;
   options.episodes =
       args.episodes > 0 ? args.episodes : static_cast<int>(x.config.Int("eval.episodes"));
@@ -88,7 +89,7 @@ int RunEval(const EvalArgs& args) {
   const std::vector<uint64_t> levels = Levels(x, args.seeds);
   fs::path checkpoint = args.checkpoint;
   if (args.checkpoint == "last" || args.checkpoint == "best") {
-    checkpoint = run / "checkpoints" / (args.checkpoint + ".ckpt");
+    checkpoint = core::run_files::Checkpoint(run, args.checkpoint);
   }
   // A checkpoint that cannot be read: its error, and the run's other checkpoint when that one
   // reads (a damaged last.ckpt beside an intact best.ckpt).
@@ -144,8 +145,8 @@ int RunEval(const EvalArgs& args) {
   protocol.episodes = options.episodes;
   protocol.mode = x.method == "sole_llm" ? "plans" : options.greedy ? "greedy" : "sampled";
   protocol.checkpoint = CheckpointName(run, args.checkpoint, checkpoint);
-  core::CreateDirectories(run / "eval");
-  const fs::path out = run / "eval" / protocol.FileName(info.total_timesteps);
+  core::CreateDirectories(core::run_files::EvalDir(run));
+  const fs::path out = core::run_files::EvalDir(run) / protocol.FileName(info.total_timesteps);
   core::WriteFileAtomic(out, csv);
 
   const double n = static_cast<double>(episodes.size());

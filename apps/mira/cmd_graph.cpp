@@ -11,6 +11,7 @@
 #include "mira/core/csv.h"
 #include "mira/core/error.h"
 #include "mira/core/fs.h"
+#include "mira/core/run_files.h"
 #include "mira/experiment/experiment.h"
 #include "mira/memory/graph_file.h"
 #include "mira/memory/oracle.h"
@@ -72,7 +73,7 @@ int RunDot(const DotArgs& a) {
 }
 
 int RunStats(const std::string& run_dir, const std::string& out) {
-  const fs::path dir = fs::path(run_dir) / "memory";
+  const fs::path dir = core::run_files::MemoryDir(run_dir);
   if (!fs::is_directory(dir)) {
     throw core::UsageError(run_dir + ": no memory/ folder (is it a MIRA run folder?)");
   }

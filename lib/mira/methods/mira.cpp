@@ -14,6 +14,7 @@
 #include "mira/core/blob.h"
 #include "mira/core/check.h"
 #include "mira/core/error.h"
+#include "mira/core/run_files.h"
 #include "mira/env/subgoal.h"
 #include "mira/llm/injection.h"
 #include "mira/llm/offline.h"
@@ -196,8 +197,8 @@ class MiraMethod final : public Method {
   }
 
   void Begin(const fs::path& run_dir, bool resumed) override {
-    if (client_) client_->SetCallLog(run_dir / "llm" / "calls.jsonl");
-    if (late_client_) late_client_->SetCallLog(run_dir / "llm" / "calls.jsonl");
+    if (client_) client_->SetCallLog(core::run_files::LlmCalls(run_dir));
+    if (late_client_) late_client_->SetCallLog(core::run_files::LlmCalls(run_dir));
     if (!client_ || resumed || offline_levels_.empty()) return;
     llm::OfflineReport report;
     graph_ =
@@ -207,7 +208,7 @@ class MiraMethod final : public Method {
         "step(s) cut), {} cache hit(s)",
         client_->GetProvider().Name(), report.queries, report.accepted, report.segments,
         report.segments_dropped, report.steps_cut, client_->Counters().cache_hits);
-    memory::SaveGraphFile(run_dir / "memory" / "prior.json", graph_, env_name_);
+    memory::SaveGraphFile(core::run_files::PriorGraph(run_dir), graph_, env_name_);
     for (const memory::GoalNode& g : graph_.Goals()) {
       if (g.final_goal) final_goal_ = g.id;
     }
@@ -335,8 +336,8 @@ class MiraMethod final : public Method {
     const bool due =
         settings_.snapshot_every > 0 && stats.iterations % settings_.snapshot_every == 0;
     if (!due && !final) return;
-    memory::SaveGraphFile(run_dir / "memory" / fmt::format("graph_{:06d}.json", stats.iterations),
-                          graph_, env_name_, {stats.iterations, stats.total_timesteps});
+    memory::SaveGraphFile(core::run_files::GraphSnapshot(run_dir, stats.iterations), graph_,
+                          env_name_, {stats.iterations, stats.total_timesteps});
   }
 
   std::string SaveState() const override {

@@ -19,6 +19,7 @@
 #include "mira/core/error.h"
 #include "mira/core/fs.h"
 #include "mira/core/json_depth.h"
+#include "mira/core/run_files.h"
 #include "mira/experiment/experiment.h"
 
 namespace mira::report {
@@ -113,7 +114,7 @@ void Flatten(const YAML::Node& node, const std::string& prefix,
 
 // The run's config.yaml, flattened (nothing when it has none).
 void ReadConfig(const fs::path& dir, RunData& run) {
-  const fs::path config = dir / "config.yaml";
+  const fs::path config = core::run_files::Config(dir);
   if (!fs::exists(config)) return;
   try {
     const YAML::Node doc = YAML::Load(core::ReadFile(config));
@@ -143,7 +144,7 @@ void ReadEvals(const fs::path& dir, RunData& run) {
   const core::Schema& schema = experiment::ExperimentSchema();
   int64_t episodes = std::get<int64_t>(*schema.Find("eval.episodes")->value);
   bool greedy = std::get<bool>(*schema.Find("eval.greedy")->value);
-  const fs::path config = dir / "config.yaml";
+  const fs::path config = core::run_files::Config(dir);
   try {
     if (const auto it = run.config.find("eval.episodes"); it != run.config.end()) {
       episodes = YAML::Load(it->second).as<int64_t>();
@@ -156,7 +157,7 @@ void ReadEvals(const fs::path& dir, RunData& run) {
                     std::string("eval.episodes or eval.greedy unreadable (") + e.what() + ")");
   }
   run.default_eval = DefaultEvalProtocol(run.keys.at("method"), episodes, greedy).Name();
-  const fs::path eval = dir / "eval";
+  const fs::path eval = core::run_files::EvalDir(dir);
   if (!fs::is_directory(eval)) return;
   for (const auto& entry : fs::directory_iterator(eval)) {
     if (entry.path().extension() != ".csv") continue;
@@ -283,7 +284,7 @@ int RunData::Column(const std::string& name) const {
 RunData LoadRun(const fs::path& dir) {
   RunData run;
   run.dir = dir;
-  const fs::path meta_file = dir / "meta.json";
+  const fs::path meta_file = core::run_files::Meta(dir);
   if (!fs::exists(meta_file)) throw FileError(dir, "not a run folder (no meta.json)");
   const std::string meta_text = core::ReadFile(meta_file);
   if (core::JsonNestingDepth(meta_text) > core::kMaxJsonDepth) {
@@ -309,7 +310,7 @@ RunData LoadRun(const fs::path& dir) {
   }
   run.keys["seed"] = std::to_string((*seeds)["run"].get<uint64_t>());
 
-  const fs::path progress = dir / "progress.csv";
+  const fs::path progress = core::run_files::Progress(dir);
   if (!fs::exists(progress)) throw FileError(dir, "no progress.csv");
   const std::vector<std::string> lines = Lines(core::ReadFile(progress));
   if (lines.empty()) throw FileError(progress, "empty (no header)");
@@ -340,7 +341,7 @@ std::vector<fs::path> FindRuns(const std::vector<std::string>& patterns) {
     if (seen.insert(key).second) out.push_back(p);
   };
   const auto visit = [&](const fs::path& p) {
-    if (fs::exists(p / "meta.json")) {
+    if (fs::exists(core::run_files::Meta(p))) {
       add(p);
       return true;
     }
@@ -348,7 +349,8 @@ std::vector<fs::path> FindRuns(const std::vector<std::string>& patterns) {
     bool any = false;
     for (auto it = fs::recursive_directory_iterator(p); it != fs::recursive_directory_iterator();
          ++it) {
-      if (it->is_directory() && !it->is_symlink() && fs::exists(it->path() / "meta.json")) {
+      if (it->is_directory() && !it->is_symlink() &&
+          fs::exists(core::run_files::Meta(it->path()))) {
         add(it->path());
         it.disable_recursion_pending();  // a run folder holds no runs
         any = true;
@@ -679,7 +681,7 @@ Report BuildReport(const std::vector<RunData>& all_runs, const ReportOptions& op
     std::map<std::string, std::vector<const RunData*>> by_config;
     for (const RunData* run : runs) {
       if (run->config.empty()) {
-        throw FileError(run->dir / "config.yaml",
+        throw FileError(core::run_files::Config(run->dir),
                         "missing, so the run cannot be grouped by its config: name the "
                         "grouping keys with --by (e.g. --by method,env)");
       }

@@ -19,6 +19,7 @@
 #include "mira/core/error.h"
 #include "mira/core/fs.h"
 #include "mira/core/rng.h"
+#include "mira/core/run_files.h"
 #include "mira/core/sys.h"
 #include "mira/core/tensorboard.h"
 #include "mira/core/version.h"
@@ -80,7 +81,7 @@ std::vector<std::pair<std::string, double>> Scalars(const std::vector<std::strin
 // appended with every row. The files of earlier sessions go once the new one holds their rows.
 std::optional<core::EventFileWriter> StartEvents(const fs::path& run_dir,
                                                  const std::vector<std::string>& columns) {
-  const fs::path tb = run_dir / "tb";
+  const fs::path tb = core::run_files::TensorboardDir(run_dir);
   std::vector<fs::path> old;
   if (fs::is_directory(tb)) {
     for (const auto& e : fs::directory_iterator(tb)) {
@@ -89,7 +90,7 @@ std::optional<core::EventFileWriter> StartEvents(const fs::path& run_dir,
     }
   }
   core::EventFileWriter w(tb);
-  const fs::path progress = run_dir / "progress.csv";
+  const fs::path progress = core::run_files::Progress(run_dir);
   if (fs::exists(progress)) {
     std::istringstream in(core::ReadFile(progress));
     std::string line;
@@ -381,7 +382,7 @@ std::optional<IntactCheckpoint> OtherIntactCheckpoint(const fs::path& run_dir,
                                                       const fs::path& damaged,
                                                       const std::string& config_hash) {
   for (const char* name : {"best", "last"}) {
-    const fs::path path = run_dir / "checkpoints" / (std::string(name) + ".ckpt");
+    const fs::path path = core::run_files::Checkpoint(run_dir, name);
     std::error_code ec;
     if (!fs::is_regular_file(path, ec) || fs::equivalent(path, damaged, ec)) continue;
     try {
@@ -397,7 +398,7 @@ std::optional<IntactCheckpoint> OtherIntactCheckpoint(const fs::path& run_dir,
 
 void CheckSameConfig(const experiment::Experiment& x, const core::RunDir& dir) {
   if (!dir.Resuming() && !dir.Finished()) return;
-  const fs::path old_config = dir.File("config.yaml");
+  const fs::path old_config = core::run_files::Config(dir.Path());
   if (!fs::exists(old_config)) return;  // killed before it was written
   const std::string old_yaml = core::ReadFile(old_config);
   const std::string config_yaml = x.config.ToYaml();
@@ -435,12 +436,14 @@ TrainOutcome Train(const experiment::Experiment& x, core::RunDir& dir,
                  dir.TemporariesRemoved(), dir.Path().string());
   }
   // meta.json first: it is what marks the folder as a mira run (core/run_dir.h).
-  MetaFile meta(dir.File("meta.json"), x, options, dir.Resuming());
+  MetaFile meta(core::run_files::Meta(dir.Path()), x, options, dir.Resuming());
   meta.SetStatus("running");
-  for (const char* sub : {"eval", "memory", "llm", "checkpoints"}) {
-    core::CreateDirectories(dir.File(sub));
+  namespace files = core::run_files;
+  for (const fs::path& sub : {files::EvalDir(dir.Path()), files::MemoryDir(dir.Path()),
+                              files::LlmDir(dir.Path()), files::CheckpointsDir(dir.Path())}) {
+    core::CreateDirectories(sub);
   }
-  core::WriteFileAtomic(dir.File("config.yaml"), config_yaml);
+  core::WriteFileAtomic(core::run_files::Config(dir.Path()), config_yaml);
 
   try {
     auto method = methods::MakeMethod(x);
@@ -448,8 +451,8 @@ TrainOutcome Train(const experiment::Experiment& x, core::RunDir& dir,
     const std::vector<std::string> extra_columns = method->ExtraColumns();
     columns.insert(columns.end(), extra_columns.begin(), extra_columns.end());
     const std::string config_hash = x.config.Hash();
-    const fs::path last_path = dir.File("checkpoints/last.ckpt");
-    const fs::path best_path = dir.File("checkpoints/best.ckpt");
+    const fs::path last_path = core::run_files::Checkpoint(dir.Path(), "last");
+    const fs::path best_path = core::run_files::Checkpoint(dir.Path(), "best");
     methods::IterationStats stats;
     EpisodeWindow window(static_cast<size_t>(x.config.Int("train.stats_window")));
     double best_return = -1e300;
@@ -482,16 +485,18 @@ TrainOutcome Train(const experiment::Experiment& x, core::RunDir& dir,
       stats.time_elapsed = c.stats.time_elapsed;
       best_return = c.best_return;
       for (const auto& e : c.window) window.Add(e);
-      progress.emplace(core::CsvWriter::Resume(dir.File("progress.csv"), columns,
+      progress.emplace(core::CsvWriter::Resume(core::run_files::Progress(dir.Path()), columns,
                                                static_cast<size_t>(c.stats.iterations)));
-      episodes.emplace(core::CsvWriter::Resume(dir.File("episodes.csv"), EpisodeColumns(),
+      episodes.emplace(core::CsvWriter::Resume(core::run_files::Episodes(dir.Path()),
+                                               EpisodeColumns(),
                                                static_cast<size_t>(c.stats.episodes)));
       spdlog::info("resumed from {} at iteration {} ({} frames)", last_path.string(),
                    stats.iterations, stats.total_timesteps);
     } else {
       // A new run, or one killed before its first checkpoint: start from the beginning.
-      progress.emplace(core::CsvWriter::Create(dir.File("progress.csv"), columns));
-      episodes.emplace(core::CsvWriter::Create(dir.File("episodes.csv"), EpisodeColumns()));
+      progress.emplace(core::CsvWriter::Create(core::run_files::Progress(dir.Path()), columns));
+      episodes.emplace(
+          core::CsvWriter::Create(core::run_files::Episodes(dir.Path()), EpisodeColumns()));
     }
     std::optional<core::EventFileWriter> events =
         x.config.Bool("train.tensorboard") ? StartEvents(dir.Path(), columns) : std::nullopt;
@@ -597,7 +602,7 @@ TrainOutcome Train(const experiment::Experiment& x, core::RunDir& dir,
                         {"rollout/success_rate", number_or_null(stats.success_rate)}};
     meta.SetStatus("done");
     // Written last: its presence marks the run as finished.
-    core::WriteFileAtomic(dir.File("summary.json"), summary.dump(2) + "\n");
+    core::WriteFileAtomic(core::run_files::Summary(dir.Path()), summary.dump(2) + "\n");
     outcome.last = stats;
     return outcome;
   } catch (const std::exception& e) {

@@ -11,6 +11,7 @@
 #include "mira/core/error.h"
 #include "mira/core/fs.h"
 #include "mira/core/json_depth.h"
+#include "mira/core/run_files.h"
 #include "mira/llm/answer.h"
 #include "mira/llm/offline.h"
 #include "mira/methods/baselines/level_planner.h"
@@ -320,7 +321,7 @@ class HrlMethod final : public Method {
   }
 
   void Begin(const fs::path& run_dir, bool resumed) override {
-    client_->SetCallLog(run_dir / "llm" / "calls.jsonl", resumed);
+    client_->SetCallLog(core::run_files::LlmCalls(run_dir), resumed);
     core::CreateDirectories(run_dir / "hrl");
     core::WriteFileAtomic(run_dir / "hrl" / "options.json",
                           OptionsJson(options_env_.Options(), primitives_));

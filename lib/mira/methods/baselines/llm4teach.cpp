@@ -13,6 +13,7 @@
 #include <map>
 
 #include "mira/core/blob.h"
+#include "mira/core/run_files.h"
 #include "mira/llm/answer.h"
 #include "mira/methods/baselines/level_planner.h"
 #include "mira/methods/llm_columns.h"
@@ -49,7 +50,7 @@ class Llm4TeachMethod final : public Method {
   }
 
   void Begin(const std::filesystem::path& run_dir, bool) override {
-    client_->SetCallLog(run_dir / "llm" / "calls.jsonl");
+    client_->SetCallLog(core::run_files::LlmCalls(run_dir));
   }
 
   int64_t Iterate(std::vector<EpisodeRecord>& finished, IterationStats& stats) override {

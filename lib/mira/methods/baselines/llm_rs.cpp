@@ -11,6 +11,7 @@
 #include <map>
 
 #include "mira/core/blob.h"
+#include "mira/core/run_files.h"
 #include "mira/methods/baselines/level_planner.h"
 #include "mira/methods/llm_columns.h"
 #include "mira/methods/llm_setup.h"
@@ -51,7 +52,7 @@ class LlmRsMethod final : public Method {
   }
 
   void Begin(const std::filesystem::path& run_dir, bool resumed) override {
-    client_->SetCallLog(run_dir / "llm" / "calls.jsonl");
+    client_->SetCallLog(core::run_files::LlmCalls(run_dir));
     if (!resumed) shaper_.StartAll();
   }
 

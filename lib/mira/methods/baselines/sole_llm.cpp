@@ -10,6 +10,7 @@
 #include <map>
 
 #include "mira/core/blob.h"
+#include "mira/core/run_files.h"
 #include "mira/env/text.h"
 #include "mira/methods/baselines/level_planner.h"
 #include "mira/methods/llm_columns.h"
@@ -133,7 +134,7 @@ class SoleLlmMethod final : public Method {
   }
 
   void Begin(const std::filesystem::path& run_dir, bool resumed) override {
-    client_->SetCallLog(run_dir / "llm" / "calls.jsonl");
+    client_->SetCallLog(core::run_files::LlmCalls(run_dir));
     if (resumed) return;
     for (int i = 0; i < envs_.NumEnvs(); ++i) {
       player_.StartEpisode(i, envs_.CurrentLevels()[i], Env(i));
