@@ -125,10 +125,9 @@ OnlineGuide::OnlineGuide(const env::EnvParams& params, PromptTemplate prompt,
                          const OnlineOptions& options)
     : params_(params), prompt_(std::move(prompt)), options_(options) {}
 
-void OnlineGuide::AfterBatch(const rl::Rollout& rollout, const std::vector<shaping::PhaseRun>& runs,
+void OnlineGuide::AfterBatch(const rl::Rollout& r, const std::vector<shaping::PhaseRun>& runs,
                              const std::vector<float>& u, double xi, double progress, Client& first,
                              Client* late, memory::Graph& graph, Injection& injection) {
-  const rl::Rollout& r = rollout;
   size_t k = 0;
   while (k < runs.size()) {
     // One episode: runs [k, e].
