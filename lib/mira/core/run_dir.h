@@ -53,8 +53,6 @@ class RunDir {
   // The half-written temporary files removed when an unfinished run was opened.
   int TemporariesRemoved() const { return temporaries_removed_; }
 
-  std::filesystem::path File(const std::string& name) const { return path_ / name; }
-
  private:
   RunDir(std::filesystem::path path, RunState found, int lock_fd);
   std::filesystem::path path_;

@@ -47,6 +47,7 @@ class Injection final : public rl::ActionBias {
   // Subtracts the penalties that apply to env `env` now from its discouraged logits.
   void Bias(int env, std::span<float> logits) override;
   bool InLoss() const override { return options_.in_loss; }
+  InjectionOptions::Scope Scope() const { return options_.scope; }
 
   // `frames` more frames were played: kSituation's penalties decay; faded rules end.
   void Advance(int64_t frames);

@@ -182,7 +182,7 @@ void OnlineGuide::AfterBatch(const rl::Rollout& r, const std::vector<shaping::Ph
     }
     // A situation injection has its own lifetime (until the stage is completed, fading by
     // llm.injection_half_life); the all-envs one fades with xi.
-    const bool situation = options_.scope == InjectionOptions::Scope::kSituation;
+    const bool situation = injection.Scope() == InjectionOptions::Scope::kSituation;
     const double scale = situation ? 1.0 : (options_.xi0 > 0.0 ? xi / options_.xi0 : 0.0);
     const double penalty = std::min(options_.penalty_cap, options_.penalty * scale);
     if (penalty > 0.0) injection.Start(level, last.subgoal.stage, parsed->actions, penalty);

@@ -111,7 +111,6 @@ MiraSettings SettingsFrom(const experiment::Experiment& x) {
   s.injection.in_loss = s.injection.scope == llm::InjectionOptions::Scope::kSituation &&
                         c.Bool("llm.injection_in_loss");
   s.injection.max_steps = static_cast<int>(c.Int("llm.injection_steps"));
-  s.online.scope = s.injection.scope;
   s.injection.half_life = c.Float("llm.injection_half_life");
   return s;
 }

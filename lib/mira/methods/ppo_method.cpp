@@ -3,7 +3,6 @@
 
 #include <cmath>
 
-#include "mira/core/blob.h"
 #include "mira/core/check.h"
 #include "mira/core/error.h"
 #include "mira/core/rng.h"
