@@ -48,15 +48,7 @@ int RunShow(const ShowArgs& args) {
               e->Ascii().c_str());
   // The picture is MiniGrid's own text form (its lava and a south-facing agent are both V), so
   // it says how to read it.
-  if (x.env.name == "frozenlake") {
-    std::printf("legend: S start, F frozen, H hole, G goal; [ ] the agent\n");
-  } else {
-    std::printf(
-        "legend: two characters a cell, as MiniGrid prints a grid: what it is (W wall, D door, L "
-        "locked door, __ open door, K key, A ball, B box, G goal, V lava, F floor), then its "
-        "colour (R red, G green or grey, B blue, P purple, Y yellow); the agent is a pair of "
-        "arrows, >> VV << ^^ facing east, south, west, north\n");
-  }
+  std::printf("legend: %s\n", env::DescribeEnv(x.env.name).legend.c_str());
   if (args.text) {
     std::printf(
         "\n-- the level in words (offline prompts) --\n%s\n-- the agent's view in words "

@@ -14,9 +14,9 @@
 #include "mira/core/fs.h"
 #include "mira/core/hash.h"
 #include "mira/core/run_files.h"
-#include "mira/methods/baselines/hrl.h"
-#include "mira/methods/baselines/sole_llm.h"
+#include "mira/experiment/methods.h"
 #include "mira/methods/method.h"
+#include "mira/methods/registry.h"
 #include "mira/report/report.h"
 #include "mira/report/stats.h"
 #include "mira/rl/evaluate.h"
@@ -106,23 +106,18 @@ int RunEval(const EvalArgs& args) {
   };
   std::vector<rl::EvalEpisode> episodes;
   run::CheckpointInfo info;
-  if (x.method == "sole_llm") {
+  const experiment::Evaluation kind = experiment::DescribeMethod(x.method).evaluation;
+  std::string blob;
+  if (kind == experiment::Evaluation::kPlans) {
     // Nothing learned: the LLM's plans are executed on the levels (answers from the cache when
     // it holds them); the frames reported are those the run had reached.
     if (fs::exists(checkpoint)) info = read([&] { return run::ReadCheckpointInfo(checkpoint); });
-    episodes = methods::EvaluateSoleLlm(x, levels, options.episodes, {});
   } else {
     if (!fs::exists(checkpoint)) throw core::UsageError("no checkpoint " + checkpoint.string());
-    const std::string blob = read([&] { return run::LoadPolicyBlob(checkpoint, x.config.Hash()); });
+    blob = read([&] { return run::LoadPolicyBlob(checkpoint, x.config.Hash()); });
     info = run::ReadCheckpointInfo(checkpoint);
-    if (x.method == "hrl") {
-      episodes = methods::EvaluateHrl(x, run, blob, levels, options);
-    } else {
-      nn::ActorCritic net(methods::ModelSpec(x), 0);
-      net.Load(blob);
-      episodes = rl::Evaluate(net, x.env, x.obs, levels, options);
-    }
   }
+  episodes = methods::EvaluateRun(x, run, blob, levels, options);
 
   // One row per episode, written atomically.
   std::string csv = "episode,level,return,length,success,terminated,truncated\n";
@@ -143,7 +138,7 @@ int RunEval(const EvalArgs& args) {
                        ? args.seeds
                        : fmt::format("{}-{}", levels.front(), levels.back());
   protocol.episodes = options.episodes;
-  protocol.mode = x.method == "sole_llm" ? "plans" : options.greedy ? "greedy" : "sampled";
+  protocol.mode = report::DefaultEvalProtocol(x.method, options.episodes, options.greedy).mode;
   protocol.checkpoint = CheckpointName(run, args.checkpoint, checkpoint);
   core::CreateDirectories(core::run_files::EvalDir(run));
   const fs::path out = core::run_files::EvalDir(run) / protocol.FileName(info.total_timesteps);
@@ -162,9 +157,9 @@ int RunEval(const EvalArgs& args) {
       "eval %s: %d episodes (%s) on %s at %lld frames: return %.3f +- %.3f, "
       "success %.1f%% [%.1f%%, %.1f%%] (95%% intervals)\n",
       run.string().c_str(), static_cast<int>(n),
-      x.method == "sole_llm" ? "LLM plans"
-      : options.greedy       ? "greedy"
-                             : "sampled",
+      kind == experiment::Evaluation::kPlans ? "LLM plans"
+      : options.greedy                       ? "greedy"
+                                             : "sampled",
       on.c_str(), static_cast<long long>(info.total_timesteps), mean, half, 100 * p,
       100 * wilson.low, 100 * wilson.high);
   spdlog::info("wrote {}", out.string());

@@ -1,5 +1,7 @@
 // The registry: names, defaults filled by ResolveParams, and its errors.
+#include <algorithm>
 #include <catch2/catch.hpp>
+#include <set>
 #include <string>
 
 #include "mira/env/env.h"
@@ -148,6 +150,51 @@ TEST_CASE("MakeEnv applies ResolveParams to raw params", "[env][registry]") {
   EnvParams bad = Named("doorkey");
   bad.size = 3;
   CHECK_THROWS_AS(MakeEnv(bad), ParamError);
+}
+
+TEST_CASE("every env describes itself completely", "[env][registry]") {
+  std::set<std::string> fields;
+  for (const ParamField& f : ParamFields()) {
+    CHECK(fields.insert(f.name).second);
+    CHECK((f.int_member != nullptr) != (f.bool_member != nullptr));
+  }
+  for (const EnvDescription& d : ListEnvs()) {
+    INFO(d.name);
+    CHECK(d.resolve != nullptr);
+    CHECK(d.make != nullptr);
+    CHECK_FALSE(d.legend.empty());
+    CHECK(static_cast<int>(d.action_names.size()) == d.num_actions);
+    REQUIRE(static_cast<int>(d.action_words.size()) == d.num_actions);
+    // No word names two actions.
+    std::set<std::string> words(d.action_names.begin(), d.action_names.end());
+    size_t count = d.action_names.size();
+    for (const auto& w : d.action_words) {
+      words.insert(w.begin(), w.end());
+      count += w.size();
+    }
+    CHECK(words.size() == count);
+    // Every parameter it declares is a field a config can set.
+    for (const ParamDoc& p : d.params) CHECK(fields.count(p.name) == 1);
+    // What it makes is what it describes.
+    const auto e = MakeEnv(Named(d.name));
+    CHECK(e->NumActions() == d.num_actions);
+    CHECK(e->Params().name == d.name);
+    CHECK(ActionNames(d.name) == d.action_names);
+  }
+  CHECK_FALSE(FindEnv("frozenlake")->has_direction);
+  CHECK_FALSE(FindEnv("frozenlake")->grid_world);
+  CHECK(FindEnv("doorkey")->has_direction);
+  CHECK(FindEnv("doorkey")->grid_world);
+}
+
+TEST_CASE("DeterministicParams turns FrozenLake's slips off and leaves the rest alone",
+          "[env][registry]") {
+  EnvParams lake = Named("frozenlake");
+  CHECK(lake.slippery);
+  CHECK_FALSE(DeterministicParams(lake).slippery);
+  EnvParams dk = Named("doorkey");
+  dk.size = 5;
+  CHECK(DeterministicParams(dk) == dk);
 }
 
 }  // namespace

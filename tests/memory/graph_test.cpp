@@ -12,6 +12,7 @@
 
 #include "mira/core/check.h"
 #include "mira/core/rng.h"
+#include "mira/env/minigrid.h"
 
 namespace mira::memory {
 namespace {
@@ -462,10 +463,24 @@ TEST_CASE("goal nodes are found by id and tokens and subgoals are made once per 
   CHECK(id == "k2");
   CHECK(g.FindGoal("k2")->text == "go to the red door");
   CHECK(g.EnsureSubgoal("walk to the red door") == "k2");
+  // An env subgoal is found by its tokens, and a new one is named by its text.
+  env::Subgoal red_door;
+  red_door.entity = env::Entity::kDoor;
+  red_door.colour = env::kRed;
+  red_door.phase = env::Phase::kNavigate;
+  CHECK(g.EnsureSubgoal(red_door) == "k2");
+  env::Subgoal ball;
+  ball.entity = env::Entity::kBall;
+  ball.colour = env::kBlue;
+  ball.phase = env::Phase::kPickup;
+  CHECK(g.EnsureSubgoal(ball) == "k3");
+  CHECK(g.FindGoal("k3")->text == env::SubgoalText(ball));
+  CHECK(g.FindGoal("k3")->tokens == SubgoalTokenSet(ball));
+  CHECK(g.EnsureSubgoal(env::SubgoalText(ball)) == "k3");
   GoalNode renamed = *g.FindGoal("k0");
   renamed.text = "grab the key";
   g.AddGoal(renamed);
-  CHECK(g.Goals().size() == 4);
+  CHECK(g.Goals().size() == 5);
   CHECK(g.FindGoal("k0")->text == "grab the key");
 }
 

@@ -1,4 +1,4 @@
-// Segments against their level: r_hat, placing stored states, replaying and splitting segments.
+// Segments against their level: r_hat, replaying and splitting segments.
 #include "mira/memory/segments.h"
 
 #include <fmt/format.h>
@@ -9,7 +9,6 @@
 #include <vector>
 
 #include "mira/core/error.h"
-#include "mira/env/frozenlake.h"
 #include "mira/env/minigrid.h"
 #include "mira/env/planner.h"
 #include "mira/env/subgoal.h"
@@ -40,110 +39,6 @@ env::EnvParams DoorKey(int size) {
   p.name = "doorkey";
   p.size = size;
   return p;
-}
-
-// The first cell (x-then-y) holding `type`, or nullopt.
-std::optional<env::Pos> FindCell(const env::MiniGridEnv& e, uint8_t type) {
-  for (int x = 0; x < e.Width(); ++x) {
-    for (int y = 0; y < e.Height(); ++y) {
-      if (e.CellAt(x, y).type == type) return env::Pos{x, y};
-    }
-  }
-  return std::nullopt;
-}
-
-TEST_CASE("PlaceState with a carried key takes the key off the grid", "[memory][segments]") {
-  env::MiniGridEnv e(DoorKey(8));
-  for (uint64_t level = 0; level < 5; ++level) {
-    e.Reset(level);
-    const std::optional<env::Pos> key = FindCell(e, env::kKey);
-    REQUIRE(key.has_value());
-    const uint8_t colour = e.CellAt(key->x, key->y).colour;
-    env::SymbolicState s = e.Symbolic();
-    s.carrying_type = env::kKey;
-    s.carrying_colour = colour;
-    s.num_doors = kLevelDoors;
-    s.dir = (s.dir + 1) & 3;
-    CHECK(PlaceState(e, s) == "");
-    CHECK(e.Carrying().type == env::kKey);
-    CHECK(e.Carrying().colour == colour);
-    CHECK_FALSE(FindCell(e, env::kKey).has_value());
-    CHECK(e.CellAt(key->x, key->y).type == env::kEmpty);
-    CHECK(e.Direction() == s.dir);
-    CHECK(e.StepCount() == 0);
-    // The symbolic state reads back, with the level's doors.
-    env::SymbolicState back = e.Symbolic();
-    CHECK(back.x == s.x);
-    CHECK(back.y == s.y);
-    CHECK(back.carrying_type == env::kKey);
-    CHECK(back.carrying_colour == colour);
-    CHECK(back.num_doors == 1);
-    CHECK(back.door_states[0] == env::kLocked);
-    // Carrying the key, the plan is at the door.
-    CHECK(env::CurrentSubgoal(e).stage >= 2);
-  }
-}
-
-TEST_CASE("PlaceState sets door states and refuses what the level cannot hold",
-          "[memory][segments]") {
-  env::MiniGridEnv e(DoorKey(5));
-  e.Reset(3);
-  const env::SymbolicState start = e.Symbolic();
-  const std::optional<env::Pos> door = FindCell(e, env::kDoor);
-  REQUIRE(door.has_value());
-
-  env::SymbolicState s = start;
-  s.num_doors = 1;
-  s.door_states[0] = env::kOpen;
-  CHECK(PlaceState(e, s) == "");
-  CHECK(e.CellAt(door->x, door->y).state == env::kOpen);
-  CHECK(env::CurrentSubgoal(e).stage == 4);  // the door is open: go to the goal
-
-  // The agent may stand in the open doorway, not in a closed one.
-  s.x = door->x;
-  s.y = door->y;
-  CHECK(PlaceState(e, s) == "");
-  CHECK(e.AgentPos() == *door);
-  s.door_states[0] = env::kClosed;
-  CHECK_THAT(PlaceState(e, s), Catch::Contains("door") && Catch::Contains("cannot stand"));
-
-  s = start;
-  s.num_doors = 3;
-  CHECK_THAT(PlaceState(e, s), Catch::Contains("3 door(s)") && Catch::Contains("has 1"));
-  s = start;
-  s.x = 5;
-  CHECK_THAT(PlaceState(e, s), Catch::Contains("outside the 5x5 level"));
-  s = start;
-  s.x = 0;
-  CHECK_THAT(PlaceState(e, s), Catch::Contains("wall"));
-  s = start;
-  s.carrying_type = env::kBall;
-  s.carrying_colour = env::kRed;
-  CHECK_THAT(PlaceState(e, s), Catch::Contains("no red ball"));
-}
-
-TEST_CASE("PlaceState puts the FrozenLake agent on a frozen cell, never a hole or the goal",
-          "[memory][segments]") {
-  env::EnvParams p;
-  p.name = "frozenlake";
-  p.size = 4;
-  env::FrozenLakeEnv lake(p);
-  lake.Reset(0);
-  env::SymbolicState s;
-  s.x = 2;
-  s.y = 0;  // 'F'
-  CHECK(PlaceState(lake, s) == "");
-  CHECK(lake.State() == 2);
-  CHECK_FALSE(lake.Done());
-  s.x = 1;
-  s.y = 1;  // 'H'
-  CHECK_THAT(PlaceState(lake, s), Catch::Contains("hole"));
-  s.x = 3;
-  s.y = 3;  // 'G'
-  CHECK_THAT(PlaceState(lake, s), Catch::Contains("goal"));
-  s.x = 4;
-  s.y = 0;
-  CHECK_THAT(PlaceState(lake, s), Catch::Contains("outside"));
 }
 
 // A DoorKey level whose plan walks to the door in at least two actions, opens it, then walks to
@@ -230,7 +125,7 @@ TEST_CASE("a detour lowers the r_hat of its piece only", "[memory][segments]") {
   bool tried = false;
   for (const std::vector<int>& detour : detours) {
     e->Reset(d.level);
-    REQUIRE(PlaceState(*e, d.steps.front().state) == "");
+    REQUIRE(e->PlaceAgent(d.steps.front().state) == "");
     std::vector<env::PlannedStep> steps;
     bool stays = true;
     for (int a : detour) {
@@ -453,7 +348,7 @@ TEST_CASE("AnchorToTargets re-expresses each phase relative to its target, and i
     // The stage is the plan's at the segment's first state, and every cell moved by the
     // target's position.
     e->Reset(*old.level);
-    REQUIRE(PlaceState(*e, old.steps.front().state).empty());
+    REQUIRE(e->PlaceAgent(old.steps.front().state).empty());
     const env::Subgoal sub = env::CurrentSubgoal(*e);
     CHECK(s.anchor == sub.stage);
     REQUIRE(s.steps.size() == old.steps.size());

@@ -10,6 +10,7 @@
 
 #include "methods/baselines/baseline_util.h"
 #include "mira/core/error.h"
+#include "mira/experiment/methods.h"
 #include "support/http_server.h"
 #include "support/process.h"
 
@@ -48,7 +49,7 @@ TEST_CASE("the LLM set-up check refuses a named key variable that is not set and
   // A method that asks no LLM is not checked.
   const experiment::Experiment ppo =
       test::ExperimentFrom(dir, test::BaselineYaml("ppo", "doorkey", 5));
-  CHECK_FALSE(AsksLlm(ppo));
+  CHECK_FALSE(experiment::AsksLlm(ppo));
   CHECK_NOTHROW(CheckLlmSetup(ppo));
   // A template file the config names must exist.
   const experiment::Experiment missing =

@@ -25,8 +25,10 @@
 // toggled away like any MiniGrid object.
 #include <array>
 #include <cstdlib>
+#include <string>
 
 #include "mira/core/check.h"
+#include "mira/env/declarations.h"
 #include "mira/env/minigrid_levels.h"
 
 namespace mira::env {
@@ -34,6 +36,10 @@ namespace {
 
 constexpr uint8_t kDistractorColours[5] = {kRed, kGreen, kBlue, kPurple, kGrey};
 constexpr int kPlacementTries = 100;
+
+// The largest distractor count: a quarter of the interior cells, so a valid placement is always
+// found quickly.
+int MaxDistractors(int size) { return (size - 2) * (size - 2) / 4; }
 
 // Flood fill from `start` over empty cells (and the cell `also`); marks the filled region.
 void Fill(const GridCore& g, int start, int also, std::array<bool, kGridCells>& region) {
@@ -80,6 +86,30 @@ bool Reachable(const GridCore& g, int split, int door_y, int key) {
 }
 
 }  // namespace
+
+EnvDescription DistractedDoorKeyDescription() {
+  EnvDescription d = MiniGridDescription();
+  d.name = "distracted_doorkey";
+  d.reference = "mira";
+  d.summary = "DoorKey with ball and box distractors (definition in distracted_doorkey.cpp)";
+  d.params = {
+      {"size", "8", "6, 8 or 16", "grid side N"},
+      {"num_distractors", "4", "0..(size-2)^2/4 (size 8: 0..9)", "balls and boxes added"},
+      {"max_steps", "0", ">= 0", "step limit, also the reward scale; 0 = 10 * size^2 (8: 640)"}};
+  d.resolve = [](EnvParams& p) {
+    if (p.size == 0) p.size = 8;
+    if (p.size != 6 && p.size != 8 && p.size != 16) SizeError(p, "6, 8 or 16");
+    if (p.num_distractors == -1) p.num_distractors = 4;
+    if (p.num_distractors < 0 || p.num_distractors > MaxDistractors(p.size)) {
+      ParamFail("num_distractors", "distracted_doorkey num_distractors must be between 0 and " +
+                                       std::to_string(MaxDistractors(p.size)) + " for size " +
+                                       std::to_string(p.size) + ", got " +
+                                       std::to_string(p.num_distractors));
+    }
+    if (p.max_steps == 0) p.max_steps = 10 * p.size * p.size;
+  };
+  return d;
+}
 
 const char* GenerateDistractedDoorKey(GridCore& g, core::Rng& rng, int size, int num_distractors) {
   MIRA_CHECK(num_distractors >= 0, "negative distractor count");

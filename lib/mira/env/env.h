@@ -65,15 +65,37 @@ class ParamError : public std::invalid_argument {
   std::string param_;
 };
 
-// One parameter of an env, for `mira envs list` and the config schema.
+class Env;
+
+// One field of EnvParams a config can set (config key env.<name>). The schema's env.* keys are
+// made from this list (env.cpp), each env declares which of them it reads (EnvDescription).
+// Adding a parameter: a field in EnvParams, an entry in ParamFields, and the declaration of each
+// env that reads it.
+struct ParamField {
+  std::string name;                        // EnvParams field name
+  int EnvParams::*int_member = nullptr;    // an integer field, or
+  bool EnvParams::*bool_member = nullptr;  // a boolean field
+  int int_unset = 0;                       // the value meaning "this env's default"
+  bool bool_unset = false;                 // the value an env that does not read it must keep
+  double min = 0.0, max = 0.0;             // integer fields: the schema's range
+  std::string description;                 // the schema's help text
+};
+// Every field of EnvParams besides name, in a stable order.
+const std::vector<ParamField>& ParamFields();
+
+// One parameter an env reads, for `mira envs list` and the config schema.
 struct ParamDoc {
   std::string name;          // EnvParams field name (config key env.<name>)
   std::string default_text;  // e.g. "8"
   std::string allowed;       // e.g. "5, 6, 8 or 16"
   std::string description;
+  // The name this parameter had in this env's configs before (e.g. redball's num_dists): such
+  // configs still read, and runs made before the rename keep their config hash.
+  std::string former_name = {};
 };
 
-// What the registry knows about an env.
+// What an env is and how it behaves, declared in the env's own file (doorkey.cpp, ...): nothing
+// above env/ names an env, it asks its description.
 struct EnvDescription {
   std::string name;       // registry name
   std::string reference;  // the MiniGrid / Gymnasium id it reproduces, or "mira" for our own
@@ -81,9 +103,30 @@ struct EnvDescription {
   int num_actions = 0;
   std::vector<ObsMode> obs_modes;  // supported observation modes, default first
   std::vector<ParamDoc> params;    // parameters besides name
+  // The names of its actions by index, and the other words an answer may use for each (lower
+  // case; ParseAction).
+  std::vector<std::string> action_names;
+  std::vector<std::vector<std::string>> action_words;
+  // The agent faces a direction (MiniGrid); FrozenLake's agent has none.
+  bool has_direction = true;
+  // A MiniGrid world: objects to carry, doors, and the skills of skills/ (MiniGridEnv).
+  bool grid_world = true;
+  // How to read Ascii().
+  std::string legend;
+  // Checks the parameters this env reads and fills their defaults (ResolveParams has refused
+  // the ones it does not read); throws ParamError.
+  void (*resolve)(EnvParams& params) = nullptr;
+  // Makes the env from resolved params.
+  std::unique_ptr<Env> (*make)(const EnvParams& params) = nullptr;
+  // Turns stochastic dynamics off (FrozenLake's slips), for replaying stored sequences of
+  // intended moves; nullptr where the dynamics are deterministic already.
+  void (*make_deterministic)(EnvParams& params) = nullptr;
 };
 
 inline constexpr int kMaxSymbolicDoors = 4;  // doors a SymbolicState records
+// SymbolicState::num_doors meaning "the level's own doors, as they are" (graph files may leave
+// the doors out; PlaceAgent then keeps the level's).
+inline constexpr uint8_t kLevelDoors = 0xFF;
 
 // The symbolic state the memory graph stores (never pixels, so it works for every observation
 // mode): the agent's cell, direction, carried object and door states.
@@ -142,12 +185,23 @@ class Env {
     s.dir = Direction();
     return s;
   }
+  // Puts the agent (of an env reset on the state's level) into symbolic state `s`: its cell and
+  // direction, the carried object (taken off the grid), door states (unless kLevelDoors); the
+  // step count restarts. Returns an error message ("" on success): a cell outside the level or
+  // one the agent cannot stand on, an object the level does not have.
+  virtual std::string PlaceAgent(const SymbolicState& /*s*/) {
+    return "this env has no symbolic states";
+  }
+  // The index (x-then-y order, as SymbolicState::door_states) of the door at cell (x, y), or -1.
+  virtual int DoorAt(int /*x*/, int /*y*/) const { return -1; }
 };
 
 // Every env the registry can make, in a stable order.
 const std::vector<EnvDescription>& ListEnvs();
 // The description of `name`, or nullptr.
 const EnvDescription* FindEnv(const std::string& name);
+// The description of a registered env (MIRA_CHECK: `name` is one).
+const EnvDescription& DescribeEnv(const std::string& name);
 // The names of an env's actions, by action index: MiniGrid's "left", "right", "forward",
 // "pickup", "drop", "toggle", "done"; FrozenLake's "left", "down", "right", "up".
 const std::vector<std::string>& ActionNames(const std::string& env_name);
@@ -155,5 +209,9 @@ const std::vector<std::string>& ActionNames(const std::string& env_name);
 EnvParams ResolveParams(const EnvParams& params);
 // Makes an env from resolved params (ResolveParams is applied again, so raw params work too).
 std::unique_ptr<Env> MakeEnv(const EnvParams& params);
+// `params` with stochastic dynamics turned off (FrozenLake's slips): the env stored and
+// suggested segments are replayed in, since they are sequences of intended moves (the paper's
+// FrozenLake prompt asks for trajectories "under deterministic dynamics").
+EnvParams DeterministicParams(const EnvParams& params);
 
 }  // namespace mira::env

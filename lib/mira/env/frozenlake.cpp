@@ -1,9 +1,13 @@
 #include "mira/env/frozenlake.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <stdexcept>
+#include <string>
 
 #include "mira/core/check.h"
+#include "mira/env/declarations.h"
 
 namespace mira::env {
 namespace {
@@ -15,6 +19,38 @@ constexpr const char* kMap8[] = {"SFFFFFFF", "FFFFFFFF", "FFFHFFFF", "FFFFFHFF",
 bool IsEnd(char letter) { return letter == 'G' || letter == 'H'; }
 
 }  // namespace
+
+EnvDescription FrozenLakeDescription() {
+  EnvDescription d;
+  d.name = "frozenlake";
+  d.reference = "FrozenLake-v1 (map_name 4x4 / 8x8)";
+  d.summary = "cross the frozen lake to the goal without falling into a hole";
+  d.num_actions = kNumFrozenLakeActions;
+  d.obs_modes = {ObsMode::kIndex};
+  d.params = {{"size", "8", "4 or 8", "map side (the standard Gymnasium maps)"},
+              {"slippery", "true", "true or false", "1/3 intended, 1/3 each perpendicular"},
+              {"max_steps", "0", ">= 0",
+               "0 = 100 for 4x4, 200 for 8x8 (FrozenLake8x8-v1's limit; Gymnasium's "
+               "FrozenLake-v1 would use 100 even for 8x8)"}};
+  d.action_names = {"left", "down", "right", "up"};
+  d.action_words = {{"0", "move left", "go left", "west"},
+                    {"1", "move down", "go down", "south"},
+                    {"2", "move right", "go right", "east"},
+                    {"3", "move up", "go up", "north"}};
+  d.has_direction = false;
+  d.grid_world = false;
+  d.legend = "S start, F frozen, H hole, G goal; [ ] the agent";
+  d.resolve = [](EnvParams& p) {
+    if (p.size == 0) p.size = 8;
+    if (p.size != 4 && p.size != 8) SizeError(p, "4 or 8");
+    if (p.max_steps == 0) p.max_steps = p.size == 4 ? 100 : 200;
+  };
+  d.make = [](const EnvParams& p) -> std::unique_ptr<Env> {
+    return std::make_unique<FrozenLakeEnv>(p);
+  };
+  d.make_deterministic = [](EnvParams& p) { p.slippery = false; };
+  return d;
+}
 
 std::span<const char* const> FrozenLakeMap(int side) {
   if (side == 4) return kMap4;
@@ -148,6 +184,19 @@ void FrozenLakeEnv::SetState(int state, int step_count) {
   state_ = state;
   step_count_ = step_count;
   done_ = IsEnd(Letter(state)) || step_count_ >= params_.max_steps;
+}
+
+std::string FrozenLakeEnv::PlaceAgent(const SymbolicState& s) {
+  if (s.x < 0 || s.y < 0 || s.x >= side_ || s.y >= side_) {
+    return fmt::format("cell ({}, {}) is outside the {}x{} lake", s.x, s.y, side_, side_);
+  }
+  const int state = s.y * side_ + s.x;
+  if (Letter(state) == 'H' || Letter(state) == 'G') {
+    return fmt::format("cell ({}, {}) is a {}, where no step starts", s.x, s.y,
+                       Letter(state) == 'H' ? "hole" : "goal");
+  }
+  SetState(state, 0);
+  return "";
 }
 
 }  // namespace mira::env

@@ -57,6 +57,8 @@ class FrozenLakeEnv final : public Env {
   std::string Ascii() const override;
   std::unique_ptr<Env> Clone() const override;
   SymbolicState Symbolic() const override;
+  // Any frozen cell (or the start); never a hole or the goal, where no step starts.
+  std::string PlaceAgent(const SymbolicState& s) override;
   void SetDynamicsStream(uint64_t stream) override { dynamics_stream_ = stream; }
 
   // Map side (4 or 8), number of states (side^2) and the agent's state (row * side + col).

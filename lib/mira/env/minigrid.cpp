@@ -1,10 +1,14 @@
 #include "mira/env/minigrid.h"
 
+#include <fmt/format.h>
+
 #include <cstring>
 #include <stdexcept>
+#include <string>
 
 #include "mira/core/check.h"
 #include "mira/core/rng.h"
+#include "mira/env/declarations.h"
 #include "mira/env/minigrid_levels.h"
 #include "mira/env/render.h"
 
@@ -64,6 +68,23 @@ Task TaskFor(const std::string& name) {
   if (name == "redball") return Task::kGoToRedBall;
   if (name == "distracted_doorkey") return Task::kDistractedDoorKey;
   throw ParamError("name", "'" + name + "' is not a MiniGrid env");
+}
+
+const char* NameOf(Task task) {
+  switch (task) {
+    case Task::kDoorKey: return "doorkey";
+    case Task::kLavaCrossing: return "lavacrossing";
+    case Task::kRedBlueDoors: return "redbluedoors";
+    case Task::kGoToRedBall: return "redball";
+    case Task::kDistractedDoorKey: return "distracted_doorkey";
+  }
+  MIRA_CHECK(false, "unknown MiniGrid task");
+}
+
+EnvParams ParamsOf(Task task) {
+  EnvParams p;
+  p.name = NameOf(task);
+  return p;
 }
 
 bool ValidEncoding(const Cell& c) {
@@ -487,6 +508,102 @@ MiniGridState MiniGridEnv::ExportState() const {
   }
   for (int i = 0; i < g.num_targets; ++i) s.goto_targets.push_back(pos(g.target_pos[i]));
   return s;
+}
+
+EnvDescription MiniGridDescription() {
+  EnvDescription d;
+  d.num_actions = kNumMiniGridActions;
+  d.obs_modes = {ObsMode::kSymbolic, ObsMode::kRgb};
+  d.action_names = {"left", "right", "forward", "pickup", "drop", "toggle", "done"};
+  d.action_words = {{"turn left", "rotate left"},
+                    {"turn right", "rotate right"},
+                    {"move forward", "go forward", "step forward", "move", "ahead"},
+                    {"pick up", "pick", "grab", "take"},
+                    {"put down", "release"},
+                    {"open", "unlock", "open door", "use"},
+                    {"wait", "noop", "no op"}};
+  d.legend =
+      "two characters a cell, as MiniGrid prints a grid: what it is (W wall, D door, L locked "
+      "door, __ open door, K key, A ball, B box, G goal, V lava, F floor), then its colour (R "
+      "red, G green or grey, B blue, P purple, Y yellow); the agent is a pair of arrows, >> VV "
+      "<< ^^ facing east, south, west, north";
+  d.make = [](const EnvParams& p) -> std::unique_ptr<Env> {
+    return std::make_unique<MiniGridEnv>(p);
+  };
+  return d;
+}
+
+MiniGridEnv::MiniGridEnv(const MiniGridState& state) : MiniGridEnv(ParamsOf(state.task)) {
+  LoadState(state);
+}
+
+std::string MiniGridEnv::PlaceAgent(const SymbolicState& s) {
+  MiniGridState st = ExportState();
+  if (s.x < 0 || s.y < 0 || s.x >= st.width || s.y >= st.height) {
+    return fmt::format("cell ({}, {}) is outside the {}x{} level", s.x, s.y, st.width, st.height);
+  }
+  // The carried object leaves the grid (the first one of its kind, x-then-y order).
+  st.carrying = kEmptyCell;
+  if (s.carrying_type != 0) {
+    bool found = false;
+    for (int x = 0; x < st.width && !found; ++x) {
+      for (int y = 0; y < st.height && !found; ++y) {
+        Cell& c = st.At(x, y);
+        if (c.type == s.carrying_type && c.colour == s.carrying_colour) {
+          st.carrying = c;
+          st.carrying.tag = 0;
+          c = kEmptyCell;
+          found = true;
+        }
+      }
+    }
+    if (!found) {
+      return fmt::format("the level has no {} {} to carry", ColourName(s.carrying_colour),
+                         TypeName(s.carrying_type));
+    }
+  }
+  if (s.num_doors != kLevelDoors) {
+    int k = 0;
+    for (int x = 0; x < st.width; ++x) {
+      for (int y = 0; y < st.height; ++y) {
+        Cell& c = st.At(x, y);
+        if (c.type != kDoor) continue;
+        if (k < s.num_doors && k < kMaxSymbolicDoors) c.state = s.door_states[k];
+        ++k;
+      }
+    }
+    if (k != s.num_doors) {
+      return fmt::format("the state lists {} door(s), the level has {}", s.num_doors, k);
+    }
+  }
+  const Cell& here = st.At(s.x, s.y);
+  const bool standable = here.type == kEmpty || here.type == kFloor || here.type == kGoal ||
+                         (here.type == kDoor && here.state == kOpen);
+  if (!standable) {
+    return fmt::format("cell ({}, {}) holds a {}, where the agent cannot stand", s.x, s.y,
+                       TypeName(here.type));
+  }
+  st.agent_pos = {s.x, s.y};
+  st.agent_dir = s.dir;
+  st.step_count = 0;
+  try {
+    LoadState(st);
+  } catch (const std::invalid_argument& err) {
+    return err.what();
+  }
+  return "";
+}
+
+int MiniGridEnv::DoorAt(int x, int y) const {
+  int k = 0;
+  for (int cx = 0; cx < core_.width; ++cx) {
+    for (int cy = 0; cy < core_.height; ++cy) {
+      if (core_.At(cx, cy).type != kDoor) continue;
+      if (cx == x && cy == y) return k;
+      ++k;
+    }
+  }
+  return -1;
 }
 
 }  // namespace mira::env

@@ -167,6 +167,8 @@ class MiniGridEnv final : public Env {
  public:
   // Makes the env for `params` (resolved here), on level seed 0 until the first Reset.
   explicit MiniGridEnv(const EnvParams& params);
+  // Makes the env of `state`'s task and loads `state` (LoadState).
+  explicit MiniGridEnv(const MiniGridState& state);
 
   // The Env interface (env.h).
   const EnvParams& Params() const override { return params_; }
@@ -182,6 +184,8 @@ class MiniGridEnv final : public Env {
   std::string Ascii() const override;
   std::unique_ptr<Env> Clone() const override;
   SymbolicState Symbolic() const override;
+  std::string PlaceAgent(const SymbolicState& s) override;
+  int DoorAt(int x, int y) const override;
 
   // Replaces the whole state with `state` (any task, grid up to 16 x 16). Cells may carry target
   // tags; if none does, the objects at `goto_targets` become the tracked targets. Throws

@@ -7,7 +7,7 @@
 #include <set>
 
 #include "mira/core/check.h"
-#include "mira/memory/oracle.h"
+#include "mira/experiment/methods.h"
 #include "mira/shaping/schedule.h"
 
 namespace mira::experiment {
@@ -15,41 +15,6 @@ namespace fs = std::filesystem;
 using core::Range;
 
 namespace {
-
-// Methods this build can run. A method joins this list when it is implemented.
-const std::vector<std::string> kMethods = {"random",   "ppo",    "mira",     "hrl",
-                                           "sole_llm", "llm_rs", "llm4teach"};
-
-// The config sections that belong to some methods only: set for another method they are
-// refused, unset they are left out of the resolved config.
-struct MethodSection {
-  const char* prefix;
-  std::vector<std::string> methods;
-};
-const std::vector<MethodSection> kMethodSections = {
-    {"ppo.", {"ppo", "mira", "hrl", "llm_rs", "llm4teach"}},
-    {"model.", {"ppo", "mira", "hrl", "llm_rs", "llm4teach"}},
-    {"memory.", {"mira"}},
-    {"shaping.", {"mira"}},
-    {"llm.", {"mira", "hrl", "sole_llm", "llm_rs", "llm4teach"}},
-    {"hrl.", {"hrl"}},
-    {"skills.", {"sole_llm", "llm_rs", "llm4teach"}},
-    {"sole_llm.", {"sole_llm"}},
-    {"llm_rs.", {"llm_rs"}},
-    {"llm4teach.", {"llm4teach"}},
-};
-
-// Which fields each schedule kind reads.
-const std::vector<std::pair<std::string, std::vector<std::string>>> kScheduleFields = {
-    {"constant", {"start"}},
-    {"linear", {"start", "end", "begin_at", "end_at"}},
-    {"cosine", {"start", "end", "begin_at", "end_at"}},
-    {"exponential", {"start", "end", "begin_at", "half_life"}},
-    {"step", {"values", "boundaries"}},
-    {"adaptive", {"start", "end", "success_target"}},
-};
-const std::vector<std::string> kAllScheduleFields = {
-    "start", "end", "begin_at", "end_at", "half_life", "values", "boundaries", "success_target"};
 
 void ScheduleKeys(core::Schema& s, const std::string& prefix, const std::string& what, double start,
                   double end) {
@@ -82,27 +47,37 @@ core::Schema BuildSchema() {
   s.String("variant", "", "Variant name, the second level of the run folder; \"\" = the method");
   s.Int("seed", 0, Range{0.0, 9007199254740991.0},
         "Run seed: every random stream (policy, level choice) derives from it");
-  s.Enum("method", std::nullopt, kMethods,
-         "Method: ppo; mira; the baselines hrl (PPO over LLM-named skill options), sole_llm (the "
-         "LLM's plans executed by skills, no "
-         "learning), llm_rs (LLM plans as potential-based reward shaping), llm4teach (the LLM as "
-         "a policy teacher, distilled); or random (uniform random actions, the floor every "
-         "method must beat)");
+  std::vector<std::string> method_names;
+  std::string method_help = "Method:";
+  for (const MethodInfo& m : Methods()) {
+    method_help += (method_names.empty() ? " " : "; ") + m.name + " (" + m.summary + ")";
+    method_names.push_back(m.name);
+  }
+  s.Enum("method", std::nullopt, method_names, method_help);
   s.Int("threads", 2, Range{1.0, 64.0},
         "Threads for network work; results are bit-identical for a given seed and thread count");
   // Environment.
   s.Enum("env.name", std::nullopt, env_names, "Environment (see `mira envs list`)");
-  s.Int("env.size", 0, Range{0.0, 64.0}, "Grid or map size; 0 = the env's default");
-  s.Int("env.rivers", 0, Range{0.0, 16.0}, "lavacrossing: lava rivers; 0 = the env's default");
-  // Where env.num_dists stood: redball runs made before the rename hash alike (HashAs).
-  s.Int("env.num_distractors", -1, Range{-1.0, 64.0},
-        "redball: distractor objects (0 = NoDists); distracted_doorkey: balls and boxes added; "
-        "-1 = the env's default");
-  s.Alias("env.num_dists", "env.num_distractors");
-  s.Bool("env.grey", false, "redball: grey distractors (BabyAI GoToRedBallGrey)");
-  s.Bool("env.slippery", true, "frozenlake: slippery ice (the 1/3-1/3-1/3 rule)");
-  s.Int("env.max_steps", 0, Range{0.0, 1e7},
-        "Step limit (MiniGrid: also its reward scale); 0 = the env's default");
+  // Every env parameter (env.cpp's ParamFields); a name an env's parameter had before (its
+  // ParamDoc::former_name) still reads as the parameter.
+  for (const env::ParamField& f : env::ParamFields()) {
+    const std::string key = "env." + f.name;
+    if (f.int_member != nullptr) {
+      s.Int(key, f.int_unset, Range{f.min, f.max}, f.description);
+    } else {
+      s.Bool(key, f.bool_unset, f.description);
+    }
+    std::vector<std::string> former;
+    for (const auto& e : env::ListEnvs()) {
+      for (const env::ParamDoc& doc : e.params) {
+        if (doc.name == f.name && !doc.former_name.empty() &&
+            std::find(former.begin(), former.end(), doc.former_name) == former.end()) {
+          former.push_back(doc.former_name);
+        }
+      }
+    }
+    for (const auto& name : former) s.Alias("env." + name, key);
+  }
   s.Enum("env.obs", "auto", {"auto", "symbolic", "rgb", "index"},
          "Observation: 7x7x3 symbolic, 56x56x3 RGB agent view, state index; auto = the env's "
          "default");
@@ -364,70 +339,6 @@ bool ValidName(const std::string& s) {
   });
 }
 
-// The env keys of the config and the EnvParams fields they set.
-struct EnvKey {
-  const char* param;
-  const char* key;
-};
-constexpr EnvKey kEnvKeys[] = {
-    {"size", "env.size"}, {"rivers", "env.rivers"},     {"num_distractors", "env.num_distractors"},
-    {"grey", "env.grey"}, {"slippery", "env.slippery"}, {"max_steps", "env.max_steps"}};
-
-// Schedule fields the kind does not read are refused when set in the same layer as the kind,
-// and left out of the resolved config; the
-// constraint xi <= delta * eta (0 < eta <= 1) is checked over the whole run.
-void ResolveShaping(core::Config& c) {
-  for (const char* which : {"shaping.xi", "shaping.eta"}) {
-    const std::string prefix = which;
-    const std::string kind = c.Str(prefix + ".kind");
-    const auto fields = std::find_if(kScheduleFields.begin(), kScheduleFields.end(),
-                                     [&](const auto& f) { return f.first == kind; });
-    MIRA_CHECK(fields != kScheduleFields.end(), "schedule kind without fields");
-    for (const std::string& f : kAllScheduleFields) {
-      const std::string key = prefix + "." + f;
-      const auto& used = fields->second;
-      if (std::find(used.begin(), used.end(), f) != used.end()) continue;
-      // Set beside the kind that does not use it: a mistake. Set in another layer (a base
-      // config written for another kind): left out.
-      const bool kind_set = c.IsSet(prefix + ".kind");
-      if (c.IsSet(key) && (!kind_set || c.Where(key).file == c.Where(prefix + ".kind").file)) {
-        throw c.ErrorAt(key, "is not used by a '" + kind + "' schedule");
-      }
-      c.Omit(key);
-    }
-    if (kind == "step") {
-      const auto& values = c.FloatList(prefix + ".values");
-      const auto& bounds = c.FloatList(prefix + ".boundaries");
-      if (values.size() != bounds.size() + 1) {
-        throw c.ErrorAt(prefix + ".values",
-                        "a step schedule needs one value more than boundaries (" +
-                            std::to_string(bounds.size()) + " boundaries, " +
-                            std::to_string(values.size()) + " values)");
-      }
-      for (size_t i = 1; i < bounds.size(); ++i) {
-        if (!(bounds[i] > bounds[i - 1])) {
-          throw c.ErrorAt(prefix + ".boundaries", "must be strictly ascending");
-        }
-      }
-    }
-  }
-  const std::string problem = shaping::CheckSchedules(
-      ScheduleFrom(c, "shaping.xi"), ScheduleFrom(c, "shaping.eta"), c.Float("shaping.delta"));
-  if (!problem.empty()) {
-    // Point at a key the configs set (the first of these), else at the xi schedule.
-    std::string key = "shaping.xi.kind";
-    for (const char* k :
-         {"shaping.xi.start", "shaping.xi.values", "shaping.xi.kind", "shaping.eta.start",
-          "shaping.eta.values", "shaping.eta.kind", "shaping.delta"}) {
-      if (c.IsSet(k) && !c.Omitted(k)) {
-        key = k;
-        break;
-      }
-    }
-    throw c.ErrorAt(key, problem);
-  }
-}
-
 }  // namespace
 
 shaping::Schedule ScheduleFrom(const core::Config& c, const std::string& prefix) {
@@ -523,40 +434,44 @@ Experiment ResolveExperiment(core::Config config) {
   };
   env::EnvParams p;
   p.name = desc->name;
-  p.size = static_cast<int>(c.Int("env.size"));
-  p.rivers = static_cast<int>(c.Int("env.rivers"));
-  p.num_distractors = static_cast<int>(c.Int("env.num_distractors"));
-  p.grey = c.Bool("env.grey");
-  p.slippery = c.Bool("env.slippery");
-  p.max_steps = static_cast<int>(c.Int("env.max_steps"));
+  for (const env::ParamField& f : env::ParamFields()) {
+    const std::string key = "env." + f.name;
+    if (f.int_member != nullptr) {
+      p.*f.int_member = static_cast<int>(c.Int(key));
+    } else {
+      p.*f.bool_member = c.Bool(key);
+    }
+  }
   std::string names;
   for (const auto& doc : desc->params) names += (names.empty() ? "" : ", ") + doc.name;
-  for (const auto& k : kEnvKeys) {
-    if (applies(k.param)) continue;
-    if (c.IsSet(k.key)) {
-      throw c.ErrorAt(k.key, std::string("does not apply to env '") + desc->name +
-                                 "' (its parameters: " + names + ")");
+  for (const env::ParamField& f : env::ParamFields()) {
+    const std::string key = "env." + f.name;
+    if (applies(f.name)) continue;
+    if (c.IsSet(key)) {
+      throw c.ErrorAt(key, std::string("does not apply to env '") + desc->name +
+                               "' (its parameters: " + names + ")");
     }
-    c.Omit(k.key);
+    c.Omit(key);
   }
   try {
     x.env = env::ResolveParams(p);
   } catch (const env::ParamError& e) {
     throw c.ErrorAt("env." + e.param(), e.what());
   }
-  for (const auto& k : kEnvKeys) {
-    if (c.Omitted(k.key)) continue;
-    const std::string param = k.param;
-    if (param == "size") c.Replace(k.key, int64_t{x.env.size});
-    if (param == "rivers") c.Replace(k.key, int64_t{x.env.rivers});
-    if (param == "grey") c.Replace(k.key, x.env.grey);
-    if (param == "num_distractors") c.Replace(k.key, int64_t{x.env.num_distractors});
-    if (param == "slippery") c.Replace(k.key, x.env.slippery);
-    if (param == "max_steps") c.Replace(k.key, int64_t{x.env.max_steps});
+  for (const env::ParamField& f : env::ParamFields()) {
+    const std::string key = "env." + f.name;
+    if (c.Omitted(key)) continue;
+    if (f.int_member != nullptr) {
+      c.Replace(key, int64_t{x.env.*f.int_member});
+    } else {
+      c.Replace(key, x.env.*f.bool_member);
+    }
   }
-  // Redball's distractor count was env.num_dists until it took distracted_doorkey's name: its
-  // runs from before keep their config hash, so their checkpoints still load.
-  if (x.env.name == "redball") c.HashAs("env.num_distractors", "env.num_dists");
+  // A parameter renamed in this env's configs: its runs from before the rename keep their config
+  // hash, so their checkpoints still load.
+  for (const env::ParamDoc& doc : desc->params) {
+    if (!doc.former_name.empty()) c.HashAs("env." + doc.name, "env." + doc.former_name);
+  }
 
   // Observation mode.
   const std::string obs = c.Str("env.obs");
@@ -602,19 +517,20 @@ Experiment ResolveExperiment(core::Config config) {
   // every key at debug level.
   std::vector<std::string> ignored;
   std::vector<std::pair<std::string, int>> by_section;
-  for (const MethodSection& section : kMethodSections) {
-    const auto& m = section.methods;
-    if (std::find(m.begin(), m.end(), x.method) != m.end()) continue;
+  const MethodInfo& method = DescribeMethod(x.method);
+  for (const std::string& prefix : MethodSections()) {
+    const auto& own = method.sections;
+    if (std::find(own.begin(), own.end(), prefix) != own.end()) continue;
     int n = 0;
     for (const auto& spec : ExperimentSchema().Keys()) {
-      if (spec.key.rfind(section.prefix, 0) != 0) continue;
+      if (spec.key.rfind(prefix, 0) != 0) continue;
       if (c.IsSet(spec.key)) {
         ignored.push_back(spec.key);
         ++n;
       }
       c.Omit(spec.key);
     }
-    if (n > 0) by_section.emplace_back(std::string(section.prefix) + "*", n);
+    if (n > 0) by_section.emplace_back(prefix + "*", n);
   }
   if (!ignored.empty()) {
     std::string what;
@@ -631,11 +547,6 @@ Experiment ResolveExperiment(core::Config config) {
     for (const std::string& k : ignored) all += (all.empty() ? "" : ", ") + k;
     spdlog::debug("keys ignored for method '{}': {}", x.method, all);
   }
-  if (x.method == "hrl" && c.Int("llm.offline_queries") == 0 && !c.Bool("hrl.primitive_actions")) {
-    throw c.ErrorAt("llm.offline_queries",
-                    "0: hrl's options come from the offline answers (ask for some levels, e.g. "
-                    "7, or set hrl.primitive_actions: true)");
-  }
   if (!c.Omitted("llm.offline_queries") &&
       static_cast<uint64_t>(c.Int("llm.offline_queries")) > x.train_levels.size()) {
     spdlog::warn(
@@ -644,39 +555,6 @@ Experiment ResolveExperiment(core::Config config) {
         c.File().string(), c.Int("llm.offline_queries"), x.train_levels.size(),
         x.train_levels.size());
   }
-  if (x.method == "mira") {
-    ResolveShaping(c);
-    const int sources = (c.Int("memory.oracle_from_stage") >= 0 ? 1 : 0) +
-                        (c.Str("memory.init").empty() ? 0 : 1) +
-                        (c.Int("llm.offline_queries") > 0 ? 1 : 0);
-    if (sources > 1) {
-      const char* key =
-          c.Int("llm.offline_queries") > 0 ? "llm.offline_queries" : "memory.oracle_from_stage";
-      throw c.ErrorAt(key,
-                      "a run starts from one prior: set one of memory.init, "
-                      "memory.oracle_from_stage and llm.offline_queries");
-    }
-    if (const int64_t stage = c.Int("memory.oracle_from_stage"); stage >= 0) {
-      // The oracle prior covers every training level: refused here, from a few levels' plans,
-      // rather than after minutes of building one that would then crawl through training.
-      memory::OracleOptions o;
-      o.from_stage = static_cast<int>(stage);
-      const double segments = memory::EstimateOracleSegments(x.env, x.train_levels, o);
-      if (segments > memory::kMaxOracleSegments) {
-        const double per_level = segments / static_cast<double>(x.train_levels.size());
-        throw c.ErrorAt(
-            "memory.oracle_from_stage",
-            fmt::format("{}: an oracle prior over the {} levels of env.train_levels would hold "
-                        "about {:.0f} segments ({:.1f} a level), more than the {:.0f} a prior "
-                        "may hold (utility lookups and graph snapshots grow with them); give "
-                        "env.train_levels at most {:.0f} levels, or set "
-                        "memory.oracle_from_stage: -1",
-                        stage, x.train_levels.size(), segments, per_level,
-                        memory::kMaxOracleSegments,
-                        std::floor(memory::kMaxOracleSegments / per_level)));
-      }
-    }
-  }
   const int64_t batch = c.Int("train.batch_size");
   const int64_t num_envs = c.Int("env.num_envs");
   if (c.Str("train.batch_mode") == "fragments" && batch % num_envs != 0) {
@@ -684,10 +562,7 @@ Experiment ResolveExperiment(core::Config config) {
                                             std::to_string(num_envs) + "), got " +
                                             std::to_string(batch));
   }
-  if ((x.method == "ppo" || x.method == "mira") && c.Int("ppo.minibatch_size") > batch) {
-    throw c.ErrorAt("ppo.minibatch_size",
-                    "larger than train.batch_size (" + std::to_string(batch) + ")");
-  }
+  if (method.check != nullptr) method.check(c, x);
   return x;
 }
 

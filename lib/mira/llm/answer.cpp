@@ -145,27 +145,12 @@ int ParseAction(const std::string& name, const std::string& env) {
     return -1;
   }
   const std::string s = Lower(name);
-  if (env == "frozenlake") {
-    if (s == "left" || s == "0" || s == "move left" || s == "go left" || s == "west") return 0;
-    if (s == "down" || s == "1" || s == "move down" || s == "go down" || s == "south") return 1;
-    if (s == "right" || s == "2" || s == "move right" || s == "go right" || s == "east") return 2;
-    if (s == "up" || s == "3" || s == "move up" || s == "go up" || s == "north") return 3;
-    return -1;
+  const env::EnvDescription& d = env::DescribeEnv(env);
+  for (size_t a = 0; a < d.action_names.size(); ++a) {
+    if (s == d.action_names[a]) return static_cast<int>(a);
+    const std::vector<std::string>& words = d.action_words[a];
+    if (std::find(words.begin(), words.end(), s) != words.end()) return static_cast<int>(a);
   }
-  if (s == "left" || s == "turn left" || s == "rotate left") return env::kLeft;
-  if (s == "right" || s == "turn right" || s == "rotate right") return env::kRight;
-  if (s == "forward" || s == "move forward" || s == "go forward" || s == "step forward" ||
-      s == "move" || s == "ahead") {
-    return env::kForward;
-  }
-  if (s == "pickup" || s == "pick up" || s == "pick" || s == "grab" || s == "take") {
-    return env::kPickup;
-  }
-  if (s == "drop" || s == "put down" || s == "release") return env::kDrop;
-  if (s == "toggle" || s == "open" || s == "unlock" || s == "open door" || s == "use") {
-    return env::kToggle;
-  }
-  if (s == "done" || s == "wait" || s == "noop" || s == "no op") return env::kDone;
   return -1;
 }
 
@@ -190,7 +175,7 @@ std::optional<OfflineAnswer> ParseOfflineAnswer(std::string_view text, const std
       return Fail(why, "no \"segments\" array"), std::nullopt;
     }
     if (segs->size() > kMaxSegments) return Fail(why, "too many segments"), std::nullopt;
-    const bool lake = env == "frozenlake";
+    const bool grid_world = env::DescribeEnv(env).grid_world;
     for (size_t i = 0; i < segs->size(); ++i) {
       const json& s = (*segs)[i];
       const std::string where = fmt::format("segment {}: ", i + 1);
@@ -215,7 +200,7 @@ std::optional<OfflineAnswer> ParseOfflineAnswer(std::string_view text, const std
       }
       seg.start.x = static_cast<int>(sx);
       seg.start.y = static_cast<int>(sy);
-      if (!lake) {
+      if (grid_world) {
         const auto d = start->find("dir");
         const int dir = d == start->end() ? -1 : ParseDirection(*d);
         if (dir < 0) return Fail(why, where + "start needs a direction"), std::nullopt;

@@ -28,10 +28,11 @@ std::string FinalGoal(memory::Graph& graph, const env::Env& e) {
   return g.id;
 }
 
-// True when `action` changed nothing it was meant to (a blocked move, an empty pickup, ...).
+// True when `action` changed nothing it was meant to (a blocked move, an empty pickup, ...); an
+// env that is no MiniGrid world (FrozenLake) has only moves.
 bool Impossible(int action, const env::SymbolicState& before, const env::SymbolicState& after,
-                bool lake) {
-  if (lake) return before.x == after.x && before.y == after.y;
+                bool grid_world) {
+  if (!grid_world) return before.x == after.x && before.y == after.y;
   switch (action) {
     case env::kForward: return before.x == after.x && before.y == after.y;
     case env::kPickup:
@@ -47,29 +48,20 @@ bool Impossible(int action, const env::SymbolicState& before, const env::Symboli
 std::vector<memory::Step> ReplaySuggestion(const env::EnvParams& params, uint64_t level,
                                            env::SymbolicState start, bool doors_given,
                                            const std::vector<int>& actions, int* cut) {
-  const auto e = env::MakeEnv(memory::ReplayParams(params));
+  const auto e = env::MakeEnv(env::DeterministicParams(params));
   e->Reset(level);
-  const bool lake = params.name == "frozenlake";
+  const bool grid_world = env::DescribeEnv(params.name).grid_world;
   if (!doors_given) {
     // The level's own doors; one the segment starts in must be open.
     const env::SymbolicState level_start = e->Symbolic();
     start.num_doors = level_start.num_doors;
     start.door_states = level_start.door_states;
-    if (const auto* grid = dynamic_cast<const env::MiniGridEnv*>(e.get())) {
-      int k = 0;
-      for (int x = 0; x < grid->Width(); ++x) {
-        for (int y = 0; y < grid->Height(); ++y) {
-          if (grid->CellAt(x, y).type != env::kDoor) continue;
-          if (x == start.x && y == start.y && k < env::kMaxSymbolicDoors) {
-            start.door_states[k] = env::kOpen;
-          }
-          ++k;
-        }
-      }
+    if (const int k = e->DoorAt(start.x, start.y); k >= 0 && k < env::kMaxSymbolicDoors) {
+      start.door_states[k] = env::kOpen;
     }
   }
   std::vector<memory::Step> steps;
-  if (const std::string err = memory::PlaceState(*e, start); !err.empty()) {
+  if (const std::string err = e->PlaceAgent(start); !err.empty()) {
     spdlog::debug("suggested segment on level {} dropped: {}", level, err);
     return steps;
   }
@@ -79,7 +71,7 @@ std::vector<memory::Step> ReplaySuggestion(const env::EnvParams& params, uint64_
     const std::unique_ptr<env::Env> probe = e->Clone();
     const env::StepResult r = probe->Step(action);
     const bool died = r.terminated && r.reward <= 0.0;
-    if (died || Impossible(action, before, probe->Symbolic(), lake)) {
+    if (died || Impossible(action, before, probe->Symbolic(), grid_world)) {
       *cut += static_cast<int>(actions.size() - k);
       break;
     }
@@ -103,7 +95,7 @@ std::vector<memory::Step> ReplaySuggestion(const env::EnvParams& params, uint64_
 
 void AddAnswerToGraph(const OfflineAnswer& answer, const env::EnvParams& params, uint64_t level,
                       double confidence, memory::Graph& graph, OfflineReport& report) {
-  const auto e = env::MakeEnv(memory::ReplayParams(params));
+  const auto e = env::MakeEnv(env::DeterministicParams(params));
   e->Reset(level);
   const std::string final_goal = FinalGoal(graph, *e);
   // The plan's subgoals join the final goal's ordered list.

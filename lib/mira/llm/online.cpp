@@ -16,11 +16,11 @@ namespace mira::llm {
 
 std::string DescribeViews(const env::EnvParams& params, uint64_t level,
                           std::span<const env::SymbolicState> states) {
-  const auto e = env::MakeEnv(memory::ReplayParams(params));
+  const auto e = env::MakeEnv(env::DeterministicParams(params));
   std::string out;
   for (size_t i = 0; i < states.size(); ++i) {
     e->Reset(level);
-    if (!memory::PlaceState(*e, states[i]).empty()) continue;
+    if (!e->PlaceAgent(states[i]).empty()) continue;
     out += fmt::format("View {} of {}:\n{}\n", i + 1, states.size(), env::DescribeView(*e));
   }
   return out;
@@ -99,11 +99,11 @@ int GraftPlan(const OnlineAnswer& plan, const env::EnvParams& params, uint64_t l
   s.source = memory::Source::kOnlineLlm;
   s.confidence = confidence;
   s.r_hat = memory::kRHatUnknown;
-  const auto e = env::MakeEnv(memory::ReplayParams(params));
+  const auto e = env::MakeEnv(env::DeterministicParams(params));
   e->Reset(level);
-  memory::PlaceState(*e, start);
-  s.zeta = scratch.EnsureSubgoal(plan.subgoal.empty() ? env::SubgoalText(env::CurrentSubgoal(*e))
-                                                      : plan.subgoal);
+  e->PlaceAgent(start);
+  s.zeta = plan.subgoal.empty() ? scratch.EnsureSubgoal(env::CurrentSubgoal(*e))
+                                : scratch.EnsureSubgoal(plan.subgoal);
   s.steps = std::move(steps);
   scratch.Insert(std::move(s));
   memory::PrepareGraph(scratch, params, "online plan");

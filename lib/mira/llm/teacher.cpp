@@ -428,10 +428,7 @@ std::string SimulatedTeacher::OfflineAnswer(const ParsedLevel& level, uint64_t s
     return text + "]}";
   }
 
-  env::EnvParams params;
-  params.name = "doorkey";
-  env::MiniGridEnv e(params);
-  e.LoadState(level.grid);
+  env::MiniGridEnv e(level.grid);
   const std::vector<env::PlannedStep> plan = env::PlayPlan(e, 1000);
   // Subgoals in plan order.
   std::vector<std::string> subgoals;
@@ -521,7 +518,7 @@ std::string SimulatedTeacher::OfflineAnswer(const ParsedLevel& level, uint64_t s
       seg += "], ";
     }
     seg += "\"actions\": [";
-    const auto& names = env::ActionNames("doorkey");
+    const auto& names = env::ActionNames(e.Params().name);
     for (size_t k = 0; k < actions.size(); ++k)
       seg += fmt::format("{}\"{}\"", k ? ", " : "", names[actions[k]]);
     seg += "]}";
@@ -739,10 +736,7 @@ std::string SimulatedTeacher::OnlineAnswer(const std::string& prompt, uint64_t s
 std::string SimulatedTeacher::PlanAnswer(const ParsedLevel& level, uint64_t seed) const {
   if (level.frozenlake) return "FrozenLake has no skills to plan with.";
   core::Rng rng(seed ^ 0x51ed270b27f4a7c1ULL);
-  env::EnvParams params;
-  params.name = "doorkey";
-  env::MiniGridEnv e(params);
-  e.LoadState(level.grid);
+  env::MiniGridEnv e(level.grid);
   skills::Plan plan = skills::ShortestPlan(e);
   std::vector<bool> wrong(plan.size(), false);
   if (profile_.wasteful) {

@@ -58,7 +58,14 @@ const GoalNode* Graph::FindGoalByTokens(TokenSet tokens) const {
 }
 
 std::string Graph::EnsureSubgoal(const std::string& text) {
-  const TokenSet tokens = ParseSubgoalTokens(text);
+  return EnsureSubgoalNode(text, ParseSubgoalTokens(text));
+}
+
+std::string Graph::EnsureSubgoal(const env::Subgoal& subgoal) {
+  return EnsureSubgoalNode(env::SubgoalText(subgoal), SubgoalTokenSet(subgoal));
+}
+
+std::string Graph::EnsureSubgoalNode(const std::string& text, TokenSet tokens) {
   if (const GoalNode* g = FindGoalByTokens(tokens)) return g->id;
   int n = 0;
   while (FindGoal(fmt::format("k{}", n))) ++n;

@@ -99,6 +99,9 @@ class Graph {
   // The id of a subgoal node with `text` (tokens parsed from it), creating "k<n>" if none has
   // the same tokens.
   std::string EnsureSubgoal(const std::string& text);
+  // The same for an env subgoal, by its tokens (SubgoalTokenSet); a new node gets its text
+  // (SubgoalText).
+  std::string EnsureSubgoal(const env::Subgoal& subgoal);
   const std::vector<GoalNode>& Goals() const { return goals_; }
   // True when `zeta` names a final goal.
   bool IsFinalGoal(const std::string& zeta) const;
@@ -160,6 +163,8 @@ class Graph {
   std::vector<const Segment*> ForLevel(uint64_t level) const;
 
  private:
+  // The node with `tokens`, or a new one "k<n>" with `text` and `tokens`.
+  std::string EnsureSubgoalNode(const std::string& text, TokenSet tokens);
   std::vector<GoalNode> goals_;
   std::vector<Segment> segments_;  // ids ascending
   uint64_t next_id_ = 1;

@@ -32,7 +32,7 @@ inline constexpr int kGraphFormatVersion = 1;
 // r_hat of a segment whose file left it out: estimate it (EstimateRewards in segments.h).
 inline constexpr double kRHatUnknown = -1.0;
 // SymbolicState::num_doors of a segment start whose file gave no "doors": the level's own.
-inline constexpr uint8_t kLevelDoors = 0xFF;
+inline constexpr uint8_t kLevelDoors = env::kLevelDoors;
 
 // Where in training a snapshot was taken (written as "iteration" and "total_timesteps").
 struct SnapshotInfo {

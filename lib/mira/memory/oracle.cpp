@@ -28,7 +28,7 @@ std::vector<std::pair<size_t, size_t>> Phases(const std::vector<env::PlannedStep
 Graph OraclePrior(const env::EnvParams& params, const std::vector<uint64_t>& levels,
                   const OracleOptions& options) {
   Graph g;
-  const auto e = env::MakeEnv(ReplayParams(params));
+  const auto e = env::MakeEnv(env::DeterministicParams(params));
   GoalNode goal;
   goal.id = "g0";
   goal.final_goal = true;
@@ -53,7 +53,7 @@ Graph OraclePrior(const env::EnvParams& params, const std::vector<uint64_t>& lev
     for (const auto& [b, r] : Phases(plan)) {
       const env::Subgoal& sub = plan[b].subgoal;
       const bool last = r == plan.size();
-      const std::string zeta = last && success ? goal.id : g.EnsureSubgoal(env::SubgoalText(sub));
+      const std::string zeta = last && success ? goal.id : g.EnsureSubgoal(sub);
       if (zeta != goal.id) {
         GoalNode updated = *g.FindGoal(goal.id);
         if (std::find(updated.subgoals.begin(), updated.subgoals.end(), zeta) ==
@@ -82,7 +82,7 @@ double EstimateOracleSegments(const env::EnvParams& params, const std::vector<ui
                               const OracleOptions& options, size_t sample) {
   const size_t n = std::min(sample, levels.size());
   if (n == 0) return 0.0;
-  const auto e = env::MakeEnv(ReplayParams(params));
+  const auto e = env::MakeEnv(env::DeterministicParams(params));
   size_t segments = 0;
   for (size_t i = 0; i < n; ++i) {
     e->Reset(levels[i]);

@@ -6,7 +6,6 @@
 
 #include "mira/core/check.h"
 #include "mira/core/error.h"
-#include "mira/env/frozenlake.h"
 #include "mira/env/minigrid.h"
 #include "mira/env/subgoal.h"
 #include "mira/memory/graph_file.h"
@@ -21,92 +20,13 @@ double SegmentReward(int d_start, int d_end, int length) {
   return progress * efficiency;
 }
 
-env::EnvParams ReplayParams(const env::EnvParams& params) {
-  env::EnvParams p = params;
-  if (p.name == "frozenlake") p.slippery = false;
-  return p;
-}
-
-std::string PlaceState(env::Env& e, const env::SymbolicState& s) {
-  if (auto* lake = dynamic_cast<env::FrozenLakeEnv*>(&e)) {
-    const int side = lake->Side();
-    if (s.x < 0 || s.y < 0 || s.x >= side || s.y >= side) {
-      return fmt::format("cell ({}, {}) is outside the {}x{} lake", s.x, s.y, side, side);
-    }
-    const int state = s.y * side + s.x;
-    if (lake->Letter(state) == 'H' || lake->Letter(state) == 'G') {
-      return fmt::format("cell ({}, {}) is a {}, where no step starts", s.x, s.y,
-                         lake->Letter(state) == 'H' ? "hole" : "goal");
-    }
-    lake->SetState(state, 0);
-    return "";
-  }
-  auto* grid = dynamic_cast<env::MiniGridEnv*>(&e);
-  if (grid == nullptr) return "this env has no symbolic states";
-  env::MiniGridState st = grid->ExportState();
-  if (s.x < 0 || s.y < 0 || s.x >= st.width || s.y >= st.height) {
-    return fmt::format("cell ({}, {}) is outside the {}x{} level", s.x, s.y, st.width, st.height);
-  }
-  // The carried object leaves the grid (the first one of its kind, x-then-y order).
-  st.carrying = env::kEmptyCell;
-  if (s.carrying_type != 0) {
-    bool found = false;
-    for (int x = 0; x < st.width && !found; ++x) {
-      for (int y = 0; y < st.height && !found; ++y) {
-        env::Cell& c = st.At(x, y);
-        if (c.type == s.carrying_type && c.colour == s.carrying_colour) {
-          st.carrying = c;
-          st.carrying.tag = 0;
-          c = env::kEmptyCell;
-          found = true;
-        }
-      }
-    }
-    if (!found) {
-      return fmt::format("the level has no {} {} to carry", env::ColourName(s.carrying_colour),
-                         env::TypeName(s.carrying_type));
-    }
-  }
-  if (s.num_doors != kLevelDoors) {
-    int k = 0;
-    for (int x = 0; x < st.width; ++x) {
-      for (int y = 0; y < st.height; ++y) {
-        env::Cell& c = st.At(x, y);
-        if (c.type != env::kDoor) continue;
-        if (k < s.num_doors && k < env::kMaxSymbolicDoors) c.state = s.door_states[k];
-        ++k;
-      }
-    }
-    if (k != s.num_doors) {
-      return fmt::format("the state lists {} door(s), the level has {}", s.num_doors, k);
-    }
-  }
-  const env::Cell& here = st.At(s.x, s.y);
-  const bool standable = here.type == env::kEmpty || here.type == env::kFloor ||
-                         here.type == env::kGoal ||
-                         (here.type == env::kDoor && here.state == env::kOpen);
-  if (!standable) {
-    return fmt::format("cell ({}, {}) holds a {}, where the agent cannot stand", s.x, s.y,
-                       env::TypeName(here.type));
-  }
-  st.agent_pos = {s.x, s.y};
-  st.agent_dir = s.dir;
-  st.step_count = 0;
-  try {
-    grid->LoadState(st);
-  } catch (const std::invalid_argument& err) {
-    return err.what();
-  }
-  return "";
-}
-
 std::vector<PhasePiece> ReplaySegment(const Segment& s, const env::EnvParams& params,
                                       const std::string& where) {
   if (!s.level) throw core::RuntimeError(where + ": a segment of any level cannot be replayed");
-  const auto env = env::MakeEnv(ReplayParams(params));
+  const auto env = env::MakeEnv(env::DeterministicParams(params));
   env->Reset(*s.level);
-  const bool has_dir = params.name != "frozenlake";
-  if (std::string err = PlaceState(*env, s.steps.front().state); !err.empty()) {
+  const bool has_dir = env::DescribeEnv(params.name).has_direction;
+  if (std::string err = env->PlaceAgent(s.steps.front().state); !err.empty()) {
     throw core::RuntimeError(where + ", step 1: " + err +
                              " (a graph of another level or grid size?)");
   }
@@ -210,8 +130,7 @@ void PrepareGraph(Graph& graph, const env::EnvParams& params, const std::string&
       piece.id = p + 1 == pieces.size() ? s.id : 0;
       piece.steps = std::move(pieces[p].steps);
       piece.r_hat = pieces[p].r_hat;
-      if (p + 1 < pieces.size())
-        piece.zeta = out.EnsureSubgoal(env::SubgoalText(pieces[p].subgoal));
+      if (p + 1 < pieces.size()) piece.zeta = out.EnsureSubgoal(pieces[p].subgoal);
       out.Insert(std::move(piece));
     }
   }
@@ -231,7 +150,7 @@ bool AnchorSegment(Segment& s, const env::Subgoal& subgoal) {
 }
 
 int AnchorToTargets(Graph& graph, const env::EnvParams& params) {
-  const auto env = env::MakeEnv(ReplayParams(params));
+  const auto env = env::MakeEnv(env::DeterministicParams(params));
   Graph out;
   for (const GoalNode& g : graph.Goals()) out.AddGoal(g);
   out.SetClocks(graph.EpisodeClock(), graph.LevelClocks(), graph.StageClocks());
@@ -242,7 +161,7 @@ int AnchorToTargets(Graph& graph, const env::EnvParams& params) {
   for (Segment s : graph.Segments()) {
     if (s.frame == Frame::kLevel && s.level) {
       env->Reset(*s.level);
-      const std::string err = PlaceState(*env, s.steps.front().state);
+      const std::string err = env->PlaceAgent(s.steps.front().state);
       MIRA_CHECK(err.empty(), "AnchorToTargets: a prepared segment no longer fits its level");
       const bool moved = AnchorSegment(s, env::CurrentSubgoal(*env));
       anchored += moved ? 1 : 0;
@@ -258,7 +177,7 @@ bool OfferAgentPhase(Graph& graph, AgentPhase phase, const std::string& final_go
   const double r_hat = SegmentReward(phase.distance, 0, static_cast<int>(phase.steps.size()));
   if (r_hat < options.min_r_hat) return false;
   Segment c;
-  c.zeta = phase.final_goal ? final_goal : graph.EnsureSubgoal(env::SubgoalText(phase.subgoal));
+  c.zeta = phase.final_goal ? final_goal : graph.EnsureSubgoal(phase.subgoal);
   c.level = phase.level;
   c.r_hat = r_hat;
   c.confidence = 1.0;

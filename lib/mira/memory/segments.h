@@ -1,5 +1,5 @@
-// Segments against their level: the estimated subgoal reward r̂, placing a stored state into a
-// simulator, and checking (and splitting) a segment from a file or an LLM by replaying it.
+// Segments against their level: the estimated subgoal reward r̂, and checking (and splitting) a
+// segment from a file or an LLM by replaying it.
 #pragma once
 
 #include <cstdint>
@@ -20,17 +20,6 @@ namespace mira::memory {
 // length 0.5, and one that gets only half-way along a shortest path 0.5. A segment that starts
 // where its subgoal cannot be reached (d_start < 0) or is already done (d_start = 0) scores 0.
 double SegmentReward(int d_start, int d_end, int length);
-
-// The env segments are replayed in: `params` with FrozenLake's slips turned off, since stored
-// and suggested trajectories are sequences of intended moves (the paper's FrozenLake prompt asks
-// for trajectories "under deterministic dynamics"). Other envs are deterministic already.
-env::EnvParams ReplayParams(const env::EnvParams& params);
-
-// Puts `env` (reset on the segment's level) into symbolic state `s`: the agent's cell and
-// direction, the carried object (taken off the grid), door states (unless kLevelDoors).
-// Returns an error message ("" on success): a cell outside the level or one the agent cannot
-// stand on, an object the level does not have.
-std::string PlaceState(env::Env& env, const env::SymbolicState& s);
 
 // One subgoal phase of a replayed segment.
 struct PhasePiece {

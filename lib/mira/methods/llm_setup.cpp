@@ -4,6 +4,7 @@
 
 #include "mira/core/error.h"
 #include "mira/core/rng.h"
+#include "mira/experiment/methods.h"
 #include "mira/llm/cache.h"
 #include "mira/llm/openai.h"
 #include "mira/llm/replay.h"
@@ -154,16 +155,8 @@ std::vector<uint64_t> OfflineLevels(const experiment::Experiment& x) {
   return std::vector<uint64_t>(x.train_levels.begin(), x.train_levels.begin() + n);
 }
 
-bool AsksLlm(const experiment::Experiment& x) {
-  if (x.method == "mira") {
-    return x.config.Int("llm.offline_queries") > 0 || x.config.Int("llm.online_budget") > 0;
-  }
-  return x.method == "hrl" || x.method == "sole_llm" || x.method == "llm_rs" ||
-         x.method == "llm4teach";
-}
-
 void CheckLlmSetup(const experiment::Experiment& x) {
-  if (!AsksLlm(x)) return;
+  if (!experiment::AsksLlm(x)) return;
   (void)OpenCache(x.config);
   (void)MakeProvider(x);  // sends nothing: checks the key variable
   for (const char* kind : {"offline", "online", "plan", "teach"}) {

@@ -27,9 +27,6 @@ llm::PromptTemplate PlanTemplate(const experiment::Experiment& x);
 llm::PromptTemplate TeachTemplate(const experiment::Experiment& x);
 // The first llm.offline_queries training levels.
 std::vector<uint64_t> OfflineLevels(const experiment::Experiment& x);
-// True when the experiment's method asks an LLM (MIRA only with llm.offline_queries or
-// llm.online_budget).
-bool AsksLlm(const experiment::Experiment& x);
 // Checks, without creating a file or sending a request, what MakeLlmClient and the prompt
 // templates need: cache settings, the API key variable, the template files named. Throws
 // core::ConfigError; `mira train` calls it before it opens a run folder.

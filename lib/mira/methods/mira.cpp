@@ -74,7 +74,7 @@ MiraSettings SettingsFrom(const experiment::Experiment& x) {
   s.utility.similarity.high = c.Float("shaping.sim_high");
   s.utility.similarity.mid = c.Float("shaping.sim_mid");
   s.utility.similarity.low = c.Float("shaping.sim_low");
-  s.utility.similarity.use_direction = x.env.name != "frozenlake";
+  s.utility.similarity.use_direction = env::DescribeEnv(x.env.name).has_direction;
   s.utility.alignment = c.Str("shaping.alignment") == "tail" ? shaping::Alignment::kTail
                                                              : shaping::Alignment::kUnfold;
   s.utility.colour_tokens = c.Str("shaping.goal_tokens") == "entity_colour_phase";
@@ -104,7 +104,7 @@ MiraSettings SettingsFrom(const experiment::Experiment& x) {
   s.online.penalty_cap = c.Float("llm.injection_cap");
   s.online.xi0 = std::max(0.0, s.xi.Value(0.0, NAN));
   s.online.frame = s.frame;
-  s.online.has_direction = x.env.name != "frozenlake";
+  s.online.has_direction = env::DescribeEnv(x.env.name).has_direction;
   s.injection.scope = c.Str("llm.injection_scope") == "all_envs"
                           ? llm::InjectionOptions::Scope::kAllEnvs
                           : llm::InjectionOptions::Scope::kSituation;

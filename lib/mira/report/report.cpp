@@ -21,6 +21,7 @@
 #include "mira/core/json_depth.h"
 #include "mira/core/run_files.h"
 #include "mira/experiment/experiment.h"
+#include "mira/experiment/methods.h"
 
 namespace mira::report {
 
@@ -264,7 +265,10 @@ std::optional<EvalProtocol> ParseEvalProtocol(const std::string& name) {
 EvalProtocol DefaultEvalProtocol(const std::string& method, int64_t episodes, bool greedy) {
   EvalProtocol p;
   p.episodes = episodes;
-  p.mode = method == "sole_llm" ? "plans" : greedy ? "greedy" : "sampled";
+  // A method this build does not know (a run folder from elsewhere) is read as a policy.
+  const experiment::MethodInfo* info = experiment::FindMethod(method);
+  const bool plans = info != nullptr && info->evaluation == experiment::Evaluation::kPlans;
+  p.mode = plans ? "plans" : greedy ? "greedy" : "sampled";
   return p;
 }
 

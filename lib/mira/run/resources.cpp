@@ -4,7 +4,7 @@
 
 #include "mira/core/error.h"
 #include "mira/core/sys.h"
-#include "mira/env/subgoal.h"
+#include "mira/experiment/methods.h"
 
 namespace mira::run {
 namespace {
@@ -25,7 +25,8 @@ std::string Size(double bytes) {
 
 RolloutMemory EstimateRolloutMemory(const experiment::Experiment& x) {
   RolloutMemory m;
-  if (x.method == "random" || x.method == "sole_llm") return m;  // no PPO batches
+  const experiment::MethodInfo& method = experiment::DescribeMethod(x.method);
+  if (!method.ppo_batches) return m;
   const core::Config& c = x.config;
   const uint64_t batch = static_cast<uint64_t>(c.Int("train.batch_size"));
   const uint64_t envs = static_cast<uint64_t>(c.Int("env.num_envs"));
@@ -38,10 +39,9 @@ RolloutMemory EstimateRolloutMemory(const experiment::Experiment& x) {
   // Per env while collecting: the observation, log-probabilities (a float per action),
   // direction, action, episode step, value, reward, next value (4 bytes each) and the end flag;
   // flat for the update: the observation, log-probabilities, direction, action, value, reward,
-  // advantage, return, env index, episode step and the end flag. MIRA also records each step's
-  // symbolic state, subgoal, distance and level in both.
-  const uint64_t recorded =
-      x.method == "mira" ? sizeof(env::SymbolicState) + sizeof(env::Subgoal) + 4 + 8 : 0;
+  // advantage, return, env index, episode step and the end flag; and in both what the method
+  // records besides (MIRA: each step's symbolic state, subgoal, distance and level).
+  const uint64_t recorded = method.recorded_bytes_per_step;
   const uint64_t per_env = m.obs_bytes + 4 * actions + 6 * 4 + 1 + recorded;
   const uint64_t flat = m.obs_bytes + 4 * actions + 8 * 4 + 1 + recorded;
   // The per-env vectors grow by doubling as steps come in: up to twice what they hold. (MIRA on

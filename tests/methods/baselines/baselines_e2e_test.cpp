@@ -226,7 +226,7 @@ TEST_CASE("a FrozenLake config is refused by every skill baseline naming env.nam
     INFO(r.err);
     CHECK(r.exit_code == 2);
     CHECK_THAT(r.err, Catch::Contains("env.name"));
-    CHECK_THAT(r.err, Catch::Contains("FrozenLake"));
+    CHECK_THAT(r.err, Catch::Contains("env 'frozenlake' has none"));
   }
 }
 

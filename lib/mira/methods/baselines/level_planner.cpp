@@ -23,9 +23,9 @@ skills::WorldModel LoadWorld(core::BlobReader& in) {
 
 std::unique_ptr<env::MiniGridEnv> MakeSkillEnv(const experiment::Experiment& x,
                                                const std::string& method) {
-  if (x.env.name == "frozenlake") {
-    throw core::ConfigError("method '" + method +
-                            "' executes MiniGrid skills; FrozenLake has none (env.name)");
+  if (!env::DescribeEnv(x.env.name).grid_world) {
+    throw core::ConfigError("method '" + method + "' executes MiniGrid skills; env '" + x.env.name +
+                            "' has none (env.name)");
   }
   return std::make_unique<env::MiniGridEnv>(x.env);
 }
