@@ -1,9 +1,13 @@
-// Cross-key checks of an experiment config: one distractor key for every env that has
+// Resolving an experiment config: env defaults written back and keys an env or method does not
+// read left out, names, observation modes, batch checks; one distractor key for every env that has
 // distractors (redball's former name hashed as before), and an oracle prior too large to train
 // with refused before it is built.
 #include "mira/experiment/experiment.h"
 
 #include <catch2/catch.hpp>
+#include <filesystem>
+#include <string>
+#include <vector>
 
 #include "mira/core/error.h"
 #include "mira/memory/oracle.h"
@@ -91,4 +95,95 @@ TEST_CASE("an oracle prior over too many levels is refused before it is built, w
   from2.from_stage = 2;
   CHECK(mira::memory::EstimateOracleSegments(ok.env, some, from2) <
         mira::memory::EstimateOracleSegments(ok.env, some, from0));
+}
+
+TEST_CASE("resolution writes the env's defaults back and leaves out what the env does not read",
+          "[experiment][config]") {
+  TempDir dir;
+  const Experiment dk = LoadExperimentText(dir, "method: random\nenv:\n  name: doorkey\n");
+  CHECK(dk.env.size == 8);
+  CHECK(dk.env.max_steps == 640);
+  CHECK(dk.config.Int("env.size") == 8);
+  CHECK(dk.config.Int("env.max_steps") == 640);
+  for (const char* key : {"env.rivers", "env.num_distractors", "env.grey", "env.slippery"}) {
+    INFO(key);
+    CHECK(dk.config.Omitted(key));
+  }
+  CHECK(dk.obs == mira::env::ObsMode::kSymbolic);  // auto: the env's first mode
+  CHECK(dk.config.Str("env.obs") == "symbolic");
+  const Experiment lake = LoadExperimentText(dir, "method: random\nenv:\n  name: frozenlake\n");
+  CHECK(lake.config.Bool("env.slippery"));
+  CHECK(lake.config.Int("env.max_steps") == 200);
+  CHECK(lake.obs == mira::env::ObsMode::kIndex);
+  CHECK(lake.config.Omitted("env.rivers"));
+  const Experiment lava = LoadExperimentText(dir, "method: random\nenv:\n  name: lavacrossing\n");
+  CHECK(lava.config.Int("env.rivers") == 1);
+  // A value the env refuses is named at its key, with what the env allows.
+  CHECK_THAT(ErrorOf(dir, "method: random\nenv:\n  name: lavacrossing\n  size: 10\n"),
+             Catch::Contains("key 'env.size'") && Catch::Contains("9 or 11"));
+}
+
+TEST_CASE("an observation mode the env lacks is refused with the modes it offers",
+          "[experiment][config]") {
+  TempDir dir;
+  CHECK_THAT(ErrorOf(dir, "method: random\nenv:\n  name: frozenlake\n  obs: rgb\n"),
+             Catch::Contains("key 'env.obs'") &&
+                 Catch::Contains("env 'frozenlake' has no 'rgb' observation (it offers: index)"));
+  CHECK(LoadExperimentText(dir, "method: random\nenv:\n  name: redball\n  obs: rgb\n").obs ==
+        mira::env::ObsMode::kRgb);
+}
+
+TEST_CASE("the experiment is named after its file and the variant after its method",
+          "[experiment][config]") {
+  TempDir dir;
+  const Experiment x = LoadExperimentText(dir, "method: ppo\nenv:\n  name: doorkey\n");
+  CHECK(x.name == "x");  // x.yaml
+  CHECK(x.variant == "ppo");
+  CHECK(x.config.Str("experiment") == "x");
+  CHECK(mira::experiment::DefaultRunDir(x, "runs") == std::filesystem::path("runs/x/ppo/seed0"));
+  const Experiment named = LoadExperimentText(
+      dir, "experiment: study\nvariant: v2\nseed: 7\nmethod: ppo\nenv:\n  name: doorkey\n");
+  CHECK(mira::experiment::DefaultRunDir(named, "r") == std::filesystem::path("r/study/v2/seed7"));
+  CHECK_THAT(
+      ErrorOf(dir, "experiment: a/b\nmethod: ppo\nenv:\n  name: doorkey\n"),
+      Catch::Contains("key 'experiment'") && Catch::Contains("expected a name of letters, digits"));
+  CHECK_THAT(ErrorOf(dir, "variant: ..\nmethod: ppo\nenv:\n  name: doorkey\n"),
+             Catch::Contains("key 'variant'"));
+}
+
+TEST_CASE("another method's sections are left out of the resolved config", "[experiment][config]") {
+  TempDir dir;
+  const std::string yaml =
+      "method: ppo\nenv:\n  name: doorkey\nmemory:\n  prune_window: 50\nshaping:\n  delta: 0.5\n";
+  const Experiment ppo = LoadExperimentText(dir, yaml);
+  CHECK(ppo.config.Omitted("memory.prune_window"));
+  CHECK(ppo.config.Omitted("shaping.delta"));
+  CHECK(ppo.config.Omitted("llm.offline_queries"));
+  CHECK_FALSE(ppo.config.Omitted("ppo.learning_rate"));
+  const Experiment mira = LoadExperimentText(dir, yaml, {"method=mira"});
+  CHECK(mira.config.Int("memory.prune_window") == 50);
+  CHECK(mira.config.Float("shaping.delta") == 0.5);
+  const Experiment random = LoadExperimentText(dir, yaml, {"method=random"});
+  CHECK(random.config.Omitted("ppo.learning_rate"));
+  CHECK(random.config.Omitted("model.conv_channels"));
+}
+
+TEST_CASE("batch checks: fragments divide among the envs, a minibatch fits in its batch",
+          "[experiment][config]") {
+  TempDir dir;
+  const std::string base = "env:\n  name: doorkey\n  num_envs: 8\ntrain:\n  batch_size: 500\n";
+  CHECK_THAT(ErrorOf(dir, "method: ppo\n" + base + "  batch_mode: fragments\n"),
+             Catch::Contains("key 'train.batch_size'") &&
+                 Catch::Contains("fragments need a multiple of env.num_envs (8), got 500"));
+  for (const char* method : {"ppo", "mira"}) {
+    INFO(method);
+    CHECK_THAT(ErrorOf(dir, std::string("method: ") + method + "\n" + base +
+                                "ppo:\n  minibatch_size: 512\n"),
+               Catch::Contains("key 'ppo.minibatch_size'") &&
+                   Catch::Contains("larger than train.batch_size (500)"));
+  }
+  // Complete episodes need no multiple; random has no minibatches.
+  CHECK(LoadExperimentText(dir, "method: ppo\n" + base).config.Int("train.batch_size") == 500);
+  CHECK_NOTHROW(
+      LoadExperimentText(dir, "method: random\n" + base + "ppo:\n  minibatch_size: 512\n"));
 }
