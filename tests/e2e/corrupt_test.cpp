@@ -8,6 +8,7 @@
 
 #include "mira/core/blob.h"
 #include "support/process.h"
+#include "support/tiny_config.h"
 
 namespace fs = std::filesystem;
 using mira::test::ReadText;
@@ -18,25 +19,9 @@ using nlohmann::json;
 
 namespace {
 
-const char* kConfig =
-    "experiment: corrupt\n"
-    "method: ppo\n"
-    "seed: 5\n"
-    "threads: 2\n"
-    "env:\n"
-    "  name: doorkey\n"
-    "  size: 5\n"
-    "  num_envs: 8\n"
-    "  train_levels: {count: 8, start: 0}\n"
-    "train:\n"
-    "  total_frames: 8192\n"
-    "  batch_size: 512\n"
-    "  batch_mode: fragments\n"
-    "  checkpoint_every: 2\n"
-    "ppo:\n"
-    "  learning_rate: 0.001\n"
-    "  minibatch_size: 128\n"
-    "  epochs: 2\n";
+// PPO on DoorKey-5x5: 16 iterations, a checkpoint every 2.
+const mira::test::TinyConfig kTiny{.experiment = "corrupt", .seed = 5, .total_frames = 8192};
+const std::string kConfig = kTiny.Yaml();
 
 // Every file of a run folder, relative path -> content.
 std::map<std::string, std::string> Files(const fs::path& dir) {
@@ -132,9 +117,10 @@ TEST_CASE("a graph file of another grid size or level is refused, naming file an
     for (json& s : g["segments"]) s["level"] = (s["level"].get<int>() + 1) % 8;
     WriteText(dir / "graph.json", g.dump());
   }
-  WriteText(dir / "mira.yaml", std::string(kConfig).replace(
-                                   std::string(kConfig).find("method: ppo"), 11, "method: mira") +
-                                   "memory:\n  init: graph.json\n");
+  mira::test::TinyConfig mira = kTiny;
+  mira.method = "mira";
+  mira.extra = "memory:\n  init: graph.json\n";
+  WriteText(dir / "mira.yaml", mira.Yaml());
   const auto r = RunMira({"train", "mira.yaml", "--run-dir", "run"}, dir.path());
   INFO(r.err);
   CHECK(r.exit_code == 1);

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "support/process.h"
+#include "support/tiny_config.h"
 
 namespace fs = std::filesystem;
 using mira::test::ProcessResult;
@@ -22,25 +23,10 @@ using nlohmann::json;
 namespace {
 
 // PPO on DoorKey-5x5: 16 iterations, a checkpoint every 2.
-const char* kConfig =
-    "experiment: disk\n"
-    "method: ppo\n"
-    "seed: 4\n"
-    "threads: 2\n"
-    "env:\n"
-    "  name: doorkey\n"
-    "  size: 5\n"
-    "  num_envs: 8\n"
-    "  train_levels: {count: 16, start: 0}\n"
-    "train:\n"
-    "  total_frames: 8192\n"
-    "  batch_size: 512\n"
-    "  batch_mode: fragments\n"
-    "  checkpoint_every: 2\n"
-    "ppo:\n"
-    "  learning_rate: 0.001\n"
-    "  minibatch_size: 128\n"
-    "  epochs: 2\n";
+const std::string kConfig =
+    mira::test::TinyConfig{
+        .experiment = "disk", .seed = 4, .train_levels = 16, .total_frames = 8192}
+        .Yaml();
 
 // A run killed (SIGKILL) during iteration 7's rollout, after the checkpoint of iteration 6.
 void KilledRun(const TempDir& dir) {

@@ -9,6 +9,7 @@
 #include <random>
 
 #include "support/process.h"
+#include "support/tiny_config.h"
 
 namespace fs = std::filesystem;
 using mira::test::Csv;
@@ -25,36 +26,19 @@ namespace {
 // MIRA on DoorKey-5x5 (symbolic, 24 iterations of 512 frames) with an empty graph, so online
 // questions (answered by the simulated teacher and cached) come often; the graph grows from
 // them and from the agent's own segments, and is snapshot every 2 iterations.
-const char* kConfig =
-    "experiment: killed\n"
-    "method: mira\n"
-    "seed: 3\n"
-    "threads: 2\n"
-    "env:\n"
-    "  name: doorkey\n"
-    "  size: 5\n"
-    "  obs: symbolic\n"
-    "  num_envs: 8\n"
-    "  train_levels: {count: 8, start: 0}\n"
-    "train:\n"
-    "  total_frames: 12288\n"
-    "  batch_size: 512\n"
-    "  batch_mode: fragments\n"
-    "  checkpoint_every: 3\n"
-    "ppo:\n"
-    "  learning_rate: 0.001\n"
-    "  minibatch_size: 128\n"
-    "  epochs: 2\n"
-    "memory:\n"
-    "  snapshot_every: 2\n"
-    "  agent_segments: completed\n"
-    "  agent_min_r_hat: 0.0\n"
-    "llm:\n"
-    "  online_trigger: 2\n"
-    "  online_cooldown: 2\n"
-    "  online_budget: 12\n"
-    "shaping:\n"
-    "  xi: {end_at: 1.0}\n";
+const std::string kConfig =
+    mira::test::TinyConfig{
+        .experiment = "killed",
+        .method = "mira",
+        .seed = 3,
+        .obs = "symbolic",
+        .total_frames = 12288,
+        .checkpoint_every = 3,
+        .extra =
+            "memory:\n  snapshot_every: 2\n  agent_segments: completed\n  agent_min_r_hat: 0.0\n"
+            "llm:\n  online_trigger: 2\n  online_cooldown: 2\n  online_budget: 12\n"
+            "shaping:\n  xi: {end_at: 1.0}\n"}
+        .Yaml();
 
 std::vector<std::string> Train(const std::string& run, const std::string& cache) {
   return {"train", "mira.yaml", "--run-dir", run, "--set", "llm.cache_dir=" + cache};

@@ -8,6 +8,7 @@
 
 #include "mira/core/csv.h"
 #include "support/process.h"
+#include "support/tiny_config.h"
 
 namespace fs = std::filesystem;
 using mira::test::Csv;
@@ -22,32 +23,14 @@ using nlohmann::json;
 namespace {
 
 // DoorKey-5x5 MIRA, 2 iterations of 512 frames, its prior from 3 offline queries.
-const char* kPriorConfig =
-    "experiment: tinyprior\n"
-    "method: mira\n"
-    "seed: 1\n"
-    "threads: 2\n"
-    "env:\n"
-    "  name: doorkey\n"
-    "  size: 5\n"
-    "  obs: symbolic\n"
-    "  num_envs: 8\n"
-    "  train_levels: {count: 8, start: 0}\n"
-    "eval:\n"
-    "  unseen_levels: {count: 10, start: 5000}\n"
-    "  episodes: 10\n"
-    "train:\n"
-    "  total_frames: 1024\n"
-    "  batch_size: 512\n"
-    "  batch_mode: fragments\n"
-    "  checkpoint_every: 2\n"
-    "ppo:\n"
-    "  learning_rate: 0.001\n"
-    "  minibatch_size: 128\n"
-    "  epochs: 2\n"
-    "llm:\n"
-    "  offline_queries: 3\n"
-    "  cache_dir: cache\n";
+const std::string kPriorConfig =
+    mira::test::TinyConfig{.experiment = "tinyprior",
+                           .method = "mira",
+                           .obs = "symbolic",
+                           .eval_episodes = 10,
+                           .total_frames = 1024,
+                           .extra = "llm:\n  offline_queries: 3\n  cache_dir: cache\n"}
+        .Yaml();
 
 // Cache entry files under `dir`.
 size_t CacheFiles(const fs::path& dir) {

@@ -8,6 +8,7 @@
 
 #include "mira/core/csv.h"
 #include "support/process.h"
+#include "support/tiny_config.h"
 
 namespace fs = std::filesystem;
 using mira::test::Lines;
@@ -20,28 +21,9 @@ using nlohmann::json;
 
 namespace {
 
-const char* kPpoConfig =
-    "experiment: tinyppo\n"
-    "method: ppo\n"
-    "seed: 1\n"
-    "threads: 2\n"
-    "env:\n"
-    "  name: doorkey\n"
-    "  size: 5\n"
-    "  num_envs: 8\n"
-    "  train_levels: {count: 16, start: 0}\n"
-    "eval:\n"
-    "  unseen_levels: {count: 10, start: 5000}\n"
-    "  episodes: 20\n"
-    "train:\n"
-    "  total_frames: 4096\n"
-    "  batch_size: 512\n"
-    "  batch_mode: fragments\n"
-    "  checkpoint_every: 2\n"
-    "ppo:\n"
-    "  learning_rate: 0.001\n"
-    "  minibatch_size: 128\n"
-    "  epochs: 2\n";
+const mira::test::TinyConfig kTiny{
+    .experiment = "tinyppo", .train_levels = 16, .eval_episodes = 20};
+const std::string kPpoConfig = kTiny.Yaml();
 
 }  // namespace
 
@@ -145,9 +127,9 @@ TEST_CASE("PPO with the same seed and thread count writes identical rows", "[e2e
 
 TEST_CASE("a PPO run killed with SIGKILL and resumed matches an uninterrupted one", "[e2e][ppo]") {
   TempDir dir;
-  std::string config = kPpoConfig;
-  config.replace(config.find("total_frames: 4096"), 18, "total_frames: 30720");
-  WriteText(dir / "ppo.yaml", config);
+  mira::test::TinyConfig longer = kTiny;
+  longer.total_frames = 30720;
+  WriteText(dir / "ppo.yaml", longer.Yaml());
   REQUIRE(RunMira({"train", "ppo.yaml", "--run-dir", "whole"}, dir.path()).exit_code == 0);
 
   // Kill between checkpoints, once a few iterations are logged.
@@ -203,9 +185,9 @@ TEST_CASE("a checkpoint from another config is refused on resume", "[e2e][ppo]")
   WriteText(dir / "ppo.yaml", kPpoConfig);
   REQUIRE(RunMira({"train", "ppo.yaml", "--run-dir", "r"}, dir.path()).exit_code == 0);
   TempDir other;
-  std::string config = kPpoConfig;
-  config.replace(config.find("seed: 1"), 7, "seed: 2");
-  WriteText(other / "ppo.yaml", config);
+  mira::test::TinyConfig seed2 = kTiny;
+  seed2.seed = 2;
+  WriteText(other / "ppo.yaml", seed2.Yaml());
   REQUIRE(RunMira({"train", "ppo.yaml", "--run-dir", "r"}, other.path()).exit_code == 0);
   // Put the first run's checkpoint into the second (unfinished) run.
   fs::remove(other / "r/summary.json");

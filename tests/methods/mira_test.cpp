@@ -10,6 +10,7 @@
 
 #include "mira/core/csv.h"
 #include "support/process.h"
+#include "support/tiny_config.h"
 
 namespace fs = std::filesystem;
 using mira::test::Csv;
@@ -26,36 +27,18 @@ using nlohmann::json;
 namespace {
 
 // DoorKey-5x5, symbolic, 8 iterations of 512 frames: shared by the PPO and MIRA configs.
-const char* kCommon =
-    "experiment: tinymira\n"
-    "seed: 1\n"
-    "threads: 2\n"
-    "env:\n"
-    "  name: doorkey\n"
-    "  size: 5\n"
-    "  obs: symbolic\n"
-    "  num_envs: 8\n"
-    "  train_levels: {count: 8, start: 0}\n"
-    "eval:\n"
-    "  unseen_levels: {count: 10, start: 5000}\n"
-    "  episodes: 10\n"
-    "train:\n"
-    "  total_frames: 4096\n"
-    "  batch_size: 512\n"
-    "  batch_mode: fragments\n"
-    "  checkpoint_every: 2\n"
-    "ppo:\n"
-    "  learning_rate: 0.001\n"
-    "  minibatch_size: 128\n"
-    "  epochs: 2\n";
+std::string Common(const std::string& method) {
+  return mira::test::TinyConfig{
+      .experiment = "tinymira", .method = method, .obs = "symbolic", .eval_episodes = 10}
+      .Yaml();
+}
 
-std::string PpoConfig() { return std::string("method: ppo\n") + kCommon; }
+std::string PpoConfig() { return Common("ppo"); }
 
 // A MIRA config starting from prior.json (beside the config) with `shaping` appended as the
 // body of the shaping: section ("" = the default schedules) and `memory` as extra memory keys.
 std::string MiraConfig(const std::string& shaping, const std::string& memory = "") {
-  std::string c =
-      std::string("method: mira\n") + kCommon + "memory:\n  init: prior.json\n" + memory;
+  std::string c = Common("mira") + "memory:\n  init: prior.json\n" + memory;
   if (!shaping.empty()) c += "shaping:\n" + shaping;
   return c;
 }
@@ -651,7 +634,7 @@ namespace {
 // and online guidance from the simulated teacher: the per-episode trigger and the all-envs
 // injection (the earlier behaviour), or the defaults (per-stage trigger, situation injection).
 std::string OnlineConfig(int budget, bool defaults = false) {
-  return std::string("method: mira\n") + kCommon +
+  return Common("mira") +
          "llm:\n"
          "  cache_dir: cache\n" +
          (defaults ? std::string("")
