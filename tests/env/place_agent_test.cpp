@@ -120,8 +120,7 @@ TEST_CASE("PlaceAgent puts the FrozenLake agent on a frozen cell, never a hole o
   CHECK_THAT(lake.PlaceAgent(s), Catch::Contains("outside"));
 }
 
-TEST_CASE("DoorAt numbers doors in x-then-y order, as SymbolicState's door states",
-          "[env][place]") {
+TEST_CASE("DoorAt numbers doors in x-then-y order as SymbolicState's door states", "[env][place]") {
   EnvParams p;
   p.name = "redbluedoors";
   MiniGridEnv e(p);

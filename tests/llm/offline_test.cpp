@@ -110,7 +110,7 @@ TEST_CASE("ReplaySuggestion plays FrozenLake moves without slips and cuts a move
   }
 }
 
-TEST_CASE("AddAnswerToGraph adds the plan's subgoals once and in order, and counts segments",
+TEST_CASE("AddAnswerToGraph adds the plan's subgoals once and in order and counts segments",
           "[llm][offline]") {
   const env::EnvParams p = Params("doorkey", 5);
   env::MiniGridEnv e(p);

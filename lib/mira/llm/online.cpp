@@ -125,7 +125,8 @@ OnlineGuide::OnlineGuide(const env::EnvParams& params, PromptTemplate prompt,
                          const OnlineOptions& options)
     : params_(params), prompt_(std::move(prompt)), options_(options) {}
 
-void OnlineGuide::AfterBatch(const rl::Rollout& r, const std::vector<shaping::PhaseRun>& runs,
+void OnlineGuide::AfterBatch(const shaping::AgentTrace& trace,
+                             const std::vector<shaping::PhaseRun>& runs,
                              const std::vector<float>& u, double xi, double progress, Client& first,
                              Client* late, memory::Graph& graph, Injection& injection) {
   size_t k = 0;
@@ -151,10 +152,10 @@ void OnlineGuide::AfterBatch(const rl::Rollout& r, const std::vector<shaping::Ph
         first.Counters().queries_online + (late ? late->Counters().queries_online : 0);
     const bool may_ask = asked < options_.budget && xi >= options_.min_xi;
     if (!TriggerOnEpisode(trigger_, options_.trigger, summary, may_ask)) continue;
-    const uint64_t level = r.levels[end - 1];
+    const uint64_t level = trace.levels[end - 1];
     std::vector<env::SymbolicState> views;
     if (options_.trigger.per_stage) {
-      const std::span<const env::SymbolicState> run_states(r.states.data() + last.begin,
+      const std::span<const env::SymbolicState> run_states(trace.states.data() + last.begin,
                                                            last.Length());
       for (int i :
            ViewsOfTarget(run_states, last.subgoal.target, options_.has_direction, options_.views)) {
@@ -162,7 +163,7 @@ void OnlineGuide::AfterBatch(const rl::Rollout& r, const std::vector<shaping::Ph
       }
     } else {
       const int from = std::max(begin, end - options_.views);
-      views.assign(r.states.begin() + from, r.states.begin() + end);
+      views.assign(trace.states.begin() + from, trace.states.begin() + end);
     }
     const std::string prompt = Render(prompt_, {{"views", DescribeViews(params_, level, views)}});
     Client& teacher = late != nullptr && progress >= options_.switch_at ? *late : first;

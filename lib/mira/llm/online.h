@@ -100,10 +100,10 @@ class OnlineGuide {
  public:
   OnlineGuide(const env::EnvParams& params, PromptTemplate prompt, const OnlineOptions& options);
 
-  // The batch `r` as the shaper split (`runs`) and scored (`u`) it, with this batch's xi and the
-  // run's progress in [0, 1]. `first` answers until options.switch_at, `late` (may be null)
+  // The batch `trace` as the shaper split (`runs`) and scored (`u`) it, with this batch's xi and
+  // the run's progress in [0, 1]. `first` answers until options.switch_at, `late` (may be null)
   // from then on.
-  void AfterBatch(const rl::Rollout& r, const std::vector<shaping::PhaseRun>& runs,
+  void AfterBatch(const shaping::AgentTrace& trace, const std::vector<shaping::PhaseRun>& runs,
                   const std::vector<float>& u, double xi, double progress, Client& first,
                   Client* late, memory::Graph& graph, Injection& injection);
 

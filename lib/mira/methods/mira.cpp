@@ -117,7 +117,6 @@ MiraSettings SettingsFrom(const experiment::Experiment& x) {
 
 rl::PpoOptions MiraPpoOptions(const experiment::Experiment& x) {
   rl::PpoOptions o = PpoOptionsFrom(x);
-  o.record_states = true;
   return o;
 }
 
@@ -139,7 +138,8 @@ class MiraMethod final : public Method {
                 settings_.online),
         envs_(MakeVecEnv(x)),
         agent_(MiraPpoOptions(x), ModelSpec(x), envs_, x.seed),
-        shaper_(graph_, {settings_.utility, settings_.adv_floor, settings_.before_normalisation}),
+        shaper_(graph_, recorder_,
+                {settings_.utility, settings_.adv_floor, settings_.before_normalisation}),
         stages_(envs_.NumEnvs()),
         injection_(envs_, settings_.injection) {
     env_params_ = x.env;
@@ -283,7 +283,11 @@ class MiraMethod final : public Method {
     shaper_.SetWeights(w);
     const memory::GraphCounters before = graph_.Counters();
     episodes_.clear();
-    const rl::PpoIterationStats s = agent_.Iterate(episodes_, &shaper_, &injection_);
+    rl::IterationHooks hooks;
+    hooks.advantages = &shaper_;
+    hooks.bias = &injection_;
+    hooks.recorder = &recorder_;
+    const rl::PpoIterationStats s = agent_.Iterate(episodes_, hooks);
     for (const auto& e : episodes_) finished.push_back(Record(e));
     FillPpoStats(s, stats);
     CheckFinite(s, agent_.Network());
@@ -292,7 +296,7 @@ class MiraMethod final : public Method {
     for (uint64_t id : shaper_.Result().contributors) graph_.Touch(id);
     if (settings_.agent_segments != AgentSegments::kOff) OfferAgentSegments();
     for (const shaping::EpisodeStages::Ended& e :
-         stages_.Add(shaping::TraceOf(agent_.LastRollout()), shaper_.Runs())) {
+         stages_.Add(shaping::TraceOf(agent_.LastRollout(), recorder_), shaper_.Runs())) {
       graph_.CountEpisode(e.level, e.stage);
     }
     for (const auto& e : episodes_) {
@@ -301,8 +305,9 @@ class MiraMethod final : public Method {
     }
     graph_.Prune(settings_.maintenance);
     if (settings_.online.budget > 0) {
-      online_.AfterBatch(agent_.LastRollout(), shaper_.Runs(), shaper_.Result().u, w.xi, progress,
-                         *client_, late_client_.get(), graph_, injection_);
+      online_.AfterBatch(shaping::TraceOf(agent_.LastRollout(), recorder_), shaper_.Runs(),
+                         shaper_.Result().u, w.xi, progress, *client_, late_client_.get(), graph_,
+                         injection_);
     }
     injection_.Advance(s.frames);
     frames_ += s.steps;
@@ -453,14 +458,16 @@ class MiraMethod final : public Method {
       const shaping::PhaseRun& run = runs[k];
       if (!run.completed || !run.episode_ended) continue;
       if (settings_.agent_segments == AgentSegments::kSuccessful && !run.episode_success) continue;
-      MIRA_CHECK(r.distances[run.begin] != rl::kDistanceNotComputed,
+      MIRA_CHECK(recorder_.Distances()[run.begin] != shaping::kDistanceNotComputed,
                  "a phase run starts where the rollout did not search a distance");
       memory::AgentPhase phase;
       phase.level = run.level;
       phase.subgoal = run.subgoal;
       phase.final_goal = run.last_in_episode && run.episode_success;
-      phase.distance = r.distances[run.begin];
-      for (int t = run.begin; t < run.end; ++t) phase.steps.push_back({r.states[t], r.actions[t]});
+      phase.distance = recorder_.Distances()[run.begin];
+      for (int t = run.begin; t < run.end; ++t) {
+        phase.steps.push_back({recorder_.States()[t], r.actions[t]});
+      }
       for (const shaping::Follow& f : follows[k])
         phase.followed.emplace_back(f.segment, f.fraction);
       memory::OfferAgentPhase(graph_, std::move(phase), final_goal_, options);
@@ -486,6 +493,7 @@ class MiraMethod final : public Method {
   env::VecEnv envs_;
   rl::PpoAgent agent_;
   memory::Graph graph_;
+  shaping::PhaseRecorder recorder_;  // before shaper_, which reads it
   shaping::UtilityShaper shaper_;
   shaping::EpisodeStages stages_;  // the stage each env's episode has reached
   llm::Injection injection_;       // after envs_, which it steps with

@@ -106,20 +106,6 @@ void PpoAgent::ParallelForward(std::span<const uint8_t> obs, std::span<const int
   }
 }
 
-void PpoAgent::RecordState(int i, EnvSteps& s) {
-  const env::Env& e = envs_.At(i);
-  const env::Subgoal subgoal = env::CurrentSubgoal(e);
-  // The distance (a shortest-path search) only where a phase run starts: the first step of the
-  // batch, of an episode, or of another subgoal phase; a run's later steps are not read.
-  const bool continues = !s.subgoals.empty() && envs_.EpisodeLengths()[i] > 0 &&
-                         s.subgoals.back().stage == subgoal.stage;
-  s.states.push_back(e.Symbolic());
-  s.subgoals.push_back(subgoal);
-  s.distances.push_back(continues ? kDistanceNotComputed
-                                  : env::PhaseCompletionDistance(e, subgoal));
-  s.levels.push_back(envs_.CurrentLevels()[i]);
-}
-
 int64_t PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const IterationHooks& hooks) {
   ActionBias* bias = hooks.bias;
   const int n = envs_.NumEnvs();
@@ -135,10 +121,10 @@ int64_t PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const Iteratio
     s.discounts.clear();
     s.frames = 0;
     s.ends.clear(), s.bootstrap.clear(), s.bootstrap_obs.clear(), s.bootstrap_dirs.clear();
-    s.states.clear(), s.subgoals.clear(), s.distances.clear(), s.levels.clear();
     s.teacher_probs.clear(), s.has_teacher.clear();
     s.logit_bias.clear();
   }
+  if (hooks.recorder) hooks.recorder->Begin(n);
   const bool bias_in_loss = bias != nullptr && bias->InLoss();
   std::vector<char> active(n, 1);
   int64_t collected = 0;
@@ -200,7 +186,9 @@ int64_t PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const Iteratio
       s.episode_step.push_back(envs_.EpisodeLengths()[i]);
       s.log_probs.insert(s.log_probs.end(), row_log_probs_.begin(), row_log_probs_.end());
       s.values.push_back(fwd_values_[j]);
-      if (options_.record_states) RecordState(i, s);
+      if (hooks.recorder) {
+        hooks.recorder->Record(i, envs_.At(i), envs_.CurrentLevels()[i], envs_.EpisodeLengths()[i]);
+      }
     }
     const double step_start = core::MonotonicSeconds();
     time_.rollout_forward += step_start - forward_start;
@@ -293,11 +281,6 @@ int64_t PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const Iteratio
   out.env_index.resize(total);
   out.episode_step.resize(total);
   out.ends.resize(total);
-  const bool record = options_.record_states;
-  out.states.resize(record ? total : 0);
-  out.subgoals.resize(record ? total : 0);
-  out.distances.resize(record ? total : 0);
-  out.levels.resize(record ? total : 0);
   const bool taught = hooks.teacher != nullptr;
   out.teacher_probs.resize(taught ? static_cast<size_t>(total) * a : 0);
   out.has_teacher.resize(taught ? total : 0);
@@ -324,12 +307,6 @@ int64_t PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const Iteratio
     std::copy(s.episode_step.begin(), s.episode_step.end(), out.episode_step.begin() + at);
     std::copy(s.ends.begin(), s.ends.end(), out.ends.begin() + at);
     std::fill(out.env_index.begin() + at, out.env_index.begin() + at + m, i);
-    if (record) {
-      std::copy(s.states.begin(), s.states.end(), out.states.begin() + at);
-      std::copy(s.subgoals.begin(), s.subgoals.end(), out.subgoals.begin() + at);
-      std::copy(s.distances.begin(), s.distances.end(), out.distances.begin() + at);
-      std::copy(s.levels.begin(), s.levels.end(), out.levels.begin() + at);
-    }
     if (taught) {
       std::copy(s.teacher_probs.begin(), s.teacher_probs.end(),
                 out.teacher_probs.begin() + static_cast<size_t>(at) * a);
@@ -341,6 +318,7 @@ int64_t PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const Iteratio
     }
     at += m;
   }
+  if (hooks.recorder) hooks.recorder->Flatten();
   return collected;
 }
 

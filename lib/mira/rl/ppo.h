@@ -12,7 +12,6 @@
 
 #include "mira/core/rng.h"
 #include "mira/core/thread_pool.h"
-#include "mira/env/subgoal.h"
 #include "mira/env/vec_env.h"
 #include "mira/nn/actor_critic.h"
 #include "mira/nn/optim.h"
@@ -41,9 +40,6 @@ struct PpoOptions {
   nn::LrSchedule lr = nn::LrSchedule::Constant(2.5e-4);
   nn::AdamOptions adam;
   int threads = 1;
-  // Record each step's symbolic state, subgoal and distance to it in the Rollout (what MIRA's
-  // utility and memory graph read). Off for plain PPO: it costs a search per step.
-  bool record_states = false;
 };
 
 // One episode that ended during an iteration.
@@ -98,9 +94,6 @@ struct PpoIterationStats {
   } time;
 };
 
-// Rollout::distances of a step that continues its phase run (only run starts are searched).
-inline constexpr int kDistanceNotComputed = -2;
-
 // The collected batch, flat and sample-major, as the update (and a shaper) sees it.
 struct Rollout {
   int size = 0;
@@ -117,14 +110,6 @@ struct Rollout {
   std::vector<int> env_index;     // which env each step came from
   std::vector<int> episode_step;  // the step's index within its episode (0-based)
   std::vector<uint8_t> ends;      // StepEnd of each step
-  // With PpoOptions::record_states (else empty), per step before its action: the symbolic state,
-  // the subgoal the env's plan assigns, the actions still needed to complete that subgoal
-  // (env::PhaseCompletionDistance; kUnreachable = -1) at the first step of each run of one phase
-  // (kDistanceNotComputed on the run's later steps), the level seed.
-  std::vector<env::SymbolicState> states;
-  std::vector<env::Subgoal> subgoals;
-  std::vector<int> distances;
-  std::vector<uint64_t> levels;
   // With an ActionTeacher (else empty): per step, its target distribution (size * num_actions)
   // and whether it gave one.
   std::vector<float> teacher_probs;
@@ -179,12 +164,28 @@ class ActionTeacher {
   virtual bool Target(int env, std::span<float> probs) = 0;
 };
 
+// Records what a method needs of each step beside the Rollout's own fields (MIRA: the symbolic
+// state, the plan's subgoal, the phase distance, the level; shaping::PhaseRecorder), per env
+// while collecting; Flatten lays the batch out in the Rollout's order (env 0's steps, then env
+// 1's, ...: Rollout::env_index), before any AdvantageShaper runs.
+class StepRecorder {
+ public:
+  virtual ~StepRecorder() = default;
+  // A batch of `num_envs` envs begins: the last batch's steps are dropped.
+  virtual void Begin(int num_envs) = 0;
+  // Env `env` (`e`, on level `level`, `episode_step` steps into its episode) is about to act.
+  virtual void Record(int env, const env::Env& e, uint64_t level, int episode_step) = 0;
+  // Collection is over: the steps in the flat batch's order.
+  virtual void Flatten() = 0;
+};
+
 // What a method adds to one PPO iteration (all optional).
 struct IterationHooks {
   AdvantageShaper* advantages = nullptr;
   ActionBias* bias = nullptr;
   RewardShaper* rewards = nullptr;
   ActionTeacher* teacher = nullptr;
+  StepRecorder* recorder = nullptr;
   double distill_coef = 0.0;  // weight of the teacher's cross-entropy (0: not distilled)
 };
 
@@ -243,18 +244,12 @@ class PpoAgent {
     std::vector<int> bootstrap;  // steps whose next value must be computed (truncations, cut end)
     std::vector<uint8_t> bootstrap_obs;
     std::vector<int> bootstrap_dirs;
-    std::vector<env::SymbolicState> states;
-    std::vector<env::Subgoal> subgoals;
-    std::vector<int> distances;
-    std::vector<uint64_t> levels;
     std::vector<float> teacher_probs;
     std::vector<uint8_t> has_teacher;
     std::vector<float> logit_bias;
     int64_t frames = 0;  // env steps collected (fragments end at batch_size / num_envs)
   };
   std::vector<EnvSteps> steps_;
-  // Appends env i's symbolic state, subgoal, distance and level (record_states).
-  void RecordState(int i, EnvSteps& s);
   // Scratch, sized once.
   std::vector<uint8_t> fwd_obs_;
   std::vector<int> fwd_dirs_, fwd_env_, actions_;
