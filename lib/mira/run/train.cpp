@@ -422,6 +422,148 @@ void CheckSameConfig(const experiment::Experiment& x, const core::RunDir& dir) {
                           keys + "); use --overwrite to start it again with this one");
 }
 
+namespace {
+
+// Where a run stands between iterations: its counters, the episode window, the best mean return
+// checkpointed so far, and its two logs open for appending.
+struct RunState {
+  explicit RunState(size_t window_size) : window(window_size) {}
+  methods::IterationStats stats;
+  EpisodeWindow window;
+  double best_return = -1e300;
+  std::optional<core::CsvWriter> progress, episodes;
+};
+
+// A new run (or one killed before its first checkpoint) starts from the beginning; a resumed one
+// continues from last.ckpt, with its logs cut back to what that checkpoint had written.
+RunState StartOrResume(const experiment::Experiment& x, const core::RunDir& dir,
+                       methods::Method& method, const std::vector<std::string>& columns) {
+  RunState st(static_cast<size_t>(x.config.Int("train.stats_window")));
+  const std::string config_hash = x.config.Hash();
+  const fs::path last_path = core::run_files::Checkpoint(dir.Path(), "last");
+  if (!dir.Resuming() || !fs::exists(last_path)) {
+    st.progress.emplace(core::CsvWriter::Create(core::run_files::Progress(dir.Path()), columns));
+    st.episodes.emplace(
+        core::CsvWriter::Create(core::run_files::Episodes(dir.Path()), EpisodeColumns()));
+    return st;
+  }
+  Checkpoint c;
+  try {
+    c = ParseCheckpoint(last_path);
+  } catch (const core::RuntimeError& e) {
+    const auto best = OtherIntactCheckpoint(dir.Path(), last_path, config_hash);
+    if (!best) throw;
+    // Resuming from it is resuming from an earlier iteration: the same cut-back logs.
+    throw core::RuntimeError(fmt::format(
+        "{}; {} is intact (iteration {}, {} frames): copy it over {} and run --resume again "
+        "to continue from there (the logs are cut back to that iteration), or start again "
+        "with --overwrite",
+        e.what(), best->path.string(), best->info.iterations, best->info.total_timesteps,
+        last_path.string()));
+  }
+  if (c.config_hash != config_hash) {
+    throw core::ConfigError(last_path.string() +
+                            ": written with another config (its hash differs from "
+                            "config.yaml's); use --overwrite to start again");
+  }
+  method.LoadState(c.method_state);
+  st.stats.total_timesteps = c.stats.total_timesteps;
+  st.stats.iterations = c.stats.iterations;
+  st.stats.episodes = c.stats.episodes;
+  st.stats.time_elapsed = c.stats.time_elapsed;
+  st.best_return = c.best_return;
+  for (const auto& e : c.window) st.window.Add(e);
+  st.progress.emplace(core::CsvWriter::Resume(core::run_files::Progress(dir.Path()), columns,
+                                              static_cast<size_t>(c.stats.iterations)));
+  st.episodes.emplace(core::CsvWriter::Resume(core::run_files::Episodes(dir.Path()),
+                                              EpisodeColumns(),
+                                              static_cast<size_t>(c.stats.episodes)));
+  spdlog::info("resumed from {} at iteration {} ({} frames)", last_path.string(),
+               st.stats.iterations, st.stats.total_timesteps);
+  return st;
+}
+
+// Writes last.ckpt (and best.ckpt when the mean return is the best so far), atomically.
+class CheckpointWriter {
+ public:
+  CheckpointWriter(const core::RunDir& dir, std::string config_hash, int64_t iteration)
+      : last_(core::run_files::Checkpoint(dir.Path(), "last")),
+        best_(core::run_files::Checkpoint(dir.Path(), "best")),
+        config_hash_(std::move(config_hash)),
+        checkpointed_at_(iteration) {}
+
+  void Write(RunState& st, const methods::Method& method) {
+    Checkpoint c;
+    c.config_hash = config_hash_;
+    c.stats = st.stats;
+    c.window.assign(st.window.Records().begin(), st.window.Records().end());
+    if (const nn::ActorCritic* policy = method.Policy()) c.policy = policy->Save();
+    c.method_state = method.SaveState();
+    const bool best = !std::isnan(st.stats.ep_rew_mean) && st.stats.ep_rew_mean > st.best_return;
+    if (best) st.best_return = st.stats.ep_rew_mean;
+    c.best_return = st.best_return;
+    const std::string blob = SerializeCheckpoint(c);
+    try {
+      core::WriteFileAtomic(last_, blob);
+      if (best) core::WriteFileAtomic(best_, blob);
+    } catch (const core::RuntimeError& e) {
+      // Atomic writes leave the previous checkpoint as it was: say so, and how to go on.
+      throw core::RuntimeError(
+          checkpointed_at_ > 0
+              ? fmt::format("{} (iteration {}; the checkpoint of iteration {} is intact: make "
+                            "room and run again with --resume)",
+                            e.what(), st.stats.iterations, checkpointed_at_)
+              : fmt::format("{} (iteration {}; no checkpoint was written yet)", e.what(),
+                            st.stats.iterations));
+    }
+    checkpointed_at_ = st.stats.iterations;
+  }
+
+ private:
+  fs::path last_, best_;
+  std::string config_hash_;
+  int64_t checkpointed_at_;  // the iteration last.ckpt holds
+};
+
+// One row of episodes.csv per finished episode of iteration `next`.
+void WriteEpisodeRows(core::CsvWriter& episodes, EpisodeWindow& window,
+                      const std::vector<methods::EpisodeRecord>& finished,
+                      methods::IterationStats& next) {
+  for (const auto& e : finished) {
+    window.Add(e);
+    ++next.episodes;
+    episodes.WriteRow(std::vector<std::string>{
+        core::CsvCell(next.episodes), core::CsvCell(next.total_timesteps),
+        core::CsvCell(next.iterations), core::CsvCell(int64_t{e.env_index}),
+        core::CsvCell(static_cast<int64_t>(e.level)), core::CsvCell(e.episode_return),
+        core::CsvCell(int64_t{e.length}), e.success ? "1" : "0", e.terminated ? "1" : "0",
+        e.truncated ? "1" : "0"});
+  }
+}
+
+// summary.json of a finished run.
+json SummaryJson(const experiment::Experiment& x, const methods::IterationStats& stats) {
+  json summary = {{"format", "mira-summary-v1"},
+                  {"status", "done"},
+                  {"experiment", x.name},
+                  {"variant", x.variant},
+                  {"method", x.method},
+                  {"env", x.env.name},
+                  {"seed", x.seed},
+                  {"config_hash", x.config.Hash()},
+                  {"total_timesteps", stats.total_timesteps},
+                  {"iterations", stats.iterations},
+                  {"episodes", stats.episodes},
+                  {"time_elapsed", stats.time_elapsed}};
+  const auto number_or_null = [](double v) { return std::isnan(v) ? json(nullptr) : json(v); };
+  summary["final"] = {{"rollout/ep_rew_mean", number_or_null(stats.ep_rew_mean)},
+                      {"rollout/ep_len_mean", number_or_null(stats.ep_len_mean)},
+                      {"rollout/success_rate", number_or_null(stats.success_rate)}};
+  return summary;
+}
+
+}  // namespace
+
 TrainOutcome Train(const experiment::Experiment& x, core::RunDir& dir,
                    const TrainOptions& options) {
   TrainOutcome outcome;
@@ -450,96 +592,23 @@ TrainOutcome Train(const experiment::Experiment& x, core::RunDir& dir,
     std::vector<std::string> columns = ProgressColumns();
     const std::vector<std::string> extra_columns = method->ExtraColumns();
     columns.insert(columns.end(), extra_columns.begin(), extra_columns.end());
-    const std::string config_hash = x.config.Hash();
-    const fs::path last_path = core::run_files::Checkpoint(dir.Path(), "last");
-    const fs::path best_path = core::run_files::Checkpoint(dir.Path(), "best");
-    methods::IterationStats stats;
-    EpisodeWindow window(static_cast<size_t>(x.config.Int("train.stats_window")));
-    double best_return = -1e300;
-    std::optional<core::CsvWriter> progress, episodes;
-    if (dir.Resuming() && fs::exists(last_path)) {
-      // Continue from the last checkpoint: the logs are cut back to what it had written.
-      Checkpoint c;
-      try {
-        c = ParseCheckpoint(last_path);
-      } catch (const core::RuntimeError& e) {
-        const auto best = OtherIntactCheckpoint(dir.Path(), last_path, config_hash);
-        if (!best) throw;
-        // Resuming from it is resuming from an earlier iteration: the same cut-back logs.
-        throw core::RuntimeError(fmt::format(
-            "{}; {} is intact (iteration {}, {} frames): copy it over {} and run --resume again "
-            "to continue from there (the logs are cut back to that iteration), or start again "
-            "with --overwrite",
-            e.what(), best->path.string(), best->info.iterations, best->info.total_timesteps,
-            last_path.string()));
-      }
-      if (c.config_hash != config_hash) {
-        throw core::ConfigError(last_path.string() +
-                                ": written with another config (its hash differs from "
-                                "config.yaml's); use --overwrite to start again");
-      }
-      method->LoadState(c.method_state);
-      stats.total_timesteps = c.stats.total_timesteps;
-      stats.iterations = c.stats.iterations;
-      stats.episodes = c.stats.episodes;
-      stats.time_elapsed = c.stats.time_elapsed;
-      best_return = c.best_return;
-      for (const auto& e : c.window) window.Add(e);
-      progress.emplace(core::CsvWriter::Resume(core::run_files::Progress(dir.Path()), columns,
-                                               static_cast<size_t>(c.stats.iterations)));
-      episodes.emplace(core::CsvWriter::Resume(core::run_files::Episodes(dir.Path()),
-                                               EpisodeColumns(),
-                                               static_cast<size_t>(c.stats.episodes)));
-      spdlog::info("resumed from {} at iteration {} ({} frames)", last_path.string(),
-                   stats.iterations, stats.total_timesteps);
-    } else {
-      // A new run, or one killed before its first checkpoint: start from the beginning.
-      progress.emplace(core::CsvWriter::Create(core::run_files::Progress(dir.Path()), columns));
-      episodes.emplace(
-          core::CsvWriter::Create(core::run_files::Episodes(dir.Path()), EpisodeColumns()));
-    }
+    RunState st = StartOrResume(x, dir, *method, columns);
     std::optional<core::EventFileWriter> events =
         x.config.Bool("train.tensorboard") ? StartEvents(dir.Path(), columns) : std::nullopt;
-    method->Begin(dir.Path(), stats.iterations > 0);
-    int64_t checkpointed_at = stats.iterations;  // the iteration last.ckpt holds
-    const auto write_checkpoint = [&] {
-      Checkpoint c;
-      c.config_hash = config_hash;
-      c.stats = stats;
-      c.window.assign(window.Records().begin(), window.Records().end());
-      if (const nn::ActorCritic* policy = method->Policy()) c.policy = policy->Save();
-      c.method_state = method->SaveState();
-      const bool best = !std::isnan(stats.ep_rew_mean) && stats.ep_rew_mean > best_return;
-      if (best) best_return = stats.ep_rew_mean;
-      c.best_return = best_return;
-      const std::string blob = SerializeCheckpoint(c);
-      try {
-        core::WriteFileAtomic(last_path, blob);
-        if (best) core::WriteFileAtomic(best_path, blob);
-      } catch (const core::RuntimeError& e) {
-        // Atomic writes leave the previous checkpoint as it was: say so, and how to go on.
-        throw core::RuntimeError(
-            checkpointed_at > 0
-                ? fmt::format("{} (iteration {}; the checkpoint of iteration {} is intact: make "
-                              "room and run again with --resume)",
-                              e.what(), stats.iterations, checkpointed_at)
-                : fmt::format("{} (iteration {}; no checkpoint was written yet)", e.what(),
-                              stats.iterations));
-      }
-      checkpointed_at = stats.iterations;
-    };
+    method->Begin(dir.Path(), st.stats.iterations > 0);
+    CheckpointWriter checkpoints(dir, x.config.Hash(), st.stats.iterations);
 
     const int64_t total_frames = x.config.Int("train.total_frames");
     const int64_t checkpoint_every = x.config.Int("train.checkpoint_every");
     std::vector<methods::EpisodeRecord> finished;
-    const double start = core::MonotonicSeconds() - stats.time_elapsed;
-    while (stats.total_timesteps < total_frames) {
+    const double start = core::MonotonicSeconds() - st.stats.time_elapsed;
+    while (st.stats.total_timesteps < total_frames) {
       if (options.stop && options.stop->load()) {
         // Keep the work done so far: --resume continues from this iteration.
-        if (stats.iterations > 0) write_checkpoint();
+        if (st.stats.iterations > 0) checkpoints.Write(st, *method);
         meta.SetStatus("interrupted");
         outcome.status = TrainOutcome::Status::kInterrupted;
-        outcome.last = stats;
+        outcome.last = st.stats;
         return outcome;
       }
       methods::IterationStats next;
@@ -549,61 +618,37 @@ TrainOutcome Train(const experiment::Experiment& x, core::RunDir& dir,
       try {
         steps = method->Iterate(finished, next);
       } catch (const core::RuntimeError& e) {
-        throw core::RuntimeError("iteration " + std::to_string(stats.iterations + 1) + ": " +
+        throw core::RuntimeError("iteration " + std::to_string(st.stats.iterations + 1) + ": " +
                                  e.what() + " (the last checkpoint is intact)");
       }
       const double t1 = core::MonotonicSeconds();
-      next.total_timesteps = stats.total_timesteps + steps;
-      next.iterations = stats.iterations + 1;
-      next.episodes = stats.episodes;
-      for (const auto& e : finished) {
-        window.Add(e);
-        ++next.episodes;
-        episodes->WriteRow(std::vector<std::string>{
-            core::CsvCell(next.episodes), core::CsvCell(next.total_timesteps),
-            core::CsvCell(next.iterations), core::CsvCell(int64_t{e.env_index}),
-            core::CsvCell(static_cast<int64_t>(e.level)), core::CsvCell(e.episode_return),
-            core::CsvCell(int64_t{e.length}), e.success ? "1" : "0", e.terminated ? "1" : "0",
-            e.truncated ? "1" : "0"});
-      }
-      window.Fill(next);
+      next.total_timesteps = st.stats.total_timesteps + steps;
+      next.iterations = st.stats.iterations + 1;
+      next.episodes = st.stats.episodes;
+      WriteEpisodeRows(*st.episodes, st.window, finished, next);
+      st.window.Fill(next);
       next.time_elapsed = t1 - start;
       next.fps = t1 > t0 ? static_cast<double>(steps) / (t1 - t0) : 0.0;
       const std::vector<std::string> row = ProgressRow(next, extra_columns.size());
-      progress->WriteRow(row);
+      st.progress->WriteRow(row);
       if (events) {
         events->Write(static_cast<double>(std::time(nullptr)), next.total_timesteps,
                       Scalars(columns, row));
       }
-      stats = next;
-      const bool last = stats.total_timesteps >= total_frames;
-      method->AfterIteration(stats, dir.Path(), last);
-      if (last || (checkpoint_every > 0 && stats.iterations % checkpoint_every == 0)) {
-        write_checkpoint();
+      st.stats = next;
+      const bool last = st.stats.total_timesteps >= total_frames;
+      method->AfterIteration(st.stats, dir.Path(), last);
+      if (last || (checkpoint_every > 0 && st.stats.iterations % checkpoint_every == 0)) {
+        checkpoints.Write(st, *method);
       }
-      if (options.progress) options.progress->OnIteration(stats, total_frames);
+      if (options.progress) options.progress->OnIteration(st.stats, total_frames);
     }
 
-    json summary = {{"format", "mira-summary-v1"},
-                    {"status", "done"},
-                    {"experiment", x.name},
-                    {"variant", x.variant},
-                    {"method", x.method},
-                    {"env", x.env.name},
-                    {"seed", x.seed},
-                    {"config_hash", x.config.Hash()},
-                    {"total_timesteps", stats.total_timesteps},
-                    {"iterations", stats.iterations},
-                    {"episodes", stats.episodes},
-                    {"time_elapsed", stats.time_elapsed}};
-    const auto number_or_null = [](double v) { return std::isnan(v) ? json(nullptr) : json(v); };
-    summary["final"] = {{"rollout/ep_rew_mean", number_or_null(stats.ep_rew_mean)},
-                        {"rollout/ep_len_mean", number_or_null(stats.ep_len_mean)},
-                        {"rollout/success_rate", number_or_null(stats.success_rate)}};
     meta.SetStatus("done");
     // Written last: its presence marks the run as finished.
-    core::WriteFileAtomic(core::run_files::Summary(dir.Path()), summary.dump(2) + "\n");
-    outcome.last = stats;
+    core::WriteFileAtomic(core::run_files::Summary(dir.Path()),
+                          SummaryJson(x, st.stats).dump(2) + "\n");
+    outcome.last = st.stats;
     return outcome;
   } catch (const std::exception& e) {
     try {
