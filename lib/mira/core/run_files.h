@@ -25,6 +25,9 @@ inline Path TensorboardDir(const Path& run) { return run / "tb"; }
 inline Path LlmCalls(const Path& run) { return LlmDir(run) / "calls.jsonl"; }
 // The offline prior MIRA asked for before training.
 inline Path PriorGraph(const Path& run) { return MemoryDir(run) / "prior.json"; }
+// The options an hrl run's high-level policy chooses among (its evaluation reads them back).
+inline Path HrlDir(const Path& run) { return run / "hrl"; }
+inline Path HrlOptions(const Path& run) { return HrlDir(run) / "options.json"; }
 // MIRA's graph snapshot after `iteration` (memory/graph_000123.json).
 Path GraphSnapshot(const Path& run, int64_t iteration);
 // checkpoints/<name>.ckpt, `name` "last" or "best".

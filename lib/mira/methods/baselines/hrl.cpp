@@ -322,8 +322,8 @@ class HrlMethod final : public Method {
 
   void Begin(const fs::path& run_dir, bool resumed) override {
     client_->SetCallLog(core::run_files::LlmCalls(run_dir), resumed);
-    core::CreateDirectories(run_dir / "hrl");
-    core::WriteFileAtomic(run_dir / "hrl" / "options.json",
+    core::CreateDirectories(core::run_files::HrlDir(run_dir));
+    core::WriteFileAtomic(core::run_files::HrlOptions(run_dir),
                           OptionsJson(options_env_.Options(), primitives_));
   }
 
@@ -384,7 +384,7 @@ std::vector<rl::EvalEpisode> EvaluateHrl(const experiment::Experiment& x, const 
                                          const std::string& policy_blob,
                                          const std::vector<uint64_t>& levels,
                                          const rl::EvalOptions& options) {
-  const auto [opts, primitives] = ReadOptions(run / "hrl" / "options.json");
+  const auto [opts, primitives] = ReadOptions(core::run_files::HrlOptions(run));
   const int num_actions =
       static_cast<int>(opts.size()) + (primitives ? env::kNumMiniGridActions : 0);
   nn::ActorCritic net(HighLevelSpec(x, num_actions), 0);
