@@ -115,11 +115,6 @@ MiraSettings SettingsFrom(const experiment::Experiment& x) {
   return s;
 }
 
-rl::PpoOptions MiraPpoOptions(const experiment::Experiment& x) {
-  rl::PpoOptions o = PpoOptionsFrom(x);
-  return o;
-}
-
 // memory.init, relative to the config file that set it (a --set value: to the working folder).
 fs::path InitPath(const core::Config& c) {
   const fs::path p = c.Str("memory.init");
@@ -137,7 +132,7 @@ class MiraMethod final : public Method {
         online_(x.env, settings_.online.budget > 0 ? OnlineTemplate(x) : llm::PromptTemplate{},
                 settings_.online),
         envs_(MakeVecEnv(x)),
-        agent_(MiraPpoOptions(x), ModelSpec(x), envs_, x.seed),
+        agent_(PpoOptionsFrom(x), ModelSpec(x), envs_, x.seed),
         shaper_(graph_, recorder_,
                 {settings_.utility, settings_.adv_floor, settings_.before_normalisation}),
         stages_(envs_.NumEnvs()),
