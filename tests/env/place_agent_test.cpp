@@ -6,25 +6,18 @@
 #include "mira/env/frozenlake.h"
 #include "mira/env/minigrid.h"
 #include "mira/env/subgoal.h"
+#include "support/grid.h"
 
 namespace mira::env {
 namespace {
+
+using test::FindCell;
 
 EnvParams DoorKey(int size) {
   EnvParams p;
   p.name = "doorkey";
   p.size = size;
   return p;
-}
-
-// The first cell (x-then-y) holding `type`, or nullopt.
-std::optional<Pos> FindCell(const MiniGridEnv& e, uint8_t type) {
-  for (int x = 0; x < e.Width(); ++x) {
-    for (int y = 0; y < e.Height(); ++y) {
-      if (e.CellAt(x, y).type == type) return Pos{x, y};
-    }
-  }
-  return std::nullopt;
 }
 
 TEST_CASE("PlaceAgent with a carried key takes the key off the grid", "[env][place]") {

@@ -10,25 +10,18 @@
 #include "mira/env/frozenlake.h"
 #include "mira/env/minigrid.h"
 #include "mira/memory/graph_file.h"
+#include "support/grid.h"
 
 namespace mira::llm {
 namespace {
+
+using test::FindCell;
 
 env::EnvParams Params(const std::string& name, int size) {
   env::EnvParams p;
   p.name = name;
   p.size = size;
   return p;
-}
-
-// The first cell (x-then-y) holding `type`.
-std::optional<env::Pos> FindCell(const env::MiniGridEnv& e, uint8_t type) {
-  for (int x = 0; x < e.Width(); ++x) {
-    for (int y = 0; y < e.Height(); ++y) {
-      if (e.CellAt(x, y).type == type) return env::Pos{x, y};
-    }
-  }
-  return std::nullopt;
 }
 
 TEST_CASE("ReplaySuggestion keeps the steps up to the first impossible one", "[llm][offline]") {

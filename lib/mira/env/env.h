@@ -121,6 +121,9 @@ struct EnvDescription {
   // Turns stochastic dynamics off (FrozenLake's slips), for replaying stored sequences of
   // intended moves; nullptr where the dynamics are deterministic already.
   void (*make_deterministic)(EnvParams& params) = nullptr;
+
+  // Whether `params` lists `param` (an EnvParams field name).
+  bool Reads(const std::string& param) const;
 };
 
 inline constexpr int kMaxSymbolicDoors = 4;  // doors a SymbolicState records

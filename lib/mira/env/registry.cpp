@@ -24,17 +24,17 @@ std::string JoinAnd(const std::vector<std::string>& names) {
   return out;
 }
 
-bool Reads(const EnvDescription& d, const std::string& param) {
-  return std::any_of(d.params.begin(), d.params.end(),
-                     [&](const ParamDoc& p) { return p.name == param; });
-}
-
 bool IsUnset(const EnvParams& p, const ParamField& f) {
   return f.int_member != nullptr ? p.*f.int_member == f.int_unset
                                  : p.*f.bool_member == f.bool_unset;
 }
 
 }  // namespace
+
+bool EnvDescription::Reads(const std::string& param) const {
+  return std::any_of(params.begin(), params.end(),
+                     [&](const ParamDoc& p) { return p.name == param; });
+}
 
 void ParamFail(const std::string& param, const std::string& message) {
   throw ParamError(param, message);
@@ -76,10 +76,10 @@ EnvParams ResolveParams(const EnvParams& params) {
   }
   // A parameter the env does not read must keep its "unset" value.
   for (const ParamField& f : ParamFields()) {
-    if (Reads(*d, f.name) || IsUnset(p, f)) continue;
+    if (d->Reads(f.name) || IsUnset(p, f)) continue;
     std::vector<std::string> readers;
     for (const EnvDescription& e : ListEnvs()) {
-      if (Reads(e, f.name)) readers.push_back(e.name);
+      if (e.Reads(f.name)) readers.push_back(e.name);
     }
     ParamFail(f.name, f.name + " does not apply to " + p.name +
                           (readers.empty() ? "" : " (only " + JoinAnd(readers) + ")"));

@@ -3,7 +3,6 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
-#include <cmath>
 #include <set>
 
 #include "mira/core/check.h"
@@ -428,10 +427,6 @@ Experiment ResolveExperiment(core::Config config) {
   // Environment: keys that do not apply to the chosen env are refused when set, omitted when not.
   const env::EnvDescription* desc = env::FindEnv(c.Str("env.name"));
   MIRA_CHECK(desc != nullptr, "env.name passed the schema but is not registered");
-  const auto applies = [&](const std::string& param) {
-    return std::any_of(desc->params.begin(), desc->params.end(),
-                       [&](const env::ParamDoc& p) { return p.name == param; });
-  };
   env::EnvParams p;
   p.name = desc->name;
   for (const env::ParamField& f : env::ParamFields()) {
@@ -446,7 +441,7 @@ Experiment ResolveExperiment(core::Config config) {
   for (const auto& doc : desc->params) names += (names.empty() ? "" : ", ") + doc.name;
   for (const env::ParamField& f : env::ParamFields()) {
     const std::string key = "env." + f.name;
-    if (applies(f.name)) continue;
+    if (desc->Reads(f.name)) continue;
     if (c.IsSet(key)) {
       throw c.ErrorAt(key, std::string("does not apply to env '") + desc->name +
                                "' (its parameters: " + names + ")");

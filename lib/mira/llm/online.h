@@ -18,7 +18,6 @@
 #include "mira/llm/injection.h"
 #include "mira/llm/prompts.h"
 #include "mira/memory/graph.h"
-#include "mira/rl/ppo.h"
 #include "mira/shaping/utility.h"
 
 namespace mira::llm {
