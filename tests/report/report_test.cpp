@@ -353,6 +353,31 @@ TEST_CASE("a tiny p-value is printed with its magnitude, not as 0.000", "[report
   CHECK_THAT(line, !Catch::Contains("| 0.000 |"));
 }
 
+TEST_CASE("frames to success are also compared with the runs that never reached it ranked last",
+          "[report]") {
+  TempDir dir;
+  // mira reaches 90% at 1k, 2k, 3k and 4k frames; ppo once, at 3.5k, and three times never.
+  for (int seed = 0; seed < 4; ++seed) {
+    const std::string at = std::to_string(1000 * (seed + 1));
+    WriteRun(dir / ("a" + std::to_string(seed)), "mira", seed,
+             {{"500", "0.1", "0.5", "1"}, {at, "0.9", "0.95", "2"}, {"9000", "0.9", "0.95", "3"}});
+    const std::string reached = seed == 0 ? "0.95" : "0.5";
+    WriteRun(dir / ("b" + std::to_string(seed)), "ppo", seed,
+             {{"3500", "0.5", reached, "1"}, {"9000", "0.5", "0.5", "2"}});
+  }
+  std::vector<RunData> runs;
+  for (const auto& d : FindRuns({dir.path().string()})) runs.push_back(LoadRun(d));
+  ReportOptions o;
+  o.by = {"method"};
+  const std::string cmp = FormatComparison(BuildReport(runs, o), "mira", "ppo");
+  INFO(cmp);
+  // Pooled order: 1k 2k 3k (mira) 3.5k (ppo) 4k (mira), then ppo's three unreached runs: mira
+  // wins none of 16 pairs but the 4k one against ppo's 3.5k, U = 1; of the C(8 4) = 70 splits,
+  // rank sums 10, 11 (and their mirrors 26, 25) are as far from 18: 4 of 70.
+  CHECK_THAT(cmp, Catch::Contains("| frames to 90% success | 4 of 4 | 1 of 4 | 1.0 | 0.057 |"));
+  CHECK_THAT(cmp, Catch::Contains("exact"));
+}
+
 TEST_CASE("report refuses what is not a run, naming the file", "[report]") {
   TempDir dir;
   const auto error = [&](const std::filesystem::path& run) {

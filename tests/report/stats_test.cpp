@@ -138,3 +138,80 @@ TEST_CASE("Wilson intervals match the published values and stay between 0 and 1"
   CHECK(wide.high > half.high);
   CHECK(wide.low + wide.high == Approx(1.0));
 }
+
+namespace {
+
+// The two-sided rank-sum p-value by listing every split of the pooled values: the slow
+// reference for MannWhitneyTest's counting.
+double BruteForceRankP(const std::vector<double>& a, const std::vector<double>& b) {
+  std::vector<double> pooled = a;
+  pooled.insert(pooled.end(), b.begin(), b.end());
+  const size_t n = pooled.size(), na = a.size();
+  std::vector<double> rank(n);
+  for (size_t i = 0; i < n; ++i) {
+    double below = 0, equal = 0;
+    for (double v : pooled) below += v < pooled[i], equal += v == pooled[i];
+    rank[i] = below + (equal + 1) / 2;  // midrank
+  }
+  double observed = 0;
+  for (size_t i = 0; i < na; ++i) observed += rank[i];
+  const double mean = static_cast<double>(na) * static_cast<double>(n + 1) / 2;
+  int extreme = 0, all = 0;
+  for (uint32_t mask = 0; mask < (1u << n); ++mask) {
+    if (static_cast<size_t>(__builtin_popcount(mask)) != na) continue;
+    double sum = 0;
+    for (size_t i = 0; i < n; ++i) sum += (mask >> i & 1u) ? rank[i] : 0.0;
+    ++all;
+    extreme += std::fabs(sum - mean) >= std::fabs(observed - mean) - 1e-9;
+  }
+  return static_cast<double>(extreme) / all;
+}
+
+}  // namespace
+
+TEST_CASE("the Mann-Whitney test against worked examples and a full listing of splits",
+          "[report][stats]") {
+  // No overlap: 2 of the C(6 3) = 20 splits are as extreme (scipy's exact p 0.1); n 5 each:
+  // 2 of 252.
+  const RankTestResult small = MannWhitneyTest({1, 2, 3}, {4, 5, 6});
+  CHECK(small.u == 0.0);
+  CHECK(small.p == Approx(0.1));
+  CHECK(small.exact);
+  CHECK(MannWhitneyTest({6, 7, 8, 9, 10}, {1, 2, 3, 4, 5}).u == 25.0);
+  CHECK(MannWhitneyTest({6, 7, 8, 9, 10}, {1, 2, 3, 4, 5}).p == Approx(2.0 / 252));
+  // Ties and runs that never reached a threshold (infinity) against the listing.
+  const std::vector<std::pair<std::vector<double>, std::vector<double>>> cases = {
+      {{307, 520, 588, 640, 781}, {766, INFINITY, INFINITY, INFINITY, INFINITY}},
+      {{1, 2, 2, 3, INFINITY}, {2, 3, 3, INFINITY, INFINITY, INFINITY}},
+      {{5, 5, 5}, {5, 5, 5, 5}},
+      {{0.1, 0.4, 0.4, 0.9, 0.2, 0.7}, {0.3, 0.4, 0.8, 0.8, 0.05, 0.6, 0.9}},
+      {{INFINITY, INFINITY}, {1, 2, 3, 4, 5, 6, 7, 8}}};
+  for (const auto& [a, b] : cases) {
+    CAPTURE(a, b);
+    const RankTestResult t = MannWhitneyTest(a, b);
+    CHECK(t.exact);
+    CHECK(t.p == Approx(BruteForceRankP(a, b)).margin(1e-12));
+    // U counts the pairs a wins, ties as half.
+    double u = 0;
+    for (double x : a) {
+      for (double y : b) u += x > y ? 1.0 : x == y ? 0.5 : 0.0;
+    }
+    CHECK(t.u == u);
+    CHECK(MannWhitneyTest(b, a).p == Approx(t.p).margin(1e-12));  // symmetric
+  }
+  // Above kExactRankTestMax values, the normal approximation: 51 evens against 51 odds, worked
+  // by hand: U = 0 + 1 + ... + 50 = 1275, mean 1300.5, variance 51 * 51 * 103 / 12, p 0.86449.
+  std::vector<double> evens, odds;
+  for (int i = 0; i <= 50; ++i) evens.push_back(2 * i), odds.push_back(2 * i + 1);
+  const RankTestResult big = MannWhitneyTest(evens, odds);
+  CHECK_FALSE(big.exact);
+  CHECK(big.u == 1275.0);
+  CHECK(big.p == Approx(0.86449).epsilon(1e-4));
+  // The exact count agrees with the approximation where both apply (50 against 50).
+  evens.pop_back(), odds.pop_back();
+  const RankTestResult edge = MannWhitneyTest(evens, odds);
+  CHECK(edge.exact);
+  CHECK(edge.p == Approx(0.86).margin(0.02));
+  CHECK(std::isnan(MannWhitneyTest({}, {1.0}).p));
+  CHECK(std::isnan(MannWhitneyTest({NAN}, {1.0}).p));
+}

@@ -938,6 +938,28 @@ std::string FormatComparison(const Report& r, const std::string& a, const std::s
         fmt::format("| {} | {} | {} | {} | {} | {} | {} |\n", MetricTitle(m, r.options.threshold),
                     side(sa), side(sb), Number(w.t, 2), Number(w.df, 1), PValue(w.p), ci);
   }
+  // Frames to the threshold leave out the runs that never reached it, which hides the arm that
+  // reached it more often; ranked with those runs last, every run counts.
+  if (std::find(r.metrics.begin(), r.metrics.end(), "frames_to_success") != r.metrics.end()) {
+    const MetricSummary& sa = ga.metrics.at("frames_to_success");
+    const MetricSummary& sb = gb.metrics.at("frames_to_success");
+    const auto censored = [](const MetricSummary& s) {
+      std::vector<double> v = s.values;
+      v.resize(static_cast<size_t>(s.total), INFINITY);
+      return v;
+    };
+    const RankTestResult t = MannWhitneyTest(censored(sa), censored(sb));
+    const std::string title = MetricTitle("frames_to_success", r.options.threshold);
+    out += fmt::format(
+        "\n{} with every run ranked (Mann-Whitney U test, two-sided, {}; a run that never reached "
+        "the threshold ranks after every run that did, as in Gehan's test for runs censored at "
+        "one budget):\n\n"
+        "| metric | {} reached | {} reached | U | p |\n"
+        "| --- | ---: | ---: | ---: | ---: |\n"
+        "| {} | {} of {} | {} of {} | {} | {} |\n",
+        title, t.exact ? "exact" : "normal approximation", ga.label, gb.label, title, sa.n,
+        sa.total, sb.n, sb.total, Number(t.u, 1), PValue(t.p));
+  }
   return out;
 }
 

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <utility>
 
 #include "mira/core/rng.h"
 
@@ -154,6 +156,79 @@ WelchResult WelchTTest(const std::vector<double>& a, const std::vector<double>& 
   r.p = 2.0 * (1.0 - StudentTCdf(std::fabs(r.t), r.df));
   const double q = StudentTQuantile(0.975, r.df);
   r.ci95 = {r.difference - q * se, r.difference + q * se};
+  return r;
+}
+
+RankTestResult MannWhitneyTest(const std::vector<double>& a, const std::vector<double>& b) {
+  RankTestResult r;
+  const auto has_nan = [](const std::vector<double>& x) {
+    return std::any_of(x.begin(), x.end(), [](double v) { return std::isnan(v); });
+  };
+  if (a.empty() || b.empty() || has_nan(a) || has_nan(b)) {
+    r.u = r.p = kNan;
+    return r;
+  }
+  const size_t na = a.size(), n = a.size() + b.size();
+  std::vector<std::pair<double, bool>> pooled;  // value, from a
+  pooled.reserve(n);
+  for (double v : a) pooled.emplace_back(v, true);
+  for (double v : b) pooled.emplace_back(v, false);
+  std::sort(pooled.begin(), pooled.end(),
+            [](const auto& x, const auto& y) { return x.first < y.first; });
+  // Twice the midranks, so that they are integers: a run of ties over positions i..j-1
+  // (ranks i+1..j) has midrank (i + 1 + j) / 2.
+  std::vector<int64_t> rank2(n);
+  int64_t rank2_sum_a = 0;
+  double tie_term = 0.0;  // sum of t^3 - t over the runs of ties
+  for (size_t i = 0; i < n;) {
+    size_t j = i + 1;
+    while (j < n && pooled[j].first == pooled[i].first) ++j;
+    for (size_t k = i; k < j; ++k) {
+      rank2[k] = static_cast<int64_t>(i + 1 + j);
+      if (pooled[k].second) rank2_sum_a += rank2[k];
+    }
+    const double t = static_cast<double>(j - i);
+    tie_term += t * t * t - t;
+    i = j;
+  }
+  const double nad = static_cast<double>(na), nbd = static_cast<double>(b.size());
+  r.u = static_cast<double>(rank2_sum_a) / 2.0 - nad * (nad + 1.0) / 2.0;
+  // Under the null every split is equally likely; E[2 R_a] = na (n + 1).
+  const int64_t mean2 = static_cast<int64_t>(na * (n + 1));
+  const int64_t observed = std::llabs(rank2_sum_a - mean2);
+  if (n <= static_cast<size_t>(kExactRankTestMax)) {
+    // ways[k][s]: subsets of k pooled values whose doubled ranks sum to s.
+    const int64_t max_sum = static_cast<int64_t>(n * (n + 1));
+    std::vector<std::vector<double>> ways(na + 1,
+                                          std::vector<double>(static_cast<size_t>(max_sum) + 1));
+    ways[0][0] = 1.0;
+    for (size_t i = 0; i < n; ++i) {
+      for (size_t k = std::min(na, i + 1); k >= 1; --k) {
+        std::vector<double>& to = ways[k];
+        const std::vector<double>& from = ways[k - 1];
+        for (int64_t s = max_sum; s >= rank2[i]; --s) {
+          to[static_cast<size_t>(s)] += from[static_cast<size_t>(s - rank2[i])];
+        }
+      }
+    }
+    double extreme = 0.0, all = 0.0;
+    for (int64_t s = 0; s <= max_sum; ++s) {
+      const double w = ways[na][static_cast<size_t>(s)];
+      all += w;
+      if (std::llabs(s - mean2) >= observed) extreme += w;
+    }
+    r.p = std::min(1.0, extreme / all);
+    r.exact = true;
+    return r;
+  }
+  const double nd = static_cast<double>(n);
+  const double var = nad * nbd / 12.0 * ((nd + 1.0) - tie_term / (nd * (nd - 1.0)));
+  if (var <= 0.0) {
+    r.p = 1.0;  // every value tied
+    return r;
+  }
+  const double z = (static_cast<double>(observed) / 2.0) / std::sqrt(var);
+  r.p = std::min(1.0, std::erfc(z / std::sqrt(2.0)));
   return r;
 }
 

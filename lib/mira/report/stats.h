@@ -1,6 +1,7 @@
 // Statistics for reports over seeds: means and spreads, the interquartile mean with a
 // stratified-bootstrap interval (Agarwal et al. 2021, "Deep RL at the edge of the statistical
-// precipice"), Student's t distribution and Welch's unequal-variance t-test.
+// precipice"), Student's t distribution, Welch's unequal-variance t-test and the Mann-Whitney rank
+// test (which also compares times to a threshold that some runs never reached).
 #pragma once
 
 #include <cstdint>
@@ -46,6 +47,21 @@ struct WelchResult {
   Interval ci95;
 };
 WelchResult WelchTTest(const std::vector<double>& a, const std::vector<double>& b);
+
+// The Mann-Whitney U test (two-sided) of `a` against `b`, ties given midranks. A value may be
+// +infinity: a right-censored observation beyond every finite one (a run that never reached a
+// threshold within the frames every run had), ranked after all finite values and tied with the
+// other infinite ones; with censoring at one common point this is Gehan's generalised Wilcoxon
+// test. The p-value is exact (the rank sum's distribution over every split of the pooled ranks
+// into groups of the two sizes) for up to kExactRankTestMax values in all, else the normal
+// approximation with the tie correction. NaN if either side is empty or holds a NaN.
+inline constexpr int kExactRankTestMax = 100;
+struct RankTestResult {
+  double u = 0.0;  // pairs (x from a, y from b) with x > y, plus half the pairs with x == y
+  double p = 0.0;
+  bool exact = false;
+};
+RankTestResult MannWhitneyTest(const std::vector<double>& a, const std::vector<double>& b);
 
 // The Wilson score interval of a success rate, `successes` of `n` > 0 trials, at normal quantile
 // `z` (1.96: 95%), clamped to [0, 1] so that rounding never reports below 0 or above 1.
