@@ -1,8 +1,30 @@
 #include "mira/core/thread_pool.h"
 
+#include <chrono>
+
 #include "mira/core/check.h"
 
 namespace mira::core {
+
+namespace {
+
+// Polls `ready` for up to ThreadPool::kSpinSeconds; true once it holds.
+template <class Ready>
+bool SpinUntil(const Ready& ready) {
+  const auto until =
+      std::chrono::steady_clock::now() + std::chrono::duration<double>(ThreadPool::kSpinSeconds);
+  while (true) {
+    for (int i = 0; i < 64; ++i) {
+      if (ready()) return true;
+#if defined(__x86_64__) || defined(__i386__)
+      __builtin_ia32_pause();
+#endif
+    }
+    if (std::chrono::steady_clock::now() >= until) return ready();
+  }
+}
+
+}  // namespace
 
 ThreadPool::ThreadPool(int threads) {
   MIRA_CHECK(threads >= 1, "a pool needs at least the calling thread");
@@ -28,24 +50,28 @@ std::pair<int, int> ThreadPool::Split(int n, int parts, int i) {
 void ThreadPool::Work(int index) {
   uint64_t seen = 0;
   while (true) {
-    const std::function<void(int)>* job = nullptr;
-    {
+    const auto posted = [&] { return stop_.load() || generation_.load() != seen; };
+    if (!SpinUntil(posted)) {
       std::unique_lock<std::mutex> lock(mutex_);
-      start_.wait(lock, [&] { return stop_ || generation_ != seen; });
-      if (stop_) return;
-      seen = generation_;
-      job = job_;
+      start_.wait(lock, posted);
     }
+    if (stop_) return;
+    seen = generation_.load();
+    const std::function<void(int)>* job = job_;
     std::exception_ptr error;
     try {
       (*job)(index);
     } catch (...) {
       error = std::current_exception();
     }
-    {
+    if (error) {
       std::lock_guard<std::mutex> lock(mutex_);
-      if (error && !error_) error_ = error;
-      if (--pending_ == 0) done_.notify_one();
+      if (!error_) error_ = error;
+    }
+    if (pending_.fetch_sub(1) == 1) {
+      // Under the mutex, so that a caller between its check and its wait cannot miss it.
+      std::lock_guard<std::mutex> lock(mutex_);
+      done_.notify_one();
     }
   }
 }
@@ -58,8 +84,8 @@ void ThreadPool::Run(const std::function<void(int)>& part) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     job_ = &part;
-    pending_ = static_cast<int>(workers_.size());
     error_ = nullptr;
+    pending_ = static_cast<int>(workers_.size());
     ++generation_;
   }
   start_.notify_all();
@@ -69,8 +95,12 @@ void ThreadPool::Run(const std::function<void(int)>& part) {
   } catch (...) {
     error = std::current_exception();
   }
-  std::unique_lock<std::mutex> lock(mutex_);
-  done_.wait(lock, [&] { return pending_ == 0; });
+  const auto finished = [&] { return pending_.load() == 0; };
+  if (!SpinUntil(finished)) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    done_.wait(lock, finished);
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
   job_ = nullptr;
   if (!error) error = error_;
   if (error) std::rethrow_exception(error);

@@ -3,6 +3,7 @@
 // bit-identical for a given thread count.
 #pragma once
 
+#include <atomic>
 #include <condition_variable>
 #include <functional>
 #include <mutex>
@@ -28,17 +29,22 @@ class ThreadPool {
   // The half-open range [begin, end) of `n` items that part `i` of `parts` takes.
   static std::pair<int, int> Split(int n, int parts, int i);
 
+  // How long a worker waits for the next job, and the caller for the workers, by polling before
+  // it sleeps: a PPO update hands off two jobs per minibatch, a fraction of a millisecond
+  // apart, and waking a sleeping thread costs tens of microseconds.
+  static constexpr double kSpinSeconds = 100e-6;
+
  private:
   void Work(int index);
 
   std::vector<std::thread> workers_;
   std::mutex mutex_;
   std::condition_variable start_, done_;
-  const std::function<void(int)>* job_ = nullptr;
-  uint64_t generation_ = 0;
-  int pending_ = 0;
-  bool stop_ = false;
-  std::exception_ptr error_;
+  const std::function<void(int)>* job_ = nullptr;  // written before generation_ moves on
+  std::atomic<uint64_t> generation_{0};
+  std::atomic<int> pending_{0};
+  std::atomic<bool> stop_{false};
+  std::exception_ptr error_;  // under mutex_
 };
 
 }  // namespace mira::core

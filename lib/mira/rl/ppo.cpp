@@ -20,9 +20,11 @@ namespace mira::rl {
 namespace {
 
 constexpr std::string_view kStateMagic = "miraPPO1";
-// Below this many rows per part a thread hand-off costs more than the rows (the 16-env rollout
-// forward runs on one thread; 256-sample minibatches split).
-constexpr int kMinRowsPerPart = 64;
+// Below this many rows per part a thread hand-off costs more than the rows. Measured with `mira
+// bench train configs/doorkey.yaml --set threads=2` (RGB, minibatch 64, 16 envs): 18.8k frames/s
+// with 64 (nothing split), 28.5k with 32 or 16 (minibatches split), 29.4k with 8 (the 16-env
+// rollout forward too).
+constexpr int kMinRowsPerPart = 8;
 
 // How many parts a batch is split into: a function of the batch size and the thread count only,
 // so a forward and its backward always agree and results never depend on timing.
