@@ -2,8 +2,11 @@
 # MiniGrid's reward scale), RLlib PPOConfig defaults where the paper's tables are silent
 # (clip 0.3, value coefficient 1.0, adaptive KL penalty 0.2 towards 0.01, no gradient clipping),
 # complete-episode batches. Each env config adds its table row, xi included.
-# The method is MIRA; `--set method=ppo` runs the paper's PPO baseline on the same settings
-# (MIRA's memory and shaping keys are then ignored).
+# One addition to RLlib's PPO: an iteration's epochs stop once a minibatch's KL passes 0.05
+# (ppo.kl_stop). Without it, DoorKey-8x8 policies that had learned the task and become nearly
+# deterministic took single updates of KL 0.3-3.3, and 2 of 10 MIRA runs collapsed to return 0
+# near the end; with it none did. PPO's KL stays below 0.03 there: 9 of its 10 runs were
+# unchanged (results/README.md, "Late collapses").
 extends: [common.yaml, mira.yaml]
 env:
   obs: rgb
@@ -21,4 +24,5 @@ ppo:
   value_coef: 1.0
   kl_coef: 0.2
   kl_target: 0.01
+  kl_stop: 0.05
   max_grad_norm: 0.0
