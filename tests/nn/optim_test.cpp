@@ -67,32 +67,27 @@ TEST_CASE("Adam state survives Save/Load and refuses another parameter count", "
   CHECK_THROWS_WITH(b.Load("not a blob at all"), Catch::Contains("missing the tag"));
 }
 
-TEST_CASE("ClipGradNorm scales to max_norm and returns the norm before clipping", "[nn]") {
-  std::vector<float> g = {3.0f, 4.0f};
-  CHECK(mira::nn::ClipGradNorm<float>(g, 0.5) == Approx(5.0));
-  CHECK(std::hypot(g[0], g[1]) == Approx(0.5).epsilon(1e-5));
-  CHECK(g[0] / g[1] == Approx(0.75));
-
-  std::vector<float> small = {0.3f, 0.4f};
-  CHECK(mira::nn::ClipGradNorm<float>(small, 1.0) == Approx(0.5));
-  CHECK(small == std::vector<float>{0.3f, 0.4f});  // below max_norm: untouched
-
-  std::vector<double> off = {30.0, 40.0};
-  CHECK(mira::nn::ClipGradNorm<double>(off, 0.0) == Approx(50.0));  // 0 disables clipping
-  CHECK(off == std::vector<double>{30.0, 40.0});
+TEST_CASE("ClipFactor scales a norm above max_norm to it and leaves others alone", "[nn]") {
+  // Gradients (3, 4): norm 5; clipped to 0.5 they keep their direction.
+  const double f = mira::nn::ClipFactor(5.0, 0.5);
+  CHECK(f == Approx(0.5 / (5.0 + 1e-6)));
+  CHECK(std::hypot(3.0 * f, 4.0 * f) == Approx(0.5).epsilon(1e-5));
+  CHECK(mira::nn::ClipFactor(0.5, 1.0) == 1.0);   // below max_norm: untouched
+  CHECK(mira::nn::ClipFactor(1.0, 1.0) == 1.0);   // at it too
+  CHECK(mira::nn::ClipFactor(50.0, 0.0) == 1.0);  // 0 disables clipping
 }
 
-TEST_CASE("GradNorm does not depend on where the buffer lies in memory", "[nn]") {
+TEST_CASE("GradSquares does not depend on where the buffer lies in memory", "[nn]") {
   std::vector<float> storage(1001);
   for (size_t i = 0; i < storage.size(); ++i) storage[i] = std::sin(static_cast<float>(i));
   std::vector<float> shifted(storage.size() + 1);
   std::copy(storage.begin(), storage.end(), shifted.begin() + 1);
-  const double a = mira::nn::GradNorm<float>(storage);
-  const double b = mira::nn::GradNorm<float>(std::span<const float>(shifted).subspan(1));
+  const double a = mira::nn::GradSquares<float>(storage);
+  const double b = mira::nn::GradSquares<float>(std::span<const float>(shifted).subspan(1));
   CHECK(a == b);  // bit for bit
   double ref = 0;
   for (float x : storage) ref += static_cast<double>(x) * x;
-  CHECK(a == Approx(std::sqrt(ref)).epsilon(1e-12));
+  CHECK(a == Approx(ref).epsilon(1e-12));
 }
 
 TEST_CASE("Linear learning-rate decay reaches its final value after N updates", "[nn]") {
@@ -108,3 +103,33 @@ TEST_CASE("Linear learning-rate decay reaches its final value after N updates", 
 }
 
 }  // namespace
+
+TEST_CASE("Adam's step taken by ranges gives Step's result bit for bit", "[nn]") {
+  // 1000 parameters (not a multiple of the alignment), split at aligned points, four steps.
+  constexpr int n = 1000;
+  mira::nn::AdamT<float> whole(n), split(n);
+  std::vector<float> pw(n), ps(n), g(n);
+  for (int i = 0; i < n; ++i) pw[i] = ps[i] = std::sin(0.1f * static_cast<float>(i));
+  constexpr size_t kAlign = mira::nn::AdamT<float>::kUpdateAlign;
+  for (int step = 0; step < 4; ++step) {
+    for (int i = 0; i < n; ++i) g[i] = std::cos(0.37f * static_cast<float>(i * (step + 1)));
+    whole.Step(pw, g, 1e-3);
+    split.Advance();
+    const std::vector<size_t> cuts = {0, 7 * kAlign, 8 * kAlign, 40 * kAlign, n};
+    for (size_t c = cuts.size() - 1; c > 0; --c) split.Update(ps, g, 1e-3, cuts[c - 1], cuts[c]);
+    for (int i = 0; i < n; ++i) REQUIRE(ps[i] == pw[i]);
+  }
+  CHECK(split.step_count() == whole.step_count());
+  CHECK_THROWS(split.Update(ps, g, 1e-3, 3, 20));                     // not at an aligned start
+  CHECK_THROWS(split.Update(ps, g, 1e-3, 0, n + 1));                  // past the end
+  CHECK_THROWS(mira::nn::AdamT<float>(n).Update(ps, g, 1e-3, 0, n));  // before Advance
+}
+
+TEST_CASE("GradSquares adds up over parts", "[nn]") {
+  std::vector<float> g(203);
+  for (size_t i = 0; i < g.size(); ++i) g[i] = 0.01f * static_cast<float>(i) - 1.0f;
+  const double all = mira::nn::GradSquares<float>(g);
+  const std::span<const float> s(g);
+  CHECK(mira::nn::GradSquares<float>(s.first(96)) + mira::nn::GradSquares<float>(s.subspan(96)) ==
+        Approx(all).epsilon(1e-12));
+}

@@ -201,4 +201,22 @@ TEST_CASE("float and double distillation agree", "[rl][distill]") {
   for (size_t k = 0; k < grad.size(); ++k) CHECK(grad_f[k] == Approx(grad[k]).margin(1e-6));
 }
 
+TEST_CASE("distillation over parts of a minibatch with its size as normaliser adds up to the whole",
+          "[rl][distill]") {
+  const Problem p = RandomProblem(12, 5, 21);
+  std::vector<double> whole_grad;
+  const double whole = Loss(p, 0.7, whole_grad);
+  const size_t a = static_cast<size_t>(p.actions);
+  std::vector<double> grad(p.logits.size(), 0.0);
+  const std::span<const double> z(p.logits), t(p.targets);
+  const std::span<const uint8_t> m(p.mask);
+  const std::span<double> gs(grad);
+  const double first = DistillationLoss<double>(5, p.actions, z.first(5 * a), t.first(5 * a),
+                                                m.first(5), 0.7, gs.first(5 * a), p.batch);
+  const double second = DistillationLoss<double>(7, p.actions, z.subspan(5 * a), t.subspan(5 * a),
+                                                 m.subspan(5), 0.7, gs.subspan(5 * a), p.batch);
+  CHECK(first + second == Approx(whole).epsilon(1e-12));
+  for (size_t k = 0; k < grad.size(); ++k) CHECK(grad[k] == Approx(whole_grad[k]).epsilon(1e-12));
+}
+
 }  // namespace mira::rl

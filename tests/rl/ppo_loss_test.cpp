@@ -112,3 +112,44 @@ TEST_CASE("PPO statistics: ratio one gives no clipping and zero KL", "[rl][ppo]"
   CHECK(s.entropy > 0);
   CHECK(s.entropy <= std::log(4.0) + 1e-12);
 }
+
+TEST_CASE("PPO loss over parts of a minibatch with its size as normaliser adds up to the whole",
+          "[rl][ppo]") {
+  PpoLossConfig config;
+  config.entropy_coef = 0.01, config.kl_coef = 0.3, config.value_clip = 0.2;
+  const Batch b = RandomBatch(24, 7, 11);
+  std::vector<double> dz(b.logits.size()), dv(b.values.size());
+  const auto whole = PpoLoss(b.View(), config, std::span<double>(dz), std::span<double>(dv));
+  // normaliser = batch is the default.
+  PpoBatchView<double> same = b.View();
+  same.normaliser = b.n;
+  std::vector<double> dz2(dz.size()), dv2(dv.size());
+  CHECK(PpoLoss(same, config, std::span<double>(dz2), std::span<double>(dv2)).loss == whole.loss);
+  CHECK(dz2 == dz);
+  // Rows 0-9 and 10-23, each divided by 24.
+  const auto part = [&](int lo, int hi, std::span<double> pz, std::span<double> pv) {
+    const PpoBatchView<double> v = b.View();
+    const size_t a = static_cast<size_t>(b.a);
+    PpoBatchView<double> p{hi - lo,
+                           b.a,
+                           v.logits.subspan(lo * a, (hi - lo) * a),
+                           v.values.subspan(lo, hi - lo),
+                           v.actions.subspan(lo, hi - lo),
+                           v.old_log_probs.subspan(lo * a, (hi - lo) * a),
+                           v.old_values.subspan(lo, hi - lo),
+                           v.advantages.subspan(lo, hi - lo),
+                           v.returns.subspan(lo, hi - lo),
+                           b.n};
+    return PpoLoss(p, config, pz.subspan(lo * a, (hi - lo) * a), pv.subspan(lo, hi - lo));
+  };
+  std::vector<double> pz(dz.size()), pv(dv.size());
+  const auto first = part(0, 10, pz, pv);
+  const auto second = part(10, 24, pz, pv);
+  CHECK(first.loss + second.loss == Approx(whole.loss).epsilon(1e-12));
+  CHECK(first.kl + second.kl == Approx(whole.kl).epsilon(1e-12));
+  CHECK(first.entropy + second.entropy == Approx(whole.entropy).epsilon(1e-12));
+  CHECK(first.clip_fraction + second.clip_fraction == Approx(whole.clip_fraction).epsilon(1e-12));
+  CHECK(first.value_loss + second.value_loss == Approx(whole.value_loss).epsilon(1e-12));
+  for (size_t k = 0; k < dz.size(); ++k) CHECK(pz[k] == Approx(dz[k]).epsilon(1e-12));
+  for (size_t k = 0; k < dv.size(); ++k) CHECK(pv[k] == Approx(dv[k]).epsilon(1e-12));
+}

@@ -37,9 +37,18 @@ AdamT<T>::AdamT(int num_params, AdamOptions options)
 
 template <typename T>
 void AdamT<T>::Step(std::span<T> params, std::span<const T> grads, double lr) {
+  Advance();
+  Update(params, grads, lr, 0, m_.size());
+}
+
+template <typename T>
+void AdamT<T>::Update(std::span<T> params, std::span<const T> grads, double lr, size_t begin,
+                      size_t end) {
   MIRA_CHECK(params.size() == m_.size(), "Adam parameter count");
   MIRA_CHECK(grads.size() == m_.size(), "Adam gradient count");
-  ++step_;
+  MIRA_CHECK(step_ > 0, "Adam: Update before Advance");
+  MIRA_CHECK(begin <= end && end <= m_.size() && begin % kUpdateAlign == 0,
+             "Adam: an update range out of bounds or unaligned");
   const double t = static_cast<double>(step_);
   const T b1 = static_cast<T>(options_.beta1);
   const T b2 = static_cast<T>(options_.beta2);
@@ -48,21 +57,21 @@ void AdamT<T>::Step(std::span<T> params, std::span<const T> grads, double lr) {
   const T step_size = static_cast<T>(lr / (1.0 - std::pow(options_.beta1, t)));
   const T bias2_sqrt = static_cast<T>(std::sqrt(1.0 - std::pow(options_.beta2, t)));
   const T eps = static_cast<T>(options_.eps);
-  const size_t n = m_.size();
-  T* m = m_.data();
-  T* v = v_.data();
-  const T* g = grads.data();
+  const size_t n = end - begin;
+  T* m = m_.data() + begin;
+  T* v = v_.data() + begin;
+  const T* g = grads.data() + begin;
   for (size_t i = 0; i < n; ++i) {
     m[i] = MulAdd(b1, m[i], c1 * g[i]);
     v[i] = MulAdd(b2, v[i], c2 * g[i] * g[i]);
   }
   // Eigen's sqrt is vectorised (a plain loop's std::sqrt is not, because of errno) and exact
-  // in both its vector and scalar paths; both buffers are aligned.
+  // in both its vector and scalar paths; both buffers are aligned (and so is `begin`).
   using AlignedArr = Eigen::Map<Arr<T>, Eigen::Aligned64>;
-  AlignedArr(denom_.data(), static_cast<Eigen::Index>(n)) =
+  AlignedArr(denom_.data() + begin, static_cast<Eigen::Index>(n)) =
       Eigen::Map<const Arr<T>, Eigen::Aligned64>(v, static_cast<Eigen::Index>(n)).sqrt();
-  const T* d = denom_.data();
-  T* p = params.data();
+  const T* d = denom_.data() + begin;
+  T* p = params.data() + begin;
   for (size_t i = 0; i < n; ++i) p[i] -= step_size * m[i] / (d[i] / bias2_sqrt + eps);
 }
 
@@ -103,7 +112,7 @@ void AdamT<T>::Load(std::string_view blob) {
 }
 
 template <typename T>
-double GradNorm(std::span<const T> grads) {
+double GradSquares(std::span<const T> grads) {
   // Eight lanes in a fixed order: vectorisable, and independent of alignment (unlike a
   // peeling reduction), so threads and runs agree bit for bit.
   constexpr size_t kLanes = 8;
@@ -122,17 +131,11 @@ double GradNorm(std::span<const T> grads) {
   }
   double sum = 0.0;
   for (double lane : lanes) sum += lane;
-  return std::sqrt(sum);
+  return sum;
 }
 
-template <typename T>
-double ClipGradNorm(std::span<T> grads, double max_norm) {
-  const double norm = GradNorm<T>(grads);
-  if (max_norm > 0.0 && norm > max_norm) {
-    const T scale = static_cast<T>(max_norm / (norm + 1e-6));
-    for (T& g : grads) g *= scale;
-  }
-  return norm;
+double ClipFactor(double norm, double max_norm) {
+  return max_norm > 0.0 && norm > max_norm ? max_norm / (norm + 1e-6) : 1.0;
 }
 
 LrSchedule LrSchedule::Constant(double lr) { return {Kind::kConstant, lr, lr, 0}; }
@@ -158,9 +161,7 @@ double LrSchedule::At(int64_t update) const {
 
 template class AdamT<float>;
 template class AdamT<double>;
-template double GradNorm<float>(std::span<const float>);
-template double GradNorm<double>(std::span<const double>);
-template double ClipGradNorm<float>(std::span<float>, double);
-template double ClipGradNorm<double>(std::span<double>, double);
+template double GradSquares<float>(std::span<const float>);
+template double GradSquares<double>(std::span<const double>);
 
 }  // namespace mira::nn

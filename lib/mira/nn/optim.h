@@ -32,6 +32,12 @@ class AdamT {
 
   // One update of params in place from grads (both num_params() long) at learning rate lr.
   void Step(std::span<T> params, std::span<const T> grads, double lr);
+  // The same step taken by several threads: Advance() once, then Update() on ranges that
+  // together cover every parameter, each starting at a multiple of kUpdateAlign. Any such split
+  // gives Step's result bit for bit (every element is updated on its own).
+  static constexpr size_t kUpdateAlign = 16;
+  void Advance() { ++step_; }
+  void Update(std::span<T> params, std::span<const T> grads, double lr, size_t begin, size_t end);
   // Forgets the moments and the step count.
   void Reset();
 
@@ -61,16 +67,16 @@ class AdamT {
 // The optimiser for training networks.
 using Adam = AdamT<float>;
 
-// The global L2 norm of grads, accumulated in double in a fixed order (so the result does not
-// depend on the buffer's address or on the thread that computes it).
+// The sum of squares of grads (the global L2 norm's square), accumulated in double in a fixed
+// order (so the result does not depend on the buffer's address or on the thread that computes
+// it); a buffer split in parts gives the sum of its parts' values up to rounding.
 template <typename T>
-double GradNorm(std::span<const T> grads);
+double GradSquares(std::span<const T> grads);
 
-// Scales grads so their global L2 norm is at most max_norm (as torch.nn.utils.clip_grad_norm_:
-// factor max_norm / (norm + 1e-6) when norm > max_norm) and returns the norm before clipping.
-// max_norm <= 0 disables clipping (RLlib's "no grad clip") but still returns the norm.
-template <typename T>
-double ClipGradNorm(std::span<T> grads, double max_norm);
+// The factor gradient-norm clipping scales every gradient by (as torch.nn.utils.clip_grad_norm_):
+// max_norm / (norm + 1e-6) when norm > max_norm, else 1. max_norm <= 0 disables clipping
+// (RLlib's "no grad clip").
+double ClipFactor(double norm, double max_norm);
 
 // A learning rate as a function of the update count.
 struct LrSchedule {

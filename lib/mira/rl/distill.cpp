@@ -11,14 +11,15 @@ namespace mira::rl {
 template <typename T>
 double DistillationLoss(int batch, int num_actions, std::span<const T> logits,
                         std::span<const T> targets, std::span<const uint8_t> mask, double coef,
-                        std::span<T> dlogits) {
+                        std::span<T> dlogits, int normaliser) {
   const size_t rows = static_cast<size_t>(batch);
   const size_t a = static_cast<size_t>(num_actions);
   MIRA_CHECK(logits.size() >= rows * a && targets.size() >= rows * a && mask.size() >= rows &&
                  dlogits.size() >= rows * a,
              "distillation spans too small");
   if (batch <= 0) return 0.0;
-  const double scale = coef / batch;
+  MIRA_CHECK(normaliser >= 0, "a negative normaliser");
+  const double scale = coef / (normaliser > 0 ? normaliser : batch);
   double loss = 0.0;
   std::vector<double> log_pi(a);
   for (size_t i = 0; i < rows; ++i) {
@@ -45,8 +46,8 @@ double DistillationLoss(int batch, int num_actions, std::span<const T> logits,
 }
 
 template double DistillationLoss<float>(int, int, std::span<const float>, std::span<const float>,
-                                        std::span<const uint8_t>, double, std::span<float>);
+                                        std::span<const uint8_t>, double, std::span<float>, int);
 template double DistillationLoss<double>(int, int, std::span<const double>, std::span<const double>,
-                                         std::span<const uint8_t>, double, std::span<double>);
+                                         std::span<const uint8_t>, double, std::span<double>, int);
 
 }  // namespace mira::rl

@@ -9,10 +9,12 @@
 namespace mira::rl {
 
 // The loss over `batch` rows of `num_actions` logits; rows whose `mask` is 0 add nothing (they
-// still count in the mean). Adds the gradient, already divided by `batch`, to `dlogits`.
+// still count in the mean). Adds the gradient, already divided by the mean's count, to
+// `dlogits`. The mean is over `normaliser` rows (the whole minibatch, when these rows are one
+// thread's part of it); 0 = `batch`.
 template <typename T>
 double DistillationLoss(int batch, int num_actions, std::span<const T> logits,
                         std::span<const T> targets, std::span<const uint8_t> mask, double coef,
-                        std::span<T> dlogits);
+                        std::span<T> dlogits, int normaliser = 0);
 
 }  // namespace mira::rl

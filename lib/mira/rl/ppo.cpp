@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <functional>
 
 #include "mira/core/blob.h"
 #include "mira/core/check.h"
@@ -345,97 +346,144 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
     }
     for (int start = 0; start < m && !stop; start += mb) {
       core::CrashPoint("update");
-      const double gather_start = core::MonotonicSeconds();
       const int b = std::min(mb, m - start);
-      for (int j = 0; j < b; ++j) {
-        const int src = order_[start + j];
-        std::memcpy(mb_obs_.data() + static_cast<size_t>(j) * ob,
-                    r.obs.data() + static_cast<size_t>(src) * ob, ob);
-        mb_dirs_[j] = r.directions[src];
-        mb_actions_[j] = r.actions[src];
-        std::memcpy(mb_log_probs_.data() + static_cast<size_t>(j) * a,
-                    r.log_probs.data() + static_cast<size_t>(src) * a, sizeof(float) * a);
-        mb_old_values_[j] = r.values[src];
-        mb_advantages_[j] = r.advantages[src];
-        mb_returns_[j] = r.returns[src];
-        if (!r.logit_bias.empty()) {
-          std::memcpy(mb_bias_.data() + static_cast<size_t>(j) * a,
-                      r.logit_bias.data() + static_cast<size_t>(src) * a, sizeof(float) * a);
-        }
-        if (distill_coef > 0) {
-          mb_has_teacher_[j] = r.has_teacher[src];
-          std::memcpy(mb_teacher_.data() + static_cast<size_t>(j) * a,
-                      r.teacher_probs.data() + static_cast<size_t>(src) * a, sizeof(float) * a);
-        }
-      }
-      const size_t ba = static_cast<size_t>(b) * a;
-      const double forward_start = core::MonotonicSeconds();
-      time_.gather += forward_start - gather_start;
-      ParallelForward(std::span<const uint8_t>(mb_obs_).first(static_cast<size_t>(b) * ob),
-                      std::span<const int>(mb_dirs_).first(b), b,
-                      std::span<float>(mb_logits_).first(ba),
-                      std::span<float>(mb_values_).first(b));
-      if (!r.logit_bias.empty()) {
-        // The policy that acted had these logits plus the injected bias: the learner is scored
-        // with the same bias, so the ratio and KL compare like with like and the bias is not
-        // distilled into the network (its gradient is the biased softmax's).
-        for (size_t q = 0; q < ba; ++q) mb_logits_[q] += mb_bias_[q];
-      }
-      PpoBatchView<float> view{b,
-                               a,
-                               std::span<const float>(mb_logits_).first(ba),
-                               std::span<const float>(mb_values_).first(b),
-                               std::span<const int>(mb_actions_).first(b),
-                               std::span<const float>(mb_log_probs_).first(ba),
-                               std::span<const float>(mb_old_values_).first(b),
-                               std::span<const float>(mb_advantages_).first(b),
-                               std::span<const float>(mb_returns_).first(b)};
-      PpoLossStats s = PpoLoss<float>(view, loss_config, std::span<float>(mb_dlogits_).first(ba),
-                                      std::span<float>(mb_dvalues_).first(b));
-      if (distill_coef > 0) {
-        const double d =
-            DistillationLoss<float>(b, a, std::span<const float>(mb_logits_).first(ba),
-                                    std::span<const float>(mb_teacher_).first(ba),
-                                    std::span<const uint8_t>(mb_has_teacher_).first(b),
-                                    distill_coef, std::span<float>(mb_dlogits_).first(ba));
-        s.loss += d;
-        sum_distill += d;
-      }
-      const double backward_start = core::MonotonicSeconds();
-      time_.update_forward += backward_start - forward_start;
+      // Each thread takes a part of the minibatch's rows from gather to backward (one hand-off
+      // per minibatch); the parts' losses and gradients are means over the whole minibatch, so
+      // they add up to its. Times are the calling thread's (part 0).
       const int parts = PartsFor(b, pool_.Threads());
-      const auto backward = [&](int p) {
+      part_stats_.assign(static_cast<size_t>(parts), PpoLossStats{});
+      part_distill_.assign(static_cast<size_t>(parts), 0.0);
+      const auto part = [&](int p) {
         std::fill(grads_[p].begin(), grads_[p].end(), 0.0f);
         const auto [lo, hi] = core::ThreadPool::Split(b, parts, p);
         if (hi <= lo) return;
-        net_.Backward(*workspaces_[p],
-                      std::span<const float>(mb_dlogits_)
-                          .subspan(static_cast<size_t>(lo) * a, static_cast<size_t>(hi - lo) * a),
-                      std::span<const float>(mb_dvalues_).subspan(lo, hi - lo), grads_[p]);
+        const double gather_start = core::MonotonicSeconds();
+        for (int j = lo; j < hi; ++j) {
+          const int src = order_[start + j];
+          std::memcpy(mb_obs_.data() + static_cast<size_t>(j) * ob,
+                      r.obs.data() + static_cast<size_t>(src) * ob, ob);
+          mb_dirs_[j] = r.directions[src];
+          mb_actions_[j] = r.actions[src];
+          std::memcpy(mb_log_probs_.data() + static_cast<size_t>(j) * a,
+                      r.log_probs.data() + static_cast<size_t>(src) * a, sizeof(float) * a);
+          mb_old_values_[j] = r.values[src];
+          mb_advantages_[j] = r.advantages[src];
+          mb_returns_[j] = r.returns[src];
+          if (!r.logit_bias.empty()) {
+            std::memcpy(mb_bias_.data() + static_cast<size_t>(j) * a,
+                        r.logit_bias.data() + static_cast<size_t>(src) * a, sizeof(float) * a);
+          }
+          if (distill_coef > 0) {
+            mb_has_teacher_[j] = r.has_teacher[src];
+            std::memcpy(mb_teacher_.data() + static_cast<size_t>(j) * a,
+                        r.teacher_probs.data() + static_cast<size_t>(src) * a, sizeof(float) * a);
+          }
+        }
+        const int rows = hi - lo;
+        const size_t at = static_cast<size_t>(lo) * a, ra = static_cast<size_t>(rows) * a;
+        const double forward_start = core::MonotonicSeconds();
+        const std::span<float> logits = std::span<float>(mb_logits_).subspan(at, ra);
+        const std::span<float> values = std::span<float>(mb_values_).subspan(lo, rows);
+        net_.Forward(std::span<const uint8_t>(mb_obs_).subspan(static_cast<size_t>(lo) * ob,
+                                                               static_cast<size_t>(rows) * ob),
+                     std::span<const int>(mb_dirs_).subspan(lo, rows), rows, *workspaces_[p],
+                     logits, values);
+        if (!r.logit_bias.empty()) {
+          // The policy that acted had these logits plus the injected bias: the learner is scored
+          // with the same bias, so the ratio and KL compare like with like and the bias is not
+          // distilled into the network (its gradient is the biased softmax's).
+          for (size_t q = 0; q < ra; ++q) logits[q] += mb_bias_[at + q];
+        }
+        const std::span<float> dlogits = std::span<float>(mb_dlogits_).subspan(at, ra);
+        const std::span<float> dvalues = std::span<float>(mb_dvalues_).subspan(lo, rows);
+        PpoBatchView<float> view{rows,
+                                 a,
+                                 logits,
+                                 values,
+                                 std::span<const int>(mb_actions_).subspan(lo, rows),
+                                 std::span<const float>(mb_log_probs_).subspan(at, ra),
+                                 std::span<const float>(mb_old_values_).subspan(lo, rows),
+                                 std::span<const float>(mb_advantages_).subspan(lo, rows),
+                                 std::span<const float>(mb_returns_).subspan(lo, rows),
+                                 b};
+        part_stats_[p] = PpoLoss<float>(view, loss_config, dlogits, dvalues);
+        if (distill_coef > 0) {
+          part_distill_[p] = DistillationLoss<float>(
+              rows, a, logits, std::span<const float>(mb_teacher_).subspan(at, ra),
+              std::span<const uint8_t>(mb_has_teacher_).subspan(lo, rows), distill_coef, dlogits,
+              b);
+        }
+        const double backward_start = core::MonotonicSeconds();
+        net_.Backward(*workspaces_[p], dlogits, dvalues, grads_[p]);
+        if (p == 0) {
+          time_.gather += forward_start - gather_start;
+          time_.update_forward += backward_start - forward_start;
+          time_.backward += core::MonotonicSeconds() - backward_start;
+        }
       };
       if (parts == 1) {
-        backward(0);
+        part(0);
       } else {
         pool_.Run([&](int p) {
-          if (p < parts) backward(p);
+          if (p < parts) part(p);
         });
       }
-      // Fixed summation order keeps results independent of timing.
-      std::vector<float>& g = grads_[0];
+      PpoLossStats s = part_stats_[0];
+      double distill = part_distill_[0];
       for (int p = 1; p < parts; ++p) {
-        const std::vector<float>& gp = grads_[p];
-        for (size_t q = 0; q < g.size(); ++q) g[q] += gp[q];
+        const PpoLossStats& q = part_stats_[static_cast<size_t>(p)];
+        s.loss += q.loss, s.policy_loss += q.policy_loss, s.value_loss += q.value_loss;
+        s.entropy += q.entropy, s.kl += q.kl, s.clip_fraction += q.clip_fraction;
+        distill += part_distill_[static_cast<size_t>(p)];
       }
+      s.loss += distill;
+      sum_distill += distill;
+      const double sum_start = core::MonotonicSeconds();
+      // The parts' gradients summed in part order, their norm and Adam's step, each thread on its
+      // own range of the parameters (one thread: the whole range, in the same order).
+      std::vector<float>& g = grads_[0];
+      const size_t np = g.size();
+      const int ranges = pool_.Threads();
+      const auto range = [&](int p) {
+        constexpr size_t kAlign = nn::Adam::kUpdateAlign;
+        const auto [lo, hi] =
+            core::ThreadPool::Split(static_cast<int>((np + kAlign - 1) / kAlign), ranges, p);
+        return std::pair<size_t, size_t>{std::min(np, static_cast<size_t>(lo) * kAlign),
+                                         std::min(np, static_cast<size_t>(hi) * kAlign)};
+      };
+      const auto on_ranges = [&](const std::function<void(int)>& job) {
+        if (ranges == 1) {
+          job(0);
+        } else {
+          pool_.Run(job);
+        }
+      };
+      range_squares_.assign(static_cast<size_t>(ranges), 0.0);
+      range_finite_.assign(static_cast<size_t>(ranges), 1);
+      on_ranges([&](int p) {
+        const auto [lo, hi] = range(p);
+        for (int q = 1; q < parts; ++q) {
+          const std::vector<float>& gq = grads_[q];
+          for (size_t i = lo; i < hi; ++i) g[i] += gq[i];
+        }
+        const std::span<const float> mine(g.data() + lo, hi - lo);
+        range_finite_[p] =
+            std::all_of(mine.begin(), mine.end(), [](float v) { return std::isfinite(v); });
+        range_squares_[p] = nn::GradSquares<float>(mine);
+      });
       const double optimizer_start = core::MonotonicSeconds();
-      time_.backward += optimizer_start - backward_start;
+      time_.backward += optimizer_start - sum_start;
       if (!std::isfinite(s.loss)) {
-        const bool bad_logits = std::any_of(mb_logits_.begin(), mb_logits_.begin() + ba,
-                                            [](float v) { return !std::isfinite(v); });
+        const bool bad_logits =
+            std::any_of(mb_logits_.begin(), mb_logits_.begin() + static_cast<size_t>(b) * a,
+                        [](float v) { return !std::isfinite(v); });
         throw core::RuntimeError(
             fmt::format("the PPO loss is not finite at update {} (the network's {} are{} finite)",
                         updates_ + 1, bad_logits ? "logits" : "values", bad_logits ? " not" : ""));
       }
-      for (size_t q = 0; q < g.size(); ++q) {
+      for (size_t q = 0; q < np && !std::all_of(range_finite_.begin(), range_finite_.end(),
+                                                [](uint8_t f) { return f != 0; });
+           ++q) {
         if (std::isfinite(g[q])) continue;
         std::string tensor = "?";
         for (const auto& t : net_.ParamTensors()) {
@@ -445,9 +493,21 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
         throw core::RuntimeError(
             fmt::format("non-finite gradient for tensor '{}' at update {}", tensor, updates_ + 1));
       }
-      const double norm = nn::ClipGradNorm<float>(g, options_.max_grad_norm);
+      double squares = 0.0;
+      for (const double r2 : range_squares_) squares += r2;
+      const double norm = std::sqrt(squares);
+      const double factor = nn::ClipFactor(norm, options_.max_grad_norm);
+      const bool clip = factor != 1.0;
+      const float scale = static_cast<float>(factor);
       const double lr = options_.lr.At(updates_);
-      adam_.Step(net_.Params(), g, lr);
+      adam_.Advance();
+      on_ranges([&](int p) {
+        const auto [lo, hi] = range(p);
+        if (clip) {
+          for (size_t i = lo; i < hi; ++i) g[i] *= scale;
+        }
+        adam_.Update(net_.Params(), g, lr, lo, hi);
+      });
       time_.optimizer += core::MonotonicSeconds() - optimizer_start;
       ++updates_;
       stats.learning_rate = lr;

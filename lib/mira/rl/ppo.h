@@ -261,6 +261,10 @@ class PpoAgent {
       mb_values_, mb_dlogits_, mb_dvalues_, mb_teacher_;
   std::vector<uint8_t> mb_has_teacher_;
   std::vector<float> mb_bias_;
+  std::vector<PpoLossStats> part_stats_;  // per thread part of a minibatch
+  std::vector<double> part_distill_;
+  std::vector<double> range_squares_;  // per thread range of the parameters
+  std::vector<uint8_t> range_finite_;
 };
 
 }  // namespace mira::rl

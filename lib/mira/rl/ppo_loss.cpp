@@ -21,7 +21,9 @@ PpoLossStats PpoLoss(const PpoBatchView<T>& b, const PpoLossConfig& c, std::span
   MIRA_CHECK(static_cast<int>(b.values.size()) == n && static_cast<int>(dvalues.size()) == n &&
                  static_cast<int>(b.actions.size()) == n,
              "per-sample spans must hold batch values");
-  const T inv_n = T(1) / T(n);
+  MIRA_CHECK(b.normaliser >= 0, "a negative normaliser");
+  const int norm = b.normaliser > 0 ? b.normaliser : n;
+  const T inv_n = T(1) / T(norm);
   const T eps = static_cast<T>(c.clip);
   PpoLossStats s;
   T log_p[64];
@@ -92,7 +94,7 @@ PpoLossStats PpoLoss(const PpoBatchView<T>& b, const PpoLossConfig& c, std::span
     s.value_loss += static_cast<double>(value_loss);
     dvalues[i] = static_cast<T>(c.value_coef) * dv * inv_n;
   }
-  const double dn = static_cast<double>(n);
+  const double dn = static_cast<double>(norm);
   s.policy_loss /= dn;
   s.value_loss /= dn;
   s.entropy /= dn;

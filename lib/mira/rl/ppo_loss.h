@@ -40,10 +40,13 @@ struct PpoBatchView {
   std::span<const T> old_values;
   std::span<const T> advantages;
   std::span<const T> returns;
+  // What the means divide by: the whole minibatch's size when these rows are one thread's part
+  // of it (the parts' stats and gradients then add up to the minibatch's); 0 = `batch`.
+  int normaliser = 0;
 };
 
 // Computes the loss and writes dLoss/dlogits (batch*A) and dLoss/dvalues (batch), already divided
-// by the minibatch size. `dlogits` and `dvalues` are overwritten.
+// by the minibatch size (the normaliser). `dlogits` and `dvalues` are overwritten.
 template <typename T>
 PpoLossStats PpoLoss(const PpoBatchView<T>& b, const PpoLossConfig& config, std::span<T> dlogits,
                      std::span<T> dvalues);
