@@ -86,10 +86,10 @@ int RunStats(const std::string& run_dir, const std::string& out) {
   }
   std::sort(files.begin(), files.end());
   if (files.empty()) throw core::RuntimeError(dir.string() + ": no graph snapshots (graph_*.json)");
-  const std::vector<std::string> columns = {"iteration",       "total_timesteps", "episode_clock",
-                                            "goals",           "segments",        "offline_llm",
-                                            "online_llm",      "agent",           "levels",
-                                            "mean_confidence", "mean_r_hat"};
+  const std::vector<std::string> columns = {
+      "iteration",   "total_timesteps",  "episode_clock",   "goals",     "segments",
+      "offline_llm", "online_llm",       "agent",           "levels",    "mean_confidence",
+      "mean_r_hat",  "offline_llm_used", "online_llm_used", "agent_used"};
   std::string text;
   for (size_t i = 0; i < columns.size(); ++i) text += (i ? "," : "") + columns[i];
   text += "\n";
@@ -97,10 +97,12 @@ int RunStats(const std::string& run_dir, const std::string& out) {
     const memory::GraphFile g = memory::LoadGraphFile(f);
     const memory::SnapshotInfo& info = g.snapshot;
     int64_t by_source[3] = {0, 0, 0};
+    int64_t used[3] = {0, 0, 0};  // of those, segments that have contributed utility
     double c = 0, r = 0;
     std::vector<uint64_t> levels;
     for (const memory::Segment& s : g.graph.Segments()) {
       ++by_source[static_cast<int>(s.source)];
+      if (s.accesses > 0) ++used[static_cast<int>(s.source)];
       c += s.confidence;
       r += s.r_hat;
       if (s.level) levels.push_back(*s.level);
@@ -108,10 +110,11 @@ int RunStats(const std::string& run_dir, const std::string& out) {
     std::sort(levels.begin(), levels.end());
     levels.erase(std::unique(levels.begin(), levels.end()), levels.end());
     const double n = static_cast<double>(std::max<size_t>(1, g.graph.Segments().size()));
-    text += fmt::format("{},{},{},{},{},{},{},{},{},{},{}\n", info.iteration, info.total_timesteps,
-                        g.graph.EpisodeClock(), g.graph.Goals().size(), g.graph.Segments().size(),
-                        by_source[0], by_source[1], by_source[2], levels.size(),
-                        core::CsvCell(c / n), core::CsvCell(r / n));
+    text += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", info.iteration,
+                        info.total_timesteps, g.graph.EpisodeClock(), g.graph.Goals().size(),
+                        g.graph.Segments().size(), by_source[0], by_source[1], by_source[2],
+                        levels.size(), core::CsvCell(c / n), core::CsvCell(r / n), used[0], used[1],
+                        used[2]);
   }
   Emit(text, out);
   return kExitOk;

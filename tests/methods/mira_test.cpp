@@ -320,7 +320,7 @@ TEST_CASE("MIRA snapshots its graph every snapshot_every iterations and graph st
   REQUIRE(lines.size() == 4);
   CHECK(lines[0] ==
         "iteration,total_timesteps,episode_clock,goals,segments,offline_llm,online_llm,agent,"
-        "levels,mean_confidence,mean_r_hat");
+        "levels,mean_confidence,mean_r_hat,offline_llm_used,online_llm_used,agent_used");
   const Csv progress = ReadCsv(dir / "run/progress.csv");
   const auto episodes = progress.Numbers("time/episodes");
   const auto nodes = progress.Numbers("memory/nodes");
@@ -328,7 +328,7 @@ TEST_CASE("MIRA snapshots its graph every snapshot_every iterations and graph st
   const int64_t iterations[] = {3, 6, 8};
   for (size_t k = 0; k < 3; ++k) {
     const auto cells = mira::core::ParseCsvLine(lines[k + 1]);
-    REQUIRE(cells.size() == 11);
+    REQUIRE(cells.size() == 14);
     const int64_t it = iterations[k];
     INFO("snapshot at iteration " << it);
     CHECK(std::stoll(cells[0]) == it);
@@ -343,6 +343,17 @@ TEST_CASE("MIRA snapshots its graph every snapshot_every iterations and graph st
     const json g = json::parse(snapshots.at(names[k]));
     CHECK(g["iteration"] == it);
     CHECK(g["segments"].size() == static_cast<size_t>(std::stoll(cells[4])));
+    // Used: the segments of each source that have contributed utility.
+    int64_t used[3] = {0, 0, 0};
+    const std::vector<std::string> sources = {"offline_llm", "online_llm", "agent"};
+    for (const json& seg : g["segments"]) {
+      const auto at = std::find(sources.begin(), sources.end(), seg["source"].get<std::string>());
+      REQUIRE(at != sources.end());
+      if (seg["accesses"].get<int64_t>() > 0) ++used[at - sources.begin()];
+    }
+    for (int i = 0; i < 3; ++i) CHECK(std::stoll(cells[11 + i]) == used[i]);
+    for (int i = 0; i < 3; ++i) CHECK(std::stoll(cells[11 + i]) <= std::stoll(cells[5 + i]));
+    if (k == 2) CHECK(used[0] > 0);  // the oracle prior's segments guided the agent
   }
   // -o writes the same CSV to a file.
   REQUIRE(RunMira({"graph", "stats", "run", "-o", "stats.csv"}, dir.path()).exit_code == 0);

@@ -30,7 +30,7 @@ class ThreadPool {
   static std::pair<int, int> Split(int n, int parts, int i);
 
   // How long a worker waits for the next job, and the caller for the workers, by polling before
-  // it sleeps: a PPO update hands off two jobs per minibatch, a fraction of a millisecond
+  // it sleeps: a PPO update hands off three jobs per minibatch, a fraction of a millisecond
   // apart, and waking a sleeping thread costs tens of microseconds.
   static constexpr double kSpinSeconds = 100e-6;
 

@@ -347,8 +347,8 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
     for (int start = 0; start < m && !stop; start += mb) {
       core::CrashPoint("update");
       const int b = std::min(mb, m - start);
-      // Each thread takes a part of the minibatch's rows from gather to backward (one hand-off
-      // per minibatch); the parts' losses and gradients are means over the whole minibatch, so
+      // Each thread takes a part of the minibatch's rows from gather to backward (one job for
+      // all of it); the parts' losses and gradients are means over the whole minibatch, so
       // they add up to its. Times are the calling thread's (part 0).
       const int parts = PartsFor(b, pool_.Threads());
       part_stats_.assign(static_cast<size_t>(parts), PpoLossStats{});
