@@ -46,6 +46,15 @@ const MetricSummary& Metric(const Report& r, const std::string& label, const std
   throw std::logic_error("unreachable");
 }
 
+// `mira report DIR --by method --compare mira ppo`'s comparison.
+std::string CompareMethods(const std::filesystem::path& dir) {
+  std::vector<RunData> runs;
+  for (const auto& d : FindRuns({dir.string()})) runs.push_back(LoadRun(d));
+  ReportOptions o;
+  o.by = {"method"};
+  return FormatComparison(BuildReport(runs, o), "mira", "ppo");
+}
+
 // A run of `method` with a config.yaml that sets llm.online_budget (none for PPO) and threads.
 void WriteConfiguredRun(const std::filesystem::path& dir, const std::string& method, int seed,
                         int budget, int threads, double final_return,
@@ -328,11 +337,7 @@ TEST_CASE("a tiny p-value is printed with its magnitude, not as 0.000", "[report
     WriteRun(dir / ("a" + std::to_string(seed)), "mira", seed, {{"1000", high[seed], "1", "1"}});
     WriteRun(dir / ("b" + std::to_string(seed)), "ppo", seed, {{"1000", low[seed], "0", "1"}});
   }
-  std::vector<RunData> runs;
-  for (const auto& d : FindRuns({dir.path().string()})) runs.push_back(LoadRun(d));
-  ReportOptions o;
-  o.by = {"method"};
-  const std::string cmp = FormatComparison(BuildReport(runs, o), "mira", "ppo");
+  const std::string cmp = CompareMethods(dir.path());
   INFO(cmp);
   // Means 0.92 and 0.01, t about 70 on about 3 degrees of freedom: p is of the order of 1e-5,
   // printed with two significant digits.
@@ -365,11 +370,7 @@ TEST_CASE("frames to success are also compared with the runs that never reached 
     WriteRun(dir / ("b" + std::to_string(seed)), "ppo", seed,
              {{"3500", "0.5", reached, "1"}, {"9000", "0.5", "0.5", "2"}});
   }
-  std::vector<RunData> runs;
-  for (const auto& d : FindRuns({dir.path().string()})) runs.push_back(LoadRun(d));
-  ReportOptions o;
-  o.by = {"method"};
-  const std::string cmp = FormatComparison(BuildReport(runs, o), "mira", "ppo");
+  const std::string cmp = CompareMethods(dir.path());
   INFO(cmp);
   // Pooled order: 1k 2k 3k (mira) 3.5k (ppo) 4k (mira), then ppo's three unreached runs: mira
   // wins none of 16 pairs but the 4k one against ppo's 3.5k, U = 1; of the C(8 4) = 70 splits,
