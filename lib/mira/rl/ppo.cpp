@@ -481,9 +481,9 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
             fmt::format("the PPO loss is not finite at update {} (the network's {} are{} finite)",
                         updates_ + 1, bad_logits ? "logits" : "values", bad_logits ? " not" : ""));
       }
-      for (size_t q = 0; q < np && !std::all_of(range_finite_.begin(), range_finite_.end(),
-                                                [](uint8_t f) { return f != 0; });
-           ++q) {
+      const bool finite =
+          std::all_of(range_finite_.begin(), range_finite_.end(), [](uint8_t f) { return f != 0; });
+      for (size_t q = 0; !finite && q < np; ++q) {
         if (std::isfinite(g[q])) continue;
         std::string tensor = "?";
         for (const auto& t : net_.ParamTensors()) {
