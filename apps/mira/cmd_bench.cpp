@@ -231,9 +231,10 @@ int RunBenchTrain(const BenchTrainArgs& args) {
     std::printf(
         "  time: rollout forward %.1f%%, env steps %.1f%%, advantages and shaping %.1f%%, "
         "minibatch gather %.1f%%, update forward and loss %.1f%%, backward %.1f%%, optimizer "
-        "%.1f%%, the method's own work %.1f%%\n",
+        "%.1f%%, waiting for the other threads' part of a minibatch %.1f%%, the method's own work "
+        "%.1f%%\n",
         pct(split.rollout_forward), pct(split.env_steps), pct(split.advantages), pct(split.gather),
-        pct(split.update_forward), pct(split.backward), pct(split.optimizer),
+        pct(split.update_forward), pct(split.backward), pct(split.optimizer), pct(split.wait),
         pct(std::max(0.0, seconds - known)));
   }
   std::printf(

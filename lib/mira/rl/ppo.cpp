@@ -424,9 +424,13 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
       if (parts == 1) {
         part(0);
       } else {
+        const double run_start = core::MonotonicSeconds();
+        const double own_before = time_.gather + time_.update_forward + time_.backward;
         pool_.Run([&](int p) {
           if (p < parts) part(p);
         });
+        const double own = time_.gather + time_.update_forward + time_.backward - own_before;
+        time_.wait += std::max(0.0, core::MonotonicSeconds() - run_start - own);
       }
       PpoLossStats s = part_stats_[0];
       double distill = part_distill_[0];

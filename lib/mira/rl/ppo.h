@@ -81,15 +81,18 @@ struct PpoIterationStats {
     double update_forward = 0;   // the learner's forward and the PPO loss
     double backward = 0;         // gradients, summed over the threads
     double optimizer = 0;        // finiteness checks, clipping and Adam
+    // The calling thread, done with its part of a minibatch (the times above), waiting for the
+    // other threads to finish theirs.
+    double wait = 0;
     TimeSplit& operator+=(const TimeSplit& o) {
       rollout_forward += o.rollout_forward, env_steps += o.env_steps, advantages += o.advantages;
       gather += o.gather, update_forward += o.update_forward, backward += o.backward;
-      optimizer += o.optimizer;
+      optimizer += o.optimizer, wait += o.wait;
       return *this;
     }
     double Total() const {
       return rollout_forward + env_steps + advantages + gather + update_forward + backward +
-             optimizer;
+             optimizer + wait;
     }
   } time;
 };
