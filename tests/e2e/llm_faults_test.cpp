@@ -304,12 +304,6 @@ void CheckAllErrors(const Outcome& o, const fs::path& run) {
   CHECK(o.Last("llm/queries_online") >= 1);
 }
 
-// A port on 127.0.0.1 nobody listens on (bound, then closed).
-int ClosedPort() {
-  HttpServer probe({HttpReply{}});
-  return probe.Port();
-}
-
 // A body nested `depth` arrays deep.
 std::string Nested(int depth) { return std::string(depth, '[') + std::string(depth, ']'); }
 
@@ -320,8 +314,9 @@ TEST_CASE("MIRA training against a refused connection stops at the first questio
   // Nothing listens there: retrying every question (about 17 s each at the default retries)
   // would only waste the run.
   TempDir dir;
+  const mira::test::RefusingPort refusing;
   RunSettings r;
-  r.base_url = "http://127.0.0.1:" + std::to_string(ClosedPort()) + "/v1";
+  r.base_url = refusing.BaseUrl();
   r.max_retries = 5;
   WriteText(dir / "faults.yaml", FaultConfig(r));
   const auto p = RunMira({"train", "faults.yaml", "--run-dir", "run", "--progress", "none"},

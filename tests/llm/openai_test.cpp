@@ -679,13 +679,9 @@ TEST_CASE(
     "are retried",
     "[llm][openai]") {
   SECTION("nothing listens there") {
-    int port = 0;
-    {
-      HttpServer closed({HttpReply{}});
-      port = closed.Port();
-    }
+    const mira::test::RefusingPort refusing;
     OpenAiOptions o;
-    o.base_url = "http://127.0.0.1:" + std::to_string(port) + "/v1";
+    o.base_url = refusing.BaseUrl();
     o.api_key_env = "MIRA_TEST_NO_SUCH_KEY";
     o.backoff_base_s = 0.01;
     o.backoff_max_s = 0.02;
@@ -706,7 +702,9 @@ TEST_CASE(
     OpenAiProvider p(FastOptions(*server));
     ProviderError e;
     REQUIRE(p.Complete(Ask("hi"), &e));
-    server.reset();  // its port is closed now
+    const int port = server->Port();
+    server.reset();
+    const mira::test::RefusingPort refusing(port);  // its port refuses now, and stays its
     CHECK_FALSE(p.Complete(Ask("again"), &e));
     CHECK_FALSE(e.fatal);
     CHECK(e.retryable);

@@ -138,7 +138,8 @@ TEST_CASE(
 
 TEST_CASE("llm probe fails on a closed port and on a refused key, naming what to check",
           "[llm][probe]") {
-  const ProbeReport closed = ProbeServer(Options("http://127.0.0.1:9/v1"), Settings());
+  const mira::test::RefusingPort refusing;
+  const ProbeReport closed = ProbeServer(Options(refusing.BaseUrl()), Settings());
   CHECK_FALSE(closed.Servable());
   REQUIRE(closed.rows.size() == 1);
   CHECK_THAT(closed.rows[0].result, Catch::Contains("cannot reach llm.base_url"));

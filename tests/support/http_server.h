@@ -68,4 +68,22 @@ std::string RequestBody(const std::string& request);
 // token (whitespace-separated) unless `with_logprobs` is false.
 std::string ChatBody(const std::string& content, bool with_logprobs, double logprob = -0.05);
 
+// A port on 127.0.0.1 that refuses connections: a socket bound to it without listening, held
+// until destruction, so no other test's server can take the port meanwhile (a port merely
+// closed can be handed to a server of a test running in parallel).
+class RefusingPort {
+ public:
+  RefusingPort();                   // an ephemeral port
+  explicit RefusingPort(int port);  // that port (e.g. one a server just closed); throws if taken
+  ~RefusingPort();
+  RefusingPort(const RefusingPort&) = delete;
+  RefusingPort& operator=(const RefusingPort&) = delete;
+  int Port() const { return port_; }
+  std::string BaseUrl() const;  // "http://127.0.0.1:<port>/v1"
+
+ private:
+  int fd_ = -1;
+  int port_ = 0;
+};
+
 }  // namespace mira::test
