@@ -21,22 +21,33 @@ HttpServer::HttpServer(std::vector<HttpReply> replies) : replies_(std::move(repl
 
 HttpServer::HttpServer(HttpResponder responder) : responder_(std::move(responder)) { Listen(); }
 
-void HttpServer::Listen() {
-  listen_fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
-  if (listen_fd_ < 0) throw std::runtime_error("socket");
+namespace {
+
+// A TCP socket bound to 127.0.0.1:`port` (0: an ephemeral one); sets `bound` to the port it got.
+int BoundLoopbackSocket(int port, int& bound) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  if (fd < 0) throw std::runtime_error("socket");
   const int one = 1;
-  ::setsockopt(listen_fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+  ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
   sockaddr_in addr{};
   addr.sin_family = AF_INET;
   addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  addr.sin_port = 0;
-  if (::bind(listen_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0 ||
-      ::listen(listen_fd_, 16) != 0) {
-    throw std::runtime_error("bind/listen");
+  addr.sin_port = htons(static_cast<uint16_t>(port));
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
+    ::close(fd);
+    throw std::runtime_error("bind 127.0.0.1:" + std::to_string(port));
   }
   socklen_t len = sizeof addr;
-  ::getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&addr), &len);
-  port_ = ntohs(addr.sin_port);
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
+  bound = ntohs(addr.sin_port);
+  return fd;
+}
+
+}  // namespace
+
+void HttpServer::Listen() {
+  listen_fd_ = BoundLoopbackSocket(0, port_);
+  if (::listen(listen_fd_, 16) != 0) throw std::runtime_error("listen");
   thread_ = std::thread([this] { Serve(); });
 }
 
@@ -162,23 +173,7 @@ std::string ChatBody(const std::string& content, bool with_logprobs, double logp
 
 RefusingPort::RefusingPort() : RefusingPort(0) {}
 
-RefusingPort::RefusingPort(int port) {
-  fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
-  if (fd_ < 0) throw std::runtime_error("socket");
-  const int one = 1;
-  ::setsockopt(fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  addr.sin_port = htons(static_cast<uint16_t>(port));
-  if (::bind(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
-    ::close(fd_);
-    throw std::runtime_error("bind 127.0.0.1:" + std::to_string(port));
-  }
-  socklen_t len = sizeof addr;
-  ::getsockname(fd_, reinterpret_cast<sockaddr*>(&addr), &len);
-  port_ = ntohs(addr.sin_port);
-}
+RefusingPort::RefusingPort(int port) { fd_ = BoundLoopbackSocket(port, port_); }
 
 RefusingPort::~RefusingPort() { ::close(fd_); }
 
