@@ -52,6 +52,23 @@ TEST_CASE("a thread pool waits for every part and rethrows the first error", "[c
   CHECK(after.load() == 2);
 }
 
+TEST_CASE("RunParts runs each of its parts once and one part on the calling thread alone",
+          "[core][threads]") {
+  ThreadPool pool(3);
+  for (int parts : {1, 2, 3}) {
+    std::vector<std::atomic<int>> calls(3);
+    std::vector<std::thread::id> ids(3);
+    pool.RunParts(parts, [&](int p) {
+      calls[static_cast<size_t>(p)].fetch_add(1);
+      ids[static_cast<size_t>(p)] = std::this_thread::get_id();
+    });
+    for (int p = 0; p < 3; ++p) CHECK(calls[static_cast<size_t>(p)].load() == (p < parts ? 1 : 0));
+    CHECK(ids[0] == std::this_thread::get_id());
+  }
+  CHECK_THROWS(pool.RunParts(0, [](int) {}));
+  CHECK_THROWS(pool.RunParts(4, [](int) {}));
+}
+
 TEST_CASE("ThreadPool::Split covers the range in order with parts differing by at most one",
           "[core][threads]") {
   for (int n : {0, 1, 7, 64, 65}) {

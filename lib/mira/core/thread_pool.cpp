@@ -40,6 +40,17 @@ ThreadPool::~ThreadPool() {
   for (auto& w : workers_) w.join();
 }
 
+void ThreadPool::RunParts(int parts, const std::function<void(int)>& part) {
+  MIRA_CHECK(parts >= 1 && parts <= Threads(), "parts must be between 1 and the thread count");
+  if (parts == 1) {
+    part(0);
+    return;
+  }
+  Run([&](int p) {
+    if (p < parts) part(p);
+  });
+}
+
 std::pair<int, int> ThreadPool::Split(int n, int parts, int i) {
   const int base = n / parts;
   const int extra = n % parts;

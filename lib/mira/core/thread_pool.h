@@ -25,6 +25,9 @@ class ThreadPool {
   // Calls part(i) for i in [0, Threads()) (part 0 on the calling thread) and waits for all.
   // The first exception thrown by a part is rethrown here.
   void Run(const std::function<void(int)>& part);
+  // Calls part(i) for i in [0, parts), parts <= Threads(): on the calling thread alone when
+  // parts is 1 (no hand-off), else through Run (the threads past `parts` idle).
+  void RunParts(int parts, const std::function<void(int)>& part);
 
   // The half-open range [begin, end) of `n` items that part `i` of `parts` takes.
   static std::pair<int, int> Split(int n, int parts, int i);

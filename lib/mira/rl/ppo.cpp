@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <functional>
 
 #include "mira/core/blob.h"
 #include "mira/core/check.h"
@@ -100,13 +99,7 @@ void PpoAgent::ParallelForward(std::span<const uint8_t> obs, std::span<const int
                  logits.subspan(static_cast<size_t>(lo) * a, static_cast<size_t>(rows) * a),
                  values.subspan(lo, rows));
   };
-  if (parts == 1) {
-    part(0);
-  } else {
-    pool_.Run([&](int p) {
-      if (p < parts) part(p);
-    });
-  }
+  pool_.RunParts(parts, part);
 }
 
 int64_t PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const IterationHooks& hooks) {
@@ -421,14 +414,10 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
           time_.backward += core::MonotonicSeconds() - backward_start;
         }
       };
-      if (parts == 1) {
-        part(0);
-      } else {
-        const double run_start = core::MonotonicSeconds();
-        const double own_before = time_.gather + time_.update_forward + time_.backward;
-        pool_.Run([&](int p) {
-          if (p < parts) part(p);
-        });
+      const double run_start = core::MonotonicSeconds();
+      const double own_before = time_.gather + time_.update_forward + time_.backward;
+      pool_.RunParts(parts, part);
+      if (parts > 1) {
         const double own = time_.gather + time_.update_forward + time_.backward - own_before;
         time_.wait += std::max(0.0, core::MonotonicSeconds() - run_start - own);
       }
@@ -455,16 +444,9 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
         return std::pair<size_t, size_t>{std::min(np, static_cast<size_t>(lo) * kAlign),
                                          std::min(np, static_cast<size_t>(hi) * kAlign)};
       };
-      const auto on_ranges = [&](const std::function<void(int)>& job) {
-        if (ranges == 1) {
-          job(0);
-        } else {
-          pool_.Run(job);
-        }
-      };
       range_squares_.assign(static_cast<size_t>(ranges), 0.0);
       range_finite_.assign(static_cast<size_t>(ranges), 1);
-      on_ranges([&](int p) {
+      pool_.RunParts(ranges, [&](int p) {
         const auto [lo, hi] = range(p);
         for (int q = 1; q < parts; ++q) {
           const std::vector<float>& gq = grads_[q];
@@ -505,7 +487,7 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
       const float scale = static_cast<float>(factor);
       const double lr = options_.lr.At(updates_);
       adam_.Advance();
-      on_ranges([&](int p) {
+      pool_.RunParts(ranges, [&](int p) {
         const auto [lo, hi] = range(p);
         if (clip) {
           for (size_t i = lo; i < hi; ++i) g[i] *= scale;
