@@ -136,6 +136,98 @@ TEST_CASE("TokenConfidence is the geometric mean over tokens with a letter or di
   CHECK(*TokenConfidence(c) == Approx(0.8));
 }
 
+// A choice whose tokens spell `parts` in order, token k with probability p[k].
+Choice Spelled(const std::vector<std::string>& parts, const std::vector<double>& p) {
+  Choice c;
+  for (size_t k = 0; k < parts.size(); ++k) {
+    c.text += parts[k];
+    c.tokens.push_back(parts[k]);
+    c.logprobs.push_back(std::log(p[k]));
+  }
+  return c;
+}
+
+TEST_CASE("WeakestValueConfidence is the lowest geometric mean over the quoted values",
+          "[llm][client]") {
+  // {"plan": ["go to key", "open door"]}: the second step unsure.
+  const Choice c =
+      Spelled({"{\"", "plan", "\": [\"", "go", " to", " key", "\", \"", "open", " door", "\"]}"},
+              {0.5, 0.9, 0.5, 0.8, 0.8, 0.8, 0.5, 0.3, 0.2, 0.5});
+  // Per value: "plan" 0.9; "go to key" 0.8; "open door" sqrt(0.3 * 0.2). The completion's
+  // geometric mean over its six answer tokens is higher than the weakest value.
+  const double weakest = std::sqrt(0.3 * 0.2);
+  REQUIRE(WeakestValueConfidence(c));
+  CHECK(*WeakestValueConfidence(c) == Approx(weakest));
+  REQUIRE(TokenConfidence(c));
+  CHECK(*TokenConfidence(c) == Approx(std::pow(0.9 * 0.8 * 0.8 * 0.8 * 0.3 * 0.2, 1.0 / 6)));
+  CHECK(*TokenConfidence(c) > 0.5);
+  CHECK(*ScreeningConfidence(c, ConfidenceUnit::kValue) == Approx(weakest));
+  CHECK(*ScreeningConfidence(c, ConfidenceUnit::kCompletion) == Approx(*TokenConfidence(c)));
+
+  // A token that runs across a value's closing quote counts for that value (and an escaped
+  // quote stays inside its value).
+  const Choice across =
+      Spelled({"[\"", "a\\\"b", "x\",", " \"", "y", "\"]"}, {0.5, 0.9, 0.4, 0.5, 0.7, 0.5});
+  // ["a\"bx", "y"]: the values "a\"bx" (tokens a\"b and x", at 0.9 and 0.4) and "y" (0.7).
+  REQUIRE(WeakestValueConfidence(across));
+  CHECK(*WeakestValueConfidence(across) == Approx(std::sqrt(0.9 * 0.4)));
+
+  // No quoted value with an answer token, tokens that do not spell the text, no
+  // log-probabilities: no value confidence, and the value unit falls back to the completion.
+  const Choice bare = Spelled({"[", "1", ", ", "2", "]"}, {0.5, 0.4, 0.5, 0.9, 0.5});
+  CHECK_FALSE(WeakestValueConfidence(bare));
+  CHECK(*ScreeningConfidence(bare, ConfidenceUnit::kValue) == Approx(std::sqrt(0.4 * 0.9)));
+  Choice respelled = c;
+  respelled.text = "{\"plan\": [\"go to key\"]}";
+  CHECK_FALSE(WeakestValueConfidence(respelled));
+  Choice none = c;
+  none.logprobs.clear();
+  CHECK_FALSE(WeakestValueConfidence(none));
+  CHECK_FALSE(ScreeningConfidence(none, ConfidenceUnit::kValue));
+}
+
+// Answers a JSON plan of two steps, the second written with probability `p2` (the rest 0.95).
+class PlanProvider final : public Provider {
+ public:
+  explicit PlanProvider(double p2) : p2_(p2) {}
+  std::string Name() const override { return "plan"; }
+  std::string Identity(const ChatRequest&) const override { return "plan:scripted"; }
+  std::optional<ChatResponse> Complete(const ChatRequest&, ProviderError*) override {
+    ChatResponse r;
+    r.choices.push_back(
+        Spelled({"{\"", "plan", "\": [\"", "go", " to", " the", " key", "\", \"", "open", "\"]}"},
+                {0.99, 0.95, 0.99, 0.95, 0.95, 0.95, 0.95, 0.99, p2_, 0.99}));
+    r.choices.back().finish_reason = "stop";
+    return r;
+  }
+
+ private:
+  double p2_;
+};
+
+TEST_CASE("the value unit screens out a plan with one unsure step that the completion passes",
+          "[llm][client][screening]") {
+  const auto plan = [](const std::string& text, std::string*) -> std::optional<std::string> {
+    return text;
+  };
+  for (const double p2 : {0.3, 0.9}) {
+    INFO("p2 = " << p2);
+    ClientOptions completion;
+    ClientOptions value;
+    value.confidence_unit = ConfidenceUnit::kValue;
+    Client by_completion(std::make_unique<PlanProvider>(p2), std::nullopt, completion);
+    Client by_value(std::make_unique<PlanProvider>(p2), std::nullopt, value);
+    const Screened a = by_completion.Ask("plan?", kHash, true, plan);
+    const Screened b = by_value.Ask("plan?", kHash, true, plan);
+    // Five answer tokens at 0.95 and one at p2 (0.3: 0.78 over the completion).
+    CHECK(a.accepted);
+    CHECK(a.confidence == Approx(std::pow(std::pow(0.95, 5) * p2, 1.0 / 6)));
+    CHECK(b.accepted == (p2 >= 0.65));
+    CHECK(b.confidence == Approx(std::min(0.95, p2)));
+    if (!b.accepted) CHECK_THAT(b.reason, Catch::Contains("below tau"));
+  }
+}
+
 TEST_CASE("token confidence just above tau passes and just below fails", "[llm][client]") {
   ClientOptions o;
   o.tau = 0.65;

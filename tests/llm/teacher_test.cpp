@@ -519,6 +519,57 @@ TEST_CASE("an unsure unreliable teacher shows it in its token confidence", "[llm
   CHECK(lower == corrupted);
 }
 
+TEST_CASE("an unsure teacher's wrong plans all fail the value unit and some pass whole",
+          "[llm][teacher][screening]") {
+  const env::EnvParams params = Params("doorkey", 8);
+  TeacherProfile unsure = Profile("unreliable");
+  unsure.confident = false;
+  int wrong = 0, passed_whole = 0;
+  for (uint64_t level = 0; level < 200; ++level) {
+    const auto e = env::MakeEnv(params);
+    e->Reset(level);
+    const std::string prompt = Render(BuiltinTemplate(params.name, "plan"),
+                                      {{"level", env::DescribeLevel(*e)}, {"feedback", ""}});
+    ChatRequest request;
+    request.messages.push_back({"user", prompt});
+    request.logprobs = true;
+    ProviderError error;
+    const auto right = SimulatedTeacher(Profile("accurate_segmented")).Complete(request, &error);
+    const auto r = SimulatedTeacher(unsure).Complete(request, &error);
+    REQUIRE(right);
+    REQUIRE(r);
+    const Choice& c = r->choices.at(0);
+    INFO("level " << level << ": " << c.text);
+    std::string why;
+    const auto plan = ParsePlanAnswer(c.text, &why);
+    const auto want = ParsePlanAnswer(right->choices.at(0).text, &why);
+    REQUIRE(plan);
+    REQUIRE(want);
+    if (plan->size() < want->size() &&
+        std::equal(plan->begin(), plan->end(), want->begin(),
+                   [](const skills::Skill& a, const skills::Skill& b) {
+                     return skills::SkillText(a) == skills::SkillText(b);
+                   })) {
+      continue;  // a plan that stops short has no step left to be unsure of
+    }
+    const auto value = WeakestValueConfidence(c);
+    const auto whole = TokenConfidence(c);
+    REQUIRE(value);
+    REQUIRE(whole);
+    if (c.text == right->choices.at(0).text) {
+      CHECK(*value >= 0.65);  // a right plan passes either way
+      continue;
+    }
+    ++wrong;
+    CHECK(*value < 0.65);  // its unsure step fails it
+    if (*whole >= 0.65) ++passed_whole;
+  }
+  // The unreliable teacher gets about one plan in eight wrong (26 of these 200); a plan of
+  // several steps with one unsure step keeps the whole completion's mean above tau (7 of them).
+  CHECK(wrong >= 15);
+  CHECK(passed_whole >= 3);
+}
+
 TEST_CASE("Complete honours logprobs false and n, and names its identity", "[llm][teacher]") {
   const env::EnvParams params = Params("doorkey", 5);
   SimulatedTeacher teacher(Profile("unreliable"));

@@ -779,6 +779,30 @@ TEST_CASE("MIRA's late teacher switch sends later online questions to the other 
   CHECK(out_unconfident > out_confident);
   CHECK(late_unconfident > 0);
   CHECK(late_confident > 0);
+
+  // llm.switch_wrong_action_rate sets the late teacher's error rate alone: at 1 every late
+  // answer is wrong (and unsure, so screened out); the first teacher stays accurate.
+  const auto all_wrong = RunMira(
+      {"train", "online.yaml", "--run-dir", "run_wrong", "--set", "train.total_frames=30720",
+       "--set", "llm.switch_at=0.1", "--set", "llm.switch_screening=true", "--set",
+       "llm.switch_confident=false", "--set", "llm.switch_wrong_action_rate=1"},
+      dir.path());
+  INFO(all_wrong.err);
+  REQUIRE(all_wrong.exit_code == 0);
+  int late_wrong = 0, first = 0;
+  for (const std::string& line : Lines(ReadText(dir / "run_wrong/llm/calls.jsonl"))) {
+    const json entry = json::parse(line);
+    const std::string provider = entry["provider"];
+    if (provider.find("simulated:unreliable:w1:") == 0) {
+      ++late_wrong;
+      CHECK(entry["result"] == "screened_out");
+    } else {
+      ++first;
+      CHECK(provider.find("simulated:accurate_segmented:w0:") == 0);
+    }
+  }
+  CHECK(late_wrong > 0);
+  CHECK(first > 0);
 }
 
 TEST_CASE("MIRA without an online budget asks nothing online", "[methods][mira][online]") {

@@ -242,6 +242,10 @@ core::Schema BuildSchema() {
          "(always k-sample agreement)");
   s.Bool("llm.screening", true, "Screen answers (off: the paper's no-screening ablation)");
   s.Float("llm.tau", 0.65, Range{0.0, 1.0}, "Geometric-mean token probability threshold");
+  s.Enum("llm.confidence_unit", "completion", {"completion", "value"},
+         "What a token-probability confidence is taken over: completion (the paper: the whole "
+         "answer) or value (each quoted value, a plan step or an action, on its own; the "
+         "answer's confidence is the lowest)");
   s.Float("llm.agreement", 2.0 / 3.0, Range{0.0, 1.0}, "k-sample agreement threshold");
   s.String("llm.cache_dir", "llm-cache",
            "Response cache folder (relative to the working folder), shared by runs");
@@ -275,6 +279,9 @@ core::Schema BuildSchema() {
          {"accurate_segmented", "full", "wasteful", "unreliable"},
          "Simulated teacher profile asked after llm.switch_at");
   s.Bool("llm.switch_screening", false, "Screening of the answers asked after llm.switch_at");
+  s.Float("llm.switch_wrong_action_rate", -1.0, Range{-1.0, 1.0},
+          "Rate of wrong answers of the teacher asked after llm.switch_at; -1 = its profile's "
+          "(llm.wrong_action_rate sets the first teacher's only)");
   s.Bool("llm.switch_confident", true,
          "Whether the teacher asked after llm.switch_at gives its wrong parts high token "
          "probabilities (false: low ones, which token screening can catch; as llm.confident)");

@@ -22,6 +22,30 @@ std::string LogLine(const json& entry) {
   return entry.dump(-1, ' ', false, json::error_handler_t::replace);
 }
 
+bool AnswerToken(const std::string& t) {
+  return std::any_of(t.begin(), t.end(),
+                     [](char c) { return std::isalnum(static_cast<unsigned char>(c)); });
+}
+
+// The [begin, end) byte ranges of the JSON string literals of `text`, quotes included ("\"" and
+// "\\" escapes stay inside); an unterminated literal runs to the end.
+std::vector<std::pair<size_t, size_t>> StringLiterals(const std::string& text) {
+  std::vector<std::pair<size_t, size_t>> out;
+  size_t i = 0;
+  while (i < text.size()) {
+    if (text[i] != '"') {
+      ++i;
+      continue;
+    }
+    size_t j = i + 1;
+    while (j < text.size() && text[j] != '"') j += text[j] == '\\' ? 2 : 1;
+    j = std::min(j + 1, text.size());
+    out.emplace_back(i, j);
+    i = j;
+  }
+  return out;
+}
+
 }  // namespace
 
 std::string UnusableReason(const Choice& choice) {
@@ -45,15 +69,50 @@ std::optional<double> TokenConfidence(const Choice& choice) {
   double sum = 0.0;
   int n = 0;
   for (size_t i = 0; i < choice.tokens.size(); ++i) {
-    const std::string& t = choice.tokens[i];
-    const bool answer_token = std::any_of(
-        t.begin(), t.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)); });
-    if (!answer_token || !std::isfinite(choice.logprobs[i])) continue;
+    if (!AnswerToken(choice.tokens[i]) || !std::isfinite(choice.logprobs[i])) continue;
     sum += std::min(0.0, choice.logprobs[i]);
     ++n;
   }
   if (n == 0) return std::nullopt;
   return std::exp(sum / n);
+}
+
+std::optional<double> WeakestValueConfidence(const Choice& choice) {
+  if (choice.logprobs.empty() || choice.logprobs.size() != choice.tokens.size()) {
+    return std::nullopt;
+  }
+  // Where each token lies in the text: the tokens must spell it.
+  std::vector<size_t> start(choice.tokens.size() + 1, 0);
+  for (size_t i = 0; i < choice.tokens.size(); ++i)
+    start[i + 1] = start[i] + choice.tokens[i].size();
+  std::string spelled;
+  spelled.reserve(choice.text.size());
+  for (const std::string& t : choice.tokens) spelled += t;
+  if (spelled != choice.text) return std::nullopt;
+
+  std::optional<double> weakest;
+  size_t first = 0;  // the first token that can reach the current literal (literals ascend)
+  for (const auto& [b, e] : StringLiterals(choice.text)) {
+    while (first < choice.tokens.size() && start[first + 1] <= b) ++first;
+    double sum = 0.0;
+    int n = 0;
+    for (size_t i = first; i < choice.tokens.size() && start[i] < e; ++i) {
+      if (!AnswerToken(choice.tokens[i]) || !std::isfinite(choice.logprobs[i])) continue;
+      sum += std::min(0.0, choice.logprobs[i]);
+      ++n;
+    }
+    if (n == 0) continue;
+    const double conf = std::exp(sum / n);
+    if (!weakest || conf < *weakest) weakest = conf;
+  }
+  return weakest;
+}
+
+std::optional<double> ScreeningConfidence(const Choice& choice, ConfidenceUnit unit) {
+  if (unit == ConfidenceUnit::kValue) {
+    if (const auto weakest = WeakestValueConfidence(choice)) return weakest;
+  }
+  return TokenConfidence(choice);
 }
 
 Client::Client(std::unique_ptr<Provider> provider, std::optional<ResponseCache> cache,
@@ -191,7 +250,7 @@ Screened Client::Ask(
   const std::string unusable = UnusableReason(*first);
   const std::optional<std::string> first_form =
       unusable.empty() ? canonical(first->text, &why) : std::nullopt;
-  const std::optional<double> token_conf = TokenConfidence(*first);
+  const std::optional<double> token_conf = ScreeningConfidence(*first, options_.confidence_unit);
   if (!unusable.empty()) {
     // A refusal, a filtered or a truncated answer ends the question (screening on or off):
     // more samples would meet the same limit or policy.
@@ -280,7 +339,7 @@ std::vector<std::string> Client::AskSamples(
       if (first_reason.empty()) first_reason = why;
       continue;
     }
-    const std::optional<double> conf = TokenConfidence(*c);
+    const std::optional<double> conf = ScreeningConfidence(*c, options_.confidence_unit);
     if (conf && options_.logprobs != LogprobsMode::kOff) {
       had_logprobs = true;
       if (options_.screening && *conf < options_.tau) {

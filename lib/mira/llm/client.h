@@ -32,6 +32,12 @@ namespace mira::llm {
 
 enum class LogprobsMode { kAuto, kOn, kOff };
 
+// What one token-probability confidence is taken over (llm.confidence_unit).
+enum class ConfidenceUnit {
+  kCompletion,  // the paper: the geometric mean over the whole completion's answer tokens
+  kValue,       // the lowest geometric mean over the answer's quoted (JSON string) values
+};
+
 struct ClientOptions {
   std::string model;
   double temperature = 0.7;
@@ -40,6 +46,7 @@ struct ClientOptions {
   LogprobsMode logprobs = LogprobsMode::kAuto;
   bool screening = true;
   double tau = 0.65;
+  ConfidenceUnit confidence_unit = ConfidenceUnit::kCompletion;
   double agreement = 2.0 / 3.0;
   bool miss_is_error = false;  // replay provider: a cache miss fails (else: screened out)
 };
@@ -72,6 +79,16 @@ std::string UnusableReason(const Choice& choice);
 // The geometric-mean token probability of `choice` over its answer tokens; nullopt without
 // log-probabilities.
 std::optional<double> TokenConfidence(const Choice& choice);
+
+// The lowest geometric-mean token probability over the JSON string values of `choice` (keys
+// included; a token counts for every value it overlaps), over answer tokens as TokenConfidence
+// takes them. nullopt without log-probabilities, when the tokens do not spell the text (then no
+// value can be located) or when the text quotes no value with an answer token.
+std::optional<double> WeakestValueConfidence(const Choice& choice);
+
+// The confidence `unit` asks for; kValue falls back to the whole completion where
+// WeakestValueConfidence has no value.
+std::optional<double> ScreeningConfidence(const Choice& choice, ConfidenceUnit unit);
 
 class Client {
  public:

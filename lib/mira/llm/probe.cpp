@@ -170,7 +170,9 @@ ProbeReport ProbeServer(OpenAiOptions options, const ClientOptions& s) {
       row.result = "off (llm.screening false): every parsable answer is used";
     } else if (logprobs && s.logprobs != LogprobsMode::kOff) {
       row.result = fmt::format(
-          "token probability: one sample, accepted at a geometric mean >= llm.tau {}", s.tau);
+          "token probability: one sample, accepted at a geometric mean >= llm.tau {}{}", s.tau,
+          s.confidence_unit == ConfidenceUnit::kValue ? " for every quoted value of the answer"
+                                                      : "");
     } else {
       row.result = fmt::format(
           "{}-sample agreement (no log-probs): accepted when >= llm.agreement {:.2f} agree",

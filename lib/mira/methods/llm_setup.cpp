@@ -25,6 +25,8 @@ llm::ClientOptions ClientOptionsFor(const experiment::Experiment& x) {
                              : llm::LogprobsMode::kAuto;
   o.screening = c.Bool("llm.screening");
   o.tau = c.Float("llm.tau");
+  o.confidence_unit = c.Str("llm.confidence_unit") == "value" ? llm::ConfidenceUnit::kValue
+                                                              : llm::ConfidenceUnit::kCompletion;
   o.agreement = c.Float("llm.agreement");
   o.miss_is_error = c.Str("llm.on_miss") == "error";
   return o;

@@ -147,6 +147,7 @@ class MiraMethod final : public Method {
       late.config.Replace("llm.profile", x.config.Str("llm.switch_profile"));
       late.config.Replace("llm.screening", x.config.Bool("llm.switch_screening"));
       late.config.Replace("llm.confident", x.config.Bool("llm.switch_confident"));
+      late.config.Replace("llm.wrong_action_rate", x.config.Float("llm.switch_wrong_action_rate"));
       late_client_ = MakeLlmClient(late);
     }
     if (!x.config.Str("memory.init").empty()) {
