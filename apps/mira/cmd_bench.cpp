@@ -181,7 +181,7 @@ int RunBenchTrain(const BenchTrainArgs& args) {
   const experiment::Experiment x = experiment::LoadExperiment(args.config, args.sets);
   run::CheckTrainingMemory(x);
   // The peak first: once the method exists, its thread pool's idle workers share the cores.
-  const int threads = static_cast<int>(x.config.Int("threads"));
+  const int threads = x.threads;
   const double peak_all = MeasurePeak(threads, 0.5).second;
   auto method = methods::MakeMethod(x);
   // Methods that ask an LLM before training do it into a scratch folder, removed afterwards.
@@ -214,7 +214,7 @@ int RunBenchTrain(const BenchTrainArgs& args) {
   // What the network's arithmetic asks per frame: one rollout forward, then per epoch a forward
   // and a backward (about twice the forward) of every sample. PPO-based methods only.
   const nn::ActorCritic net(methods::ModelSpec(x), 1);
-  const double epochs = static_cast<double>(x.config.Int("ppo.epochs"));
+  const double epochs = static_cast<double>(x.ppo.epochs);
   const double flops_per_frame = net.ForwardFlops() * (1.0 + 3.0 * epochs);
   const double fps = frames / seconds;
   const double achieved = flops_per_frame * fps / 1e9;
@@ -222,9 +222,9 @@ int RunBenchTrain(const BenchTrainArgs& args) {
       "bench train %s (%s on %s, obs %s, %lld threads): %.0f frames/s end to end "
       "(%lld frames in %.2f s over %d iterations; rollout %.0f%%, update %.0f%%)\n",
       args.config.c_str(), x.method.c_str(), x.env.name.c_str(), env::ObsModeName(x.obs),
-      static_cast<long long>(x.config.Int("threads")), frames / seconds,
-      static_cast<long long>(frames), seconds, args.iterations,
-      seconds > 0 ? 100 * rollout / seconds : 0.0, seconds > 0 ? 100 * update / seconds : 0.0);
+      static_cast<long long>(x.threads), frames / seconds, static_cast<long long>(frames), seconds,
+      args.iterations, seconds > 0 ? 100 * rollout / seconds : 0.0,
+      seconds > 0 ? 100 * update / seconds : 0.0);
   if (split.rollout_forward + split.backward > 0) {
     const double known = split.Total();
     const auto pct = [&](double v) { return 100.0 * v / seconds; };

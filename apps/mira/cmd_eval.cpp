@@ -82,9 +82,8 @@ int RunEval(const EvalArgs& args) {
   }
   const experiment::Experiment x = experiment::LoadExperiment(core::run_files::Config(run), {});
   rl::EvalOptions options;
-  options.episodes =
-      args.episodes > 0 ? args.episodes : static_cast<int>(x.config.Int("eval.episodes"));
-  options.greedy = args.greedy || x.config.Bool("eval.greedy");
+  options.episodes = args.episodes > 0 ? args.episodes : x.eval.episodes;
+  options.greedy = args.greedy || x.eval.greedy;
   options.seed = x.seed;
   const std::vector<uint64_t> levels = Levels(x, args.seeds);
   fs::path checkpoint = args.checkpoint;

@@ -19,14 +19,14 @@ struct ProbeArgs {
 
 int RunProbe(const ProbeArgs& a) {
   const experiment::Experiment x = experiment::LoadExperiment(a.config, a.sets);
-  const std::string provider = x.config.Str("llm.provider");
-  if (provider != "openai") {
+  if (x.llm.provider != experiment::ProviderKind::kOpenAi) {
+    const bool simulated = x.llm.provider == experiment::ProviderKind::kSimulated;
     std::printf(
         "llm.provider is %s: %s, so there is no server to probe (set llm.provider: openai and "
         "llm.base_url to probe one)\n",
-        provider.c_str(),
-        provider == "simulated" ? "the built-in simulated teacher answers without a network"
-                                : "answers come from the cache (llm.cache_dir) alone");
+        simulated ? "simulated" : "replay",
+        simulated ? "the built-in simulated teacher answers without a network"
+                  : "answers come from the cache (llm.cache_dir) alone");
     return kExitOk;
   }
   const llm::OpenAiOptions options = methods::OpenAiOptionsFor(x);

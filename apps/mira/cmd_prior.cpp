@@ -24,7 +24,7 @@ int RunBuild(const PriorArgs& a) {
   const experiment::Experiment x = experiment::LoadExperiment(a.config, a.sets);
   if (x.method != "mira")
     throw core::UsageError(a.config + ": method is '" + x.method + "', not mira");
-  if (x.config.Int("llm.offline_queries") <= 0) {
+  if (x.llm.offline_queries <= 0) {
     throw x.config.ErrorAt("llm.offline_queries", "0: no offline prompts to ask");
   }
   auto client = methods::MakeLlmClient(x);

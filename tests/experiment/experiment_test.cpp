@@ -1,11 +1,12 @@
 // Resolving an experiment config: env defaults written back and keys an env or method does not
 // read left out, names, observation modes, batch checks; one distractor key for every env that has
 // distractors (redball's former name hashed as before), and an oracle prior too large to train
-// with refused before it is built.
+// with refused before it is built; the typed sections hold every other key, each read once.
 #include "mira/experiment/experiment.h"
 
 #include <catch2/catch.hpp>
 #include <filesystem>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -186,4 +187,114 @@ TEST_CASE("batch checks: fragments divide among the envs, a minibatch fits in it
   CHECK(LoadExperimentText(dir, "method: ppo\n" + base).config.Int("train.batch_size") == 500);
   CHECK_NOTHROW(
       LoadExperimentText(dir, "method: random\n" + base + "ppo:\n  minibatch_size: 512\n"));
+}
+
+TEST_CASE("the typed sections hold every key but the run's identity and the env's, each once",
+          "[experiment][config]") {
+  const auto& typed = mira::experiment::TypedKeys();
+  std::set<std::string> seen;
+  for (const std::string& key : typed) {
+    INFO(key);
+    CHECK(seen.insert(key).second);  // read once
+    const bool schedule = key == "shaping.xi" || key == "shaping.eta";
+    CHECK((schedule || mira::experiment::ExperimentSchema().Find(key) != nullptr));
+  }
+  const auto covered = [&](const std::string& key) {
+    for (const char* prefix : {"shaping.xi.", "shaping.eta."}) {
+      std::string schedule = prefix;
+      schedule.pop_back();  // "shaping.xi"
+      if (key.rfind(prefix, 0) == 0) return seen.count(schedule) > 0;
+    }
+    return seen.count(key) > 0;
+  };
+  int section_keys = 0;
+  for (const auto& spec : mira::experiment::ExperimentSchema().Keys()) {
+    INFO(spec.key);
+    const bool identity = spec.key == "experiment" || spec.key == "variant" || spec.key == "seed" ||
+                          spec.key == "method";
+    const bool env = spec.key.rfind("env.", 0) == 0 && spec.key != "env.num_envs";
+    if (identity || env || spec.key == "eval.unseen_levels") {
+      CHECK_FALSE(covered(spec.key));
+      continue;
+    }
+    CHECK(covered(spec.key));
+    ++section_keys;
+  }
+  CHECK(section_keys > 100);
+}
+
+TEST_CASE("the typed sections read numbers, flags, names, choices, lists and paths",
+          "[experiment][config]") {
+  namespace x = mira::experiment;
+  TempDir dir;
+  const std::string yaml =
+      "method: mira\nenv:\n  name: doorkey\n  num_envs: 4\nmemory:\n  init: priors/g.json\n"
+      "llm:\n  api_key_env: MY_KEY\n";
+  const Experiment e = LoadExperimentText(dir, yaml,
+                                          {"threads=3",
+                                           "ppo.epochs=7",
+                                           "ppo.lr_schedule=linear",
+                                           "ppo.kl_stop=0.04",
+                                           "train.batch_mode=fragments",
+                                           "train.batch_size=512",
+                                           "llm.confidence_unit=value",
+                                           "llm.on_miss=error",
+                                           "llm.online_trigger_scope=episode",
+                                           "llm.profile=wasteful",
+                                           "llm.teacher_seed=12345678901",
+                                           "llm.cache_mode=read_only",
+                                           "llm.provider=replay",
+                                           "memory.agent_segments=off",
+                                           "memory.frame=level",
+                                           "shaping.order=before_normalisation",
+                                           "shaping.goal_tokens=entity_colour_phase",
+                                           "shaping.alignment=tail",
+                                           "model.conv_channels=[8, 16]",
+                                           "model.init=torch_ac",
+                                           "model.use_direction=false",
+                                           "shaping.xi.kind=constant",
+                                           "shaping.xi.start=0.2",
+                                           "shaping.delta=0.5",
+                                           "llm.injection_scope=all_envs",
+                                           "eval.greedy=true"});
+  CHECK(e.threads == 3);
+  CHECK(e.num_envs == 4);
+  CHECK(e.ppo.epochs == 7);
+  CHECK(e.ppo.lr_schedule == x::LrScheduleKind::kLinear);
+  CHECK(e.ppo.kl_stop == 0.04);
+  CHECK(e.ppo.minibatch_size == 64);  // the default
+  CHECK(e.train.batch_mode == mira::rl::BatchMode::kFragments);
+  CHECK(e.train.batch_size == 512);
+  CHECK(e.llm.confidence_unit == mira::llm::ConfidenceUnit::kValue);
+  CHECK(e.llm.miss_is_error);
+  CHECK_FALSE(e.llm.trigger_per_stage);
+  CHECK(e.llm.profile == "wasteful");
+  CHECK(e.llm.teacher_seed == 12345678901ULL);
+  CHECK(e.llm.cache_mode == mira::llm::CacheMode::kReadOnly);
+  CHECK(e.llm.provider == x::ProviderKind::kReplay);
+  CHECK(e.llm.api_key_env == "MY_KEY");
+  CHECK(e.llm.api_key_env_set);
+  CHECK(e.llm.injection_scope == mira::llm::InjectionOptions::Scope::kAllEnvs);
+  CHECK(e.memory.agent_segments == x::AgentSegments::kOff);
+  CHECK(e.memory.frame == mira::memory::Frame::kLevel);
+  CHECK(e.shaping.order == x::ShapingOrder::kBeforeNormalisation);
+  CHECK(e.shaping.goal_tokens == x::GoalTokens::kEntityColourPhase);
+  CHECK(e.shaping.alignment == mira::shaping::Alignment::kTail);
+  CHECK(e.shaping.xi.kind == mira::shaping::ScheduleKind::kConstant);
+  CHECK(e.shaping.xi.start == 0.2);
+  CHECK(e.shaping.delta == 0.5);
+  CHECK(e.model.conv_channels == std::vector<int64_t>{8, 16});
+  CHECK(e.model.init == mira::nn::ActorCriticSpec::Init::kTorchAc);
+  CHECK_FALSE(e.model.use_direction);
+  CHECK(e.eval.greedy);
+  // memory.init from a config file is relative to that file's folder; from --set, to the
+  // working folder.
+  CHECK(e.memory.init == dir / "priors/g.json");
+  const Experiment set = LoadExperimentText(dir, "method: mira\nenv:\n  name: doorkey\n",
+                                            {"memory.init=other/g.json"});
+  CHECK(set.memory.init == std::filesystem::path("other/g.json"));
+  CHECK_FALSE(set.llm.api_key_env_set);
+  CHECK(set.llm.api_key_env == "OPENAI_API_KEY");
+  CHECK(set.llm.trigger_per_stage);
+  CHECK(set.memory.agent_segments == x::AgentSegments::kSuccessful);
 }

@@ -9,6 +9,7 @@
 
 #include "mira/core/config.h"
 #include "mira/env/env.h"
+#include "mira/experiment/sections.h"
 #include "mira/shaping/schedule.h"
 
 namespace mira::experiment {
@@ -16,7 +17,13 @@ namespace mira::experiment {
 // Every key an experiment config may set. Built once; lives for the whole process.
 const core::Schema& ExperimentSchema();
 
-// A validated experiment.
+// The keys Experiment's typed sections are read from, each once ("shaping.xi" stands for the
+// schedule's keys under it). The others are the run's identity and the env's (Experiment::env,
+// obs and level seeds).
+const std::vector<std::string>& TypedKeys();
+
+// A validated experiment: the resolved config (which run folders save and errors point into) and
+// what it says, typed. Code above experiment/ reads the typed members, not config keys.
 struct Experiment {
   core::Config config;  // resolved (env defaults filled, inapplicable keys omitted)
   std::string name;     // experiment
@@ -27,6 +34,20 @@ struct Experiment {
   env::ObsMode obs = env::ObsMode::kSymbolic;
   std::vector<uint64_t> train_levels;
   std::vector<uint64_t> unseen_levels;
+  int threads = 1;   // threads
+  int num_envs = 1;  // env.num_envs
+  TrainSection train;
+  PpoSection ppo;
+  ModelSection model;
+  MemorySection memory;
+  ShapingSection shaping;
+  LlmSection llm;
+  SkillsSection skills;
+  HrlSection hrl;
+  SoleLlmSection sole_llm;
+  LlmRsSection llm_rs;
+  Llm4TeachSection llm4teach;
+  EvalSection eval;
 };
 
 // Loads `path` (with its `extends` chain), applies `sets` ("key.path=value"), resolves and

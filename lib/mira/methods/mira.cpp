@@ -42,8 +42,6 @@ constexpr std::string_view kMiraStateMagic = "miraMIR1";
 // 4: the stage each env's episode has reached (stage clocks).
 constexpr uint32_t kMiraStateVersion = 4;
 
-enum class AgentSegments { kSuccessful, kCompleted, kOff };
-
 struct MiraSettings {
   memory::MaintenanceOptions maintenance;
   memory::Graph::TargetClock target_clock = memory::Graph::TargetClock::kStage;
@@ -53,7 +51,7 @@ struct MiraSettings {
   double delta = 0.9;
   double adv_floor = 0.05;
   bool before_normalisation = false;
-  AgentSegments agent_segments = AgentSegments::kSuccessful;
+  experiment::AgentSegments agent_segments = experiment::AgentSegments::kSuccessful;
   double agent_min_r_hat = 0.5;
   double validate_fraction = 0.5;
   int64_t snapshot_every = 10;
@@ -64,64 +62,50 @@ struct MiraSettings {
 };
 
 MiraSettings SettingsFrom(const experiment::Experiment& x) {
-  const core::Config& c = x.config;
+  const experiment::MemorySection& m = x.memory;
+  const experiment::ShapingSection& sh = x.shaping;
+  const experiment::LlmSection& l = x.llm;
   MiraSettings s;
-  s.maintenance.prune_window = c.Int("memory.prune_window");
-  s.maintenance.max_nodes = c.Int("memory.max_nodes");
-  s.maintenance.delta_c = c.Float("memory.delta_c");
-  s.target_clock = c.Str("memory.prune_clock") == "episode" ? memory::Graph::TargetClock::kEpisode
-                                                            : memory::Graph::TargetClock::kStage;
-  s.utility.similarity.high = c.Float("shaping.sim_high");
-  s.utility.similarity.mid = c.Float("shaping.sim_mid");
-  s.utility.similarity.low = c.Float("shaping.sim_low");
+  s.maintenance.prune_window = m.prune_window;
+  s.maintenance.max_nodes = m.max_nodes;
+  s.maintenance.delta_c = m.delta_c;
+  s.target_clock = m.prune_clock;
+  s.utility.similarity.high = sh.sim_high;
+  s.utility.similarity.mid = sh.sim_mid;
+  s.utility.similarity.low = sh.sim_low;
   s.utility.similarity.use_direction = env::DescribeEnv(x.env.name).has_direction;
-  s.utility.alignment = c.Str("shaping.alignment") == "tail" ? shaping::Alignment::kTail
-                                                             : shaping::Alignment::kUnfold;
-  s.utility.colour_tokens = c.Str("shaping.goal_tokens") == "entity_colour_phase";
-  s.frame = c.Str("memory.frame") == "level" ? memory::Frame::kLevel : memory::Frame::kTarget;
-  s.xi = experiment::ScheduleFrom(c, "shaping.xi");
-  s.eta = experiment::ScheduleFrom(c, "shaping.eta");
-  s.delta = c.Float("shaping.delta");
-  s.adv_floor = c.Float("shaping.adv_floor");
-  s.before_normalisation = c.Str("shaping.order") == "before_normalisation";
-  const std::string mode = c.Str("memory.agent_segments");
-  s.agent_segments = mode == "successful"  ? AgentSegments::kSuccessful
-                     : mode == "completed" ? AgentSegments::kCompleted
-                                           : AgentSegments::kOff;
-  s.agent_min_r_hat = c.Float("memory.agent_min_r_hat");
-  s.validate_fraction = c.Float("memory.validate_fraction");
-  s.snapshot_every = c.Int("memory.snapshot_every");
-  s.total_frames = c.Int("train.total_frames");
-  s.success_window = static_cast<size_t>(c.Int("train.stats_window"));
-  s.online.budget = c.Int("llm.online_budget");
-  s.online.switch_at = c.Float("llm.switch_at");
-  s.online.trigger.per_stage = c.Str("llm.online_trigger_scope") == "phase";
-  s.online.trigger.streak = c.Int("llm.online_trigger");
-  s.online.trigger.cooldown = c.Int("llm.online_cooldown");
-  s.online.min_xi = c.Float("llm.online_min_xi");
-  s.online.views = static_cast<int>(c.Int("llm.online_views"));
-  s.online.penalty = c.Float("llm.injection_penalty");
-  s.online.penalty_cap = c.Float("llm.injection_cap");
+  s.utility.alignment = sh.alignment;
+  s.utility.colour_tokens = sh.goal_tokens == experiment::GoalTokens::kEntityColourPhase;
+  s.frame = m.frame;
+  s.xi = sh.xi;
+  s.eta = sh.eta;
+  s.delta = sh.delta;
+  s.adv_floor = sh.adv_floor;
+  s.before_normalisation = sh.order == experiment::ShapingOrder::kBeforeNormalisation;
+  s.agent_segments = m.agent_segments;
+  s.agent_min_r_hat = m.agent_min_r_hat;
+  s.validate_fraction = m.validate_fraction;
+  s.snapshot_every = m.snapshot_every;
+  s.total_frames = x.train.total_frames;
+  s.success_window = static_cast<size_t>(x.train.stats_window);
+  s.online.budget = l.online_budget;
+  s.online.switch_at = l.switch_at;
+  s.online.trigger.per_stage = l.trigger_per_stage;
+  s.online.trigger.streak = l.online_trigger;
+  s.online.trigger.cooldown = l.online_cooldown;
+  s.online.min_xi = l.online_min_xi;
+  s.online.views = l.online_views;
+  s.online.penalty = l.injection_penalty;
+  s.online.penalty_cap = l.injection_cap;
   s.online.xi0 = std::max(0.0, s.xi.Value(0.0, NAN));
   s.online.frame = s.frame;
   s.online.has_direction = env::DescribeEnv(x.env.name).has_direction;
-  s.injection.scope = c.Str("llm.injection_scope") == "all_envs"
-                          ? llm::InjectionOptions::Scope::kAllEnvs
-                          : llm::InjectionOptions::Scope::kSituation;
-  s.injection.in_loss = s.injection.scope == llm::InjectionOptions::Scope::kSituation &&
-                        c.Bool("llm.injection_in_loss");
-  s.injection.max_steps = static_cast<int>(c.Int("llm.injection_steps"));
-  s.injection.half_life = c.Float("llm.injection_half_life");
+  s.injection.scope = l.injection_scope;
+  s.injection.in_loss =
+      s.injection.scope == llm::InjectionOptions::Scope::kSituation && l.injection_in_loss;
+  s.injection.max_steps = l.injection_steps;
+  s.injection.half_life = l.injection_half_life;
   return s;
-}
-
-// memory.init, relative to the config file that set it (a --set value: to the working folder).
-fs::path InitPath(const core::Config& c) {
-  const fs::path p = c.Str("memory.init");
-  if (p.is_absolute()) return p;
-  const core::SourceLocation where = c.Where("memory.init");
-  if (where.file.empty() || where.file == "--set" || where.file.front() == '(') return p;
-  return fs::path(where.file).parent_path() / p;
 }
 
 class MiraMethod final : public Method {
@@ -138,20 +122,20 @@ class MiraMethod final : public Method {
         stages_(envs_.NumEnvs()),
         injection_(envs_, settings_.injection) {
     env_params_ = x.env;
-    if (x.config.Int("llm.offline_queries") > 0 || settings_.online.budget > 0) {
+    if (x.llm.offline_queries > 0 || settings_.online.budget > 0) {
       client_ = MakeLlmClient(x);
     }
     if (settings_.online.budget > 0 && settings_.online.switch_at < 1.0) {
       // The paper's Q5: later online questions go to another teacher, screened or not.
       experiment::Experiment late = x;
-      late.config.Replace("llm.profile", x.config.Str("llm.switch_profile"));
-      late.config.Replace("llm.screening", x.config.Bool("llm.switch_screening"));
-      late.config.Replace("llm.confident", x.config.Bool("llm.switch_confident"));
-      late.config.Replace("llm.wrong_action_rate", x.config.Float("llm.switch_wrong_action_rate"));
+      late.llm.profile = x.llm.switch_profile;
+      late.llm.screening = x.llm.switch_screening;
+      late.llm.confident = x.llm.switch_confident;
+      late.llm.wrong_action_rate = x.llm.switch_wrong_action_rate;
       late_client_ = MakeLlmClient(late);
     }
-    if (!x.config.Str("memory.init").empty()) {
-      const fs::path path = InitPath(x.config);
+    if (!x.memory.init.empty()) {
+      const fs::path& path = x.memory.init;
       memory::GraphFile file = memory::LoadGraphFile(path);
       if (file.env != x.env.name) {
         throw core::ConfigError(path.string() + ": a graph for env '" + file.env +
@@ -175,14 +159,14 @@ class MiraMethod final : public Method {
             path.string(), foreign);
       }
     }
-    if (const int64_t stage = x.config.Int("memory.oracle_from_stage"); stage >= 0) {
+    if (const int stage = x.memory.oracle_from_stage; stage >= 0) {
       memory::OracleOptions o;
-      o.from_stage = static_cast<int>(stage);
+      o.from_stage = stage;
       graph_ = memory::OraclePrior(x.env, x.train_levels, o);
       spdlog::info("memory graph: oracle prior from plan stage {}: {} segment(s) on {} level(s)",
                    stage, graph_.Segments().size(), x.train_levels.size());
     }
-    if (x.config.Int("llm.offline_queries") > 0) {
+    if (x.llm.offline_queries > 0) {
       // The offline prior is asked for in Begin, where the run folder (for the call log) is known.
       offline_prompt_ = OfflineTemplate(x);
       offline_levels_ = OfflineLevels(x);
@@ -290,7 +274,7 @@ class MiraMethod final : public Method {
 
     // The memory graph after the batch: contributions, agent segments, clocks, pruning.
     for (uint64_t id : shaper_.Result().contributors) graph_.Touch(id);
-    if (settings_.agent_segments != AgentSegments::kOff) OfferAgentSegments();
+    if (settings_.agent_segments != experiment::AgentSegments::kOff) OfferAgentSegments();
     for (const shaping::EpisodeStages::Ended& e :
          stages_.Add(shaping::TraceOf(agent_.LastRollout(), recorder_), shaper_.Runs())) {
       graph_.CountEpisode(e.level, e.stage);
@@ -453,7 +437,9 @@ class MiraMethod final : public Method {
     for (size_t k = 0; k < runs.size(); ++k) {
       const shaping::PhaseRun& run = runs[k];
       if (!run.completed || !run.episode_ended) continue;
-      if (settings_.agent_segments == AgentSegments::kSuccessful && !run.episode_success) continue;
+      if (settings_.agent_segments == experiment::AgentSegments::kSuccessful &&
+          !run.episode_success)
+        continue;
       MIRA_CHECK(recorder_.Distances()[run.begin] != shaping::kDistanceNotComputed,
                  "a phase run starts where the rollout did not search a distance");
       memory::AgentPhase phase;

@@ -25,8 +25,7 @@ EpisodeRecord Record(const rl::FinishedEpisode& e) {
 }
 
 env::VecEnv MakeVecEnv(const experiment::Experiment& x) {
-  return env::VecEnv(x.env, x.obs, static_cast<int>(x.config.Int("env.num_envs")), x.train_levels,
-                     core::DeriveSeed(x.seed, "levels"));
+  return env::VecEnv(x.env, x.obs, x.num_envs, x.train_levels, core::DeriveSeed(x.seed, "levels"));
 }
 
 void FillPpoStats(const rl::PpoIterationStats& s, IterationStats& stats) {
@@ -57,37 +56,35 @@ void CheckFinite(const rl::PpoIterationStats& s, const nn::ActorCritic& net) {
 }
 
 rl::PpoOptions PpoOptionsFrom(const experiment::Experiment& x) {
-  const core::Config& c = x.config;
+  const experiment::PpoSection& p = x.ppo;
   rl::PpoOptions o;
-  o.batch_mode = c.Str("train.batch_mode") == "fragments" ? rl::BatchMode::kFragments
-                                                          : rl::BatchMode::kCompleteEpisodes;
-  o.batch_size = c.Int("train.batch_size");
-  o.gamma = c.Float("ppo.gamma");
-  o.gae_lambda = c.Float("ppo.gae_lambda");
-  o.normalize_advantages = c.Bool("ppo.normalize_advantages");
-  o.epochs = static_cast<int>(c.Int("ppo.epochs"));
-  o.minibatch_size = static_cast<int>(c.Int("ppo.minibatch_size"));
-  o.loss.clip = c.Float("ppo.clip");
-  o.loss.value_coef = c.Float("ppo.value_coef");
-  o.loss.value_clip = c.Float("ppo.value_clip");
-  o.loss.entropy_coef = c.Float("ppo.entropy_coef");
-  o.loss.kl_coef = c.Float("ppo.kl_coef");
-  o.kl_target = c.Float("ppo.kl_target");
-  o.kl_stop = c.Float("ppo.kl_stop");
-  o.max_grad_norm = c.Float("ppo.max_grad_norm");
-  o.adam.eps = c.Float("ppo.adam_eps");
-  o.threads = static_cast<int>(c.Int("threads"));
-  const double lr = c.Float("ppo.learning_rate");
-  if (c.Str("ppo.lr_schedule") == "linear") {
+  o.batch_mode = x.train.batch_mode;
+  o.batch_size = x.train.batch_size;
+  o.gamma = p.gamma;
+  o.gae_lambda = p.gae_lambda;
+  o.normalize_advantages = p.normalize_advantages;
+  o.epochs = p.epochs;
+  o.minibatch_size = p.minibatch_size;
+  o.loss.clip = p.clip;
+  o.loss.value_coef = p.value_coef;
+  o.loss.value_clip = p.value_clip;
+  o.loss.entropy_coef = p.entropy_coef;
+  o.loss.kl_coef = p.kl_coef;
+  o.kl_target = p.kl_target;
+  o.kl_stop = p.kl_stop;
+  o.max_grad_norm = p.max_grad_norm;
+  o.adam.eps = p.adam_eps;
+  o.threads = x.threads;
+  if (p.lr_schedule == experiment::LrScheduleKind::kLinear) {
     // One update per minibatch: estimate the run's updates from its batches.
     const int64_t iterations =
-        (c.Int("train.total_frames") + o.batch_size - 1) / std::max<int64_t>(o.batch_size, 1);
+        (x.train.total_frames + o.batch_size - 1) / std::max<int64_t>(o.batch_size, 1);
     const int64_t per_iteration =
         o.epochs * ((o.batch_size + o.minibatch_size - 1) / o.minibatch_size);
-    o.lr = nn::LrSchedule::Linear(lr, c.Float("ppo.lr_final"),
+    o.lr = nn::LrSchedule::Linear(p.learning_rate, p.lr_final,
                                   std::max<int64_t>(1, iterations * per_iteration));
   } else {
-    o.lr = nn::LrSchedule::Constant(lr);
+    o.lr = nn::LrSchedule::Constant(p.learning_rate);
   }
   return o;
 }
@@ -122,7 +119,6 @@ class PpoMethod final : public Method {
 }  // namespace
 
 nn::ActorCriticSpec ModelSpec(const experiment::Experiment& x) {
-  const core::Config& c = x.config;
   nn::ActorCriticSpec spec;
   switch (x.obs) {
     case env::ObsMode::kSymbolic: spec.encoder = nn::ActorCriticSpec::Encoder::kSymbolicCnn; break;
@@ -132,17 +128,14 @@ nn::ActorCriticSpec ModelSpec(const experiment::Experiment& x) {
       spec.num_states = x.env.size * x.env.size;
       break;
   }
-  spec.conv_channels.clear();
-  for (int64_t v : c.IntList("model.conv_channels"))
-    spec.conv_channels.push_back(static_cast<int>(v));
-  spec.rgb_tile_channels = static_cast<int>(c.Int("model.rgb_tile_channels"));
-  spec.mlp_hidden.clear();
-  for (int64_t v : c.IntList("model.mlp_hidden")) spec.mlp_hidden.push_back(static_cast<int>(v));
-  spec.use_direction = c.Bool("model.use_direction") && x.obs != env::ObsMode::kIndex;
-  spec.head_hidden = static_cast<int>(c.Int("model.head_hidden"));
-  spec.shared_trunk = c.Bool("model.shared_trunk");
-  spec.init = c.Str("model.init") == "torch_ac" ? nn::ActorCriticSpec::Init::kTorchAc
-                                                : nn::ActorCriticSpec::Init::kOrthogonal;
+  const experiment::ModelSection& m = x.model;
+  spec.conv_channels.assign(m.conv_channels.begin(), m.conv_channels.end());
+  spec.rgb_tile_channels = m.rgb_tile_channels;
+  spec.mlp_hidden.assign(m.mlp_hidden.begin(), m.mlp_hidden.end());
+  spec.use_direction = m.use_direction && x.obs != env::ObsMode::kIndex;
+  spec.head_hidden = m.head_hidden;
+  spec.shared_trunk = m.shared_trunk;
+  spec.init = m.init;
   const env::EnvDescription* desc = env::FindEnv(x.env.name);
   MIRA_CHECK(desc != nullptr, "unknown env");
   spec.num_actions = desc->num_actions;

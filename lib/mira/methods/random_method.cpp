@@ -21,7 +21,7 @@ class RandomPolicy final : public Method {
   explicit RandomPolicy(const experiment::Experiment& x)
       : envs_(MakeVecEnv(x)),
         rng_(core::DeriveSeed(x.seed, "policy")),
-        batch_(x.config.Int("train.batch_size")),
+        batch_(x.train.batch_size),
         actions_(envs_.NumEnvs()) {
     envs_.ResetAll();
   }

@@ -27,12 +27,11 @@ RolloutMemory EstimateRolloutMemory(const experiment::Experiment& x) {
   RolloutMemory m;
   const experiment::MethodInfo& method = experiment::DescribeMethod(x.method);
   if (!method.ppo_batches) return m;
-  const core::Config& c = x.config;
-  const uint64_t batch = static_cast<uint64_t>(c.Int("train.batch_size"));
-  const uint64_t envs = static_cast<uint64_t>(c.Int("env.num_envs"));
+  const uint64_t batch = static_cast<uint64_t>(x.train.batch_size);
+  const uint64_t envs = static_cast<uint64_t>(x.num_envs);
   const uint64_t max_steps = static_cast<uint64_t>(x.env.max_steps);
   // Fragments stop every env at batch_size / num_envs frames (config-checked to divide).
-  m.steps = c.Str("train.batch_mode") == "fragments" ? batch : batch + envs * max_steps;
+  m.steps = x.train.batch_mode == rl::BatchMode::kFragments ? batch : batch + envs * max_steps;
   m.obs_bytes = static_cast<uint64_t>(env::ObsSize(x.obs));
   const env::EnvDescription* desc = env::FindEnv(x.env.name);
   const uint64_t actions = desc ? static_cast<uint64_t>(desc->num_actions) : 0;
@@ -56,16 +55,15 @@ void CheckRolloutMemory(const experiment::Experiment& x, uint64_t available_byte
   const RolloutMemory m = EstimateRolloutMemory(x);
   if (m.Bytes() <= available_bytes) return;
   const core::Config& c = x.config;
-  const bool fragments = c.Str("train.batch_mode") == "fragments";
+  const bool fragments = x.train.batch_mode == rl::BatchMode::kFragments;
   const std::string steps =
       fragments
-          ? fmt::format("fragments batches hold train.batch_size = {} steps",
-                        c.Int("train.batch_size"))
+          ? fmt::format("fragments batches hold train.batch_size = {} steps", x.train.batch_size)
           : fmt::format(
                 "complete_episodes batches hold up to train.batch_size {} + env.num_envs {} x "
                 "env.max_steps {} = {} steps (every env finishes its episode once the batch is "
                 "full)",
-                c.Int("train.batch_size"), c.Int("env.num_envs"), x.env.max_steps, m.steps);
+                x.train.batch_size, x.num_envs, x.env.max_steps, m.steps);
   const std::string lower =
       fragments ? "lower train.batch_size"
                 : "lower env.num_envs, env.max_steps or train.batch_size, or set "

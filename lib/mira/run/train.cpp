@@ -438,7 +438,7 @@ struct RunState {
 // continues from last.ckpt, with its logs cut back to what that checkpoint had written.
 RunState StartOrResume(const experiment::Experiment& x, const core::RunDir& dir,
                        methods::Method& method, const std::vector<std::string>& columns) {
-  RunState st(static_cast<size_t>(x.config.Int("train.stats_window")));
+  RunState st(static_cast<size_t>(x.train.stats_window));
   const std::string config_hash = x.config.Hash();
   const fs::path last_path = core::run_files::Checkpoint(dir.Path(), "last");
   if (!dir.Resuming() || !fs::exists(last_path)) {
@@ -594,12 +594,12 @@ TrainOutcome Train(const experiment::Experiment& x, core::RunDir& dir,
     columns.insert(columns.end(), extra_columns.begin(), extra_columns.end());
     RunState st = StartOrResume(x, dir, *method, columns);
     std::optional<core::EventFileWriter> events =
-        x.config.Bool("train.tensorboard") ? StartEvents(dir.Path(), columns) : std::nullopt;
+        x.train.tensorboard ? StartEvents(dir.Path(), columns) : std::nullopt;
     method->Begin(dir.Path(), st.stats.iterations > 0);
     CheckpointWriter checkpoints(dir, x.config.Hash(), st.stats.iterations);
 
-    const int64_t total_frames = x.config.Int("train.total_frames");
-    const int64_t checkpoint_every = x.config.Int("train.checkpoint_every");
+    const int64_t total_frames = x.train.total_frames;
+    const int64_t checkpoint_every = x.train.checkpoint_every;
     std::vector<methods::EpisodeRecord> finished;
     const double start = core::MonotonicSeconds() - st.stats.time_elapsed;
     while (st.stats.total_timesteps < total_frames) {

@@ -297,11 +297,10 @@ class HrlMethod final : public Method {
  public:
   explicit HrlMethod(const experiment::Experiment& x)
       : client_(MakeLlmClient(x)),
-        primitives_(x.config.Bool("hrl.primitive_actions")),
+        primitives_(x.hrl.primitive_actions),
         inner_(MakeVecEnv(x)),
         options_env_(inner_, OptionsFromLlm(x, *client_, OfflineLevels(x)), primitives_,
-                     static_cast<int>(x.config.Int("hrl.option_steps")),
-                     x.config.Float("ppo.gamma")),
+                     x.hrl.option_steps, x.ppo.gamma),
         agent_(PpoOptionsFrom(x), HighLevelSpec(x, options_env_.NumActions()), options_env_,
                x.seed) {
     std::string names;
@@ -389,7 +388,7 @@ std::vector<rl::EvalEpisode> EvaluateHrl(const experiment::Experiment& x, const 
       static_cast<int>(opts.size()) + (primitives ? env::kNumMiniGridActions : 0);
   nn::ActorCritic net(HighLevelSpec(x, num_actions), 0);
   net.Load(policy_blob);
-  const int cap = static_cast<int>(x.config.Int("hrl.option_steps"));
+  const int cap = x.hrl.option_steps;
   const int width = std::min(options.parallel, options.episodes);
   std::vector<skills::WorldModel> worlds(width);
   std::vector<OptionRunner> runners;

@@ -34,13 +34,11 @@ class Llm4TeachMethod final : public Method {
         envs_(MakeVecEnv(x)),
         agent_(PpoOptionsFrom(x), ModelSpec(x), envs_, x.seed),
         client_(MakeLlmClient(x)),
-        teacher_(envs_, *client_, TeachTemplate(x),
-                 static_cast<int>(x.config.Int("llm4teach.samples")),
-                 x.config.Bool("llm4teach.memory")),
-        start_(x.config.Float("llm4teach.lambda_start")),
-        decay_(x.config.Float("llm4teach.lambda_decay")),
-        floor_(x.config.Float("llm4teach.lambda_floor")),
-        stop_(x.config.Int("llm4teach.lambda_stop")) {}
+        teacher_(envs_, *client_, TeachTemplate(x), x.llm4teach.samples, x.llm4teach.memory),
+        start_(x.llm4teach.lambda_start),
+        decay_(x.llm4teach.lambda_decay),
+        floor_(x.llm4teach.lambda_floor),
+        stop_(x.llm4teach.lambda_stop) {}
 
   std::vector<std::string> ExtraColumns() const override {
     std::vector<std::string> c = {"distill/lambda", "distill/loss", "distill/teacher_frac",

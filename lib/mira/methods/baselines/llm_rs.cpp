@@ -39,9 +39,9 @@ class LlmRsMethod final : public Method {
         agent_(PpoOptionsFrom(x), ModelSpec(x), envs_, x.seed),
         client_(MakeLlmClient(x)),
         planner_(x, *client_),
-        rounds_(static_cast<int>(x.config.Int("llm_rs.verifier_rounds"))),
-        step_cap_(static_cast<int>(x.config.Int("skills.step_cap"))),
-        shaper_(envs_, x.config.Float("ppo.gamma"), x.config.Float("llm_rs.coef"),
+        rounds_(x.llm_rs.verifier_rounds),
+        step_cap_(x.skills.step_cap),
+        shaper_(envs_, x.ppo.gamma, x.llm_rs.coef,
                 [this](uint64_t level) -> const skills::Plan& { return PlanFor(level); }) {}
 
   std::vector<std::string> ExtraColumns() const override {

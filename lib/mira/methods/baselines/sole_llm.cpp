@@ -23,8 +23,8 @@ namespace mira::methods {
 SoleLlmPlayer::SoleLlmPlayer(const experiment::Experiment& x, llm::Client& client, int num_envs)
     : probe_(MakeSkillEnv(x, "sole_llm")),
       planner_(x, client),
-      step_cap_(static_cast<int>(x.config.Int("skills.step_cap"))),
-      max_replans_(static_cast<int>(x.config.Int("sole_llm.max_replans"))),
+      step_cap_(x.skills.step_cap),
+      max_replans_(x.sole_llm.max_replans),
       per_env_(num_envs) {}
 
 const skills::Plan& SoleLlmPlayer::LevelPlan(uint64_t level) {
@@ -122,7 +122,7 @@ class SoleLlmMethod final : public Method {
       : envs_(MakeVecEnv(x)),
         client_(MakeLlmClient(x)),
         player_(x, *client_, envs_.NumEnvs()),
-        batch_(x.config.Int("train.batch_size")),
+        batch_(x.train.batch_size),
         actions_(envs_.NumEnvs()) {
     envs_.ResetAll();
   }
