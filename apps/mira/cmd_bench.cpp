@@ -188,13 +188,13 @@ int RunBenchTrain(const BenchTrainArgs& args) {
   const std::filesystem::path scratch =
       std::filesystem::temp_directory_path() / ("mira-bench-" + std::to_string(::getpid()));
   for (const std::filesystem::path& sub :
-       {core::run_files::MemoryDir(scratch), core::run_files::LlmDir(scratch)}) {
+       {core::RunFolder(scratch).MemoryDir(), core::RunFolder(scratch).LlmDir()}) {
     core::CreateDirectories(sub);
   }
-  method->Begin(scratch, false);
+  method->Begin(core::RunFolder(scratch), false);
   std::error_code ec;
   std::filesystem::remove_all(scratch, ec);
-  std::vector<methods::EpisodeRecord> finished;
+  std::vector<env::Episode> finished;
   for (int i = 0; i < args.warmup; ++i) {
     methods::IterationStats stats;
     method->Iterate(finished, stats);

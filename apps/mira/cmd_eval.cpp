@@ -63,7 +63,7 @@ std::string CheckpointName(const fs::path& run, const std::string& asked, const 
   if (asked == "last" || asked == "best") return asked;
   std::error_code ec;
   for (const char* own : {"last", "best"}) {
-    if (fs::equivalent(file, core::run_files::Checkpoint(run, own), ec)) return own;
+    if (fs::equivalent(file, core::RunFolder(run).Checkpoint(own), ec)) return own;
   }
   std::string stem = file.stem().string();
   for (char& c : stem) {
@@ -76,11 +76,11 @@ std::string CheckpointName(const fs::path& run, const std::string& asked, const 
 int RunEval(const EvalArgs& args) {
   const fs::path run =
       args.run_dir.empty() ? fs::path(args.runs_root) / "latest" : fs::path(args.run_dir);
-  if (!fs::exists(core::run_files::Config(run))) {
+  if (!fs::exists(core::RunFolder(run).Config())) {
     throw core::UsageError("no run at " + run.string() +
                            " (expected its config.yaml); give a RUN_DIR or train first");
   }
-  const experiment::Experiment x = experiment::LoadExperiment(core::run_files::Config(run), {});
+  const experiment::Experiment x = experiment::LoadExperiment(core::RunFolder(run).Config(), {});
   rl::EvalOptions options;
   options.episodes = args.episodes > 0 ? args.episodes : x.eval.episodes;
   options.greedy = args.greedy || x.eval.greedy;
@@ -88,7 +88,7 @@ int RunEval(const EvalArgs& args) {
   const std::vector<uint64_t> levels = Levels(x, args.seeds);
   fs::path checkpoint = args.checkpoint;
   if (args.checkpoint == "last" || args.checkpoint == "best") {
-    checkpoint = core::run_files::Checkpoint(run, args.checkpoint);
+    checkpoint = core::RunFolder(run).Checkpoint(args.checkpoint);
   }
   // A checkpoint that cannot be read: its error, and the run's other checkpoint when that one
   // reads (a damaged last.ckpt beside an intact best.ckpt).
@@ -103,7 +103,7 @@ int RunEval(const EvalArgs& args) {
           other->path.string(), other->info.iterations, other->info.total_timesteps, other->name));
     }
   };
-  std::vector<rl::EvalEpisode> episodes;
+  std::vector<env::Episode> episodes;
   run::CheckpointInfo info;
   const experiment::Evaluation kind = experiment::DescribeMethod(x.method).evaluation;
   std::string blob;
@@ -125,10 +125,10 @@ int RunEval(const EvalArgs& args) {
   for (size_t i = 0; i < episodes.size(); ++i) {
     const auto& e = episodes[i];
     csv += fmt::format("{},{},{},{},{},{},{}\n", i + 1, e.level, core::CsvCell(e.episode_return),
-                       e.length, e.success ? 1 : 0, e.terminated ? 1 : 0, e.truncated ? 1 : 0);
+                       e.length, e.Success() ? 1 : 0, e.terminated ? 1 : 0, e.truncated ? 1 : 0);
     sum += e.episode_return;
     sum_sq += e.episode_return * e.episode_return;
-    wins += e.success ? 1 : 0;
+    wins += e.Success() ? 1 : 0;
   }
   // Every protocol (levels, episodes, greedy/sampled, checkpoint) has its own file, so one
   // evaluation never replaces another of a different kind (mira report picks one protocol).
@@ -139,8 +139,8 @@ int RunEval(const EvalArgs& args) {
   protocol.episodes = options.episodes;
   protocol.mode = report::DefaultEvalProtocol(x.method, options.episodes, options.greedy).mode;
   protocol.checkpoint = CheckpointName(run, args.checkpoint, checkpoint);
-  core::CreateDirectories(core::run_files::EvalDir(run));
-  const fs::path out = core::run_files::EvalDir(run) / protocol.FileName(info.total_timesteps);
+  core::CreateDirectories(core::RunFolder(run).EvalDir());
+  const fs::path out = core::RunFolder(run).EvalDir() / protocol.FileName(info.total_timesteps);
   core::WriteFileAtomic(out, csv);
 
   const double n = static_cast<double>(episodes.size());

@@ -73,7 +73,7 @@ int RunDot(const DotArgs& a) {
 }
 
 int RunStats(const std::string& run_dir, const std::string& out) {
-  const fs::path dir = core::run_files::MemoryDir(run_dir);
+  const fs::path dir = core::RunFolder(run_dir).MemoryDir();
   if (!fs::is_directory(dir)) {
     throw core::UsageError(run_dir + ": no memory/ folder (is it a MIRA run folder?)");
   }

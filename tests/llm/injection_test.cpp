@@ -381,7 +381,7 @@ TEST_CASE("a bias in the loss makes the ratios compare like with like, outside i
     spec.num_actions = envs.NumActions();
     rl::PpoAgent agent(o, spec, envs, 3);
     ConstantBias bias(in_loss);
-    std::vector<rl::FinishedEpisode> finished;
+    std::vector<env::Episode> finished;
     const rl::PpoIterationStats s = agent.Iterate(finished, nullptr, &bias);
     const rl::Rollout& r = agent.LastRollout();
     if (in_loss) {

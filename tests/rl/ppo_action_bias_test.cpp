@@ -51,7 +51,7 @@ TEST_CASE("an action bias steers collection and the stored behaviour log-probs i
   const nn::ActorCritic behaviour = agent.Network();
 
   DiscourageOne bias;
-  std::vector<FinishedEpisode> finished;
+  std::vector<env::Episode> finished;
   agent.Iterate(finished, nullptr, &bias);
   const Rollout& r = agent.LastRollout();
   const int a = r.num_actions;

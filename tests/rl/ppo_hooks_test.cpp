@@ -252,7 +252,7 @@ TEST_CASE("a reward shaper's rewards are what PPO stores, reported returns stay 
       for (auto& v : shaper.returned) v.clear();
       for (auto& v : shaper.episode_returns) v.clear();
       const int64_t calls_before = shaper.calls;
-      std::vector<FinishedEpisode> finished;
+      std::vector<env::Episode> finished;
       const PpoIterationStats stats = agent.Iterate(finished, hooks);
       const Rollout& r = agent.LastRollout();
       CHECK(stats.steps == r.size);
@@ -272,7 +272,7 @@ TEST_CASE("a reward shaper's rewards are what PPO stores, reported returns stay 
       }
       // The finished episodes report the env's own (unshaped) returns, env by env in order.
       std::vector<size_t> seen(kNumEnvs, 0);
-      for (const FinishedEpisode& f : finished) {
+      for (const env::Episode& f : finished) {
         REQUIRE(seen[f.env_index] < shaper.episode_returns[f.env_index].size());
         CHECK(f.episode_return ==
               Approx(shaper.episode_returns[f.env_index][seen[f.env_index]]).margin(1e-6));
@@ -304,7 +304,7 @@ TEST_CASE("an action teacher sees each state before its action and its targets r
       events.clear();
       for (auto& v : teacher.per_env) v.clear();
       const int64_t calls_before = teacher.calls;
-      std::vector<FinishedEpisode> finished;
+      std::vector<env::Episode> finished;
       const PpoIterationStats stats = agent.Iterate(finished, hooks);
       const Rollout& r = agent.LastRollout();
       const int a = r.num_actions;
@@ -347,7 +347,7 @@ TEST_CASE("without a teacher the Rollout holds no targets and nothing is distill
   PpoAgent agent(SmallOptions(BatchMode::kFragments), SmallSpec(envs), envs, 5);
   IterationHooks hooks;
   hooks.distill_coef = 3.0;  // ignored without a teacher
-  std::vector<FinishedEpisode> finished;
+  std::vector<env::Episode> finished;
   const PpoIterationStats stats = agent.Iterate(finished, hooks);
   CHECK(agent.LastRollout().teacher_probs.empty());
   CHECK(agent.LastRollout().has_teacher.empty());
@@ -369,7 +369,7 @@ TEST_CASE("the reported distillation loss is coef times the mean cross-entropy o
   IterationHooks hooks;
   hooks.teacher = &teacher;
   hooks.distill_coef = 2.5;
-  std::vector<FinishedEpisode> finished;
+  std::vector<env::Episode> finished;
   const PpoIterationStats stats = agent.Iterate(finished, hooks);
   const Rollout& r = agent.LastRollout();
   const int a = r.num_actions;
@@ -399,7 +399,7 @@ TEST_CASE("distilling a one-action teacher raises that action's probability", "[
   IterationHooks hooks;
   hooks.teacher = &teacher;
   hooks.distill_coef = 10.0;
-  std::vector<FinishedEpisode> finished;
+  std::vector<env::Episode> finished;
   std::vector<double> losses;
   double before = 0.0;
   const nn::ActorCritic initial = agent.Network();
@@ -423,7 +423,7 @@ TEST_CASE("a teacher changes nothing at distill_coef 0 or when it never answers"
   PpoOptions options = SmallOptions(BatchMode::kFragments);
   options.epochs = 2;
   PpoAgent plain(options, SmallSpec(plain_envs), plain_envs, 8);
-  std::vector<FinishedEpisode> plain_finished;
+  std::vector<env::Episode> plain_finished;
   std::vector<PpoIterationStats> plain_stats;
   for (int iteration = 0; iteration < 2; ++iteration)
     plain_stats.push_back(plain.Iterate(plain_finished, IterationHooks{}));
@@ -438,7 +438,7 @@ TEST_CASE("a teacher changes nothing at distill_coef 0 or when it never answers"
     IterationHooks hooks;
     hooks.teacher = teacher;
     hooks.distill_coef = coef;
-    std::vector<FinishedEpisode> finished;
+    std::vector<env::Episode> finished;
     for (int iteration = 0; iteration < 2; ++iteration) {
       const PpoIterationStats stats = agent.Iterate(finished, hooks);
       CHECK(stats.distill_loss == 0.0);
@@ -535,7 +535,7 @@ TEST_CASE("the episode-end hook fires once per episode PPO reports finished", "[
   std::vector<std::pair<int, int>> calls;  // (env, StepCount)
   envs.SetEpisodeEndHook([&](int i, const env::Env& e) { calls.emplace_back(i, e.StepCount()); });
   PpoAgent agent(SmallOptions(BatchMode::kCompleteEpisodes), SmallSpec(envs), envs, 9);
-  std::vector<FinishedEpisode> finished;
+  std::vector<env::Episode> finished;
   agent.Iterate(finished, IterationHooks{});
   REQUIRE(calls.size() == finished.size());
   REQUIRE(!finished.empty());

@@ -35,7 +35,7 @@ Outcome Train(int threads, double max_grad_norm) {
   spec.num_actions = envs.NumActions();
   PpoAgent agent(options, spec, envs, 3);
   Outcome out;
-  std::vector<FinishedEpisode> finished;
+  std::vector<env::Episode> finished;
   for (int i = 0; i < 3; ++i) out.stats.push_back(agent.Iterate(finished, nullptr, nullptr));
   const auto p = agent.Network().Params();
   out.params.assign(p.begin(), p.end());

@@ -37,7 +37,7 @@ TEST_CASE("PhaseRecorder lays its steps out as the rollout and searches run star
     PhaseRecorder recorder;
     rl::IterationHooks hooks;
     hooks.recorder = &recorder;
-    std::vector<rl::FinishedEpisode> finished;
+    std::vector<env::Episode> finished;
     for (int iteration = 0; iteration < 2; ++iteration) {
       agent.Iterate(finished, hooks);
       const rl::Rollout& r = agent.LastRollout();

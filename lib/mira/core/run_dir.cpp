@@ -80,8 +80,8 @@ RunState InspectRunDir(const fs::path& path) {
   if (!fs::is_directory(path, ec)) {
     throw RuntimeError("run folder " + path.string() + " exists but is not a folder");
   }
-  if (NotOurMeta(run_files::Meta(path)).empty()) {
-    return fs::exists(run_files::Summary(path), ec) ? RunState::kFinished : RunState::kUnfinished;
+  if (NotOurMeta(RunFolder(path).Meta()).empty()) {
+    return fs::exists(RunFolder(path).Summary(), ec) ? RunState::kFinished : RunState::kUnfinished;
   }
   // Without mira's meta.json (written first of all) the folder is ours only when it holds
   // nothing but our lock and what a kill during that first write left.
@@ -126,7 +126,7 @@ RunDir RunDir::Open(const fs::path& path, RunOpenMode mode) {
   const RunState found = InspectRunDir(path);
   if (found == RunState::kNotARun) {
     throw UsageError("run folder " + path.string() + " is not a mira run folder (" +
-                     NotOurMeta(run_files::Meta(path)) + "; it holds " + SomeNames(path) +
+                     NotOurMeta(RunFolder(path).Meta()) + "; it holds " + SomeNames(path) +
                      "); nothing was deleted; use a new or empty folder");
   }
   if (found == RunState::kUnfinished && mode == RunOpenMode::kNew) {

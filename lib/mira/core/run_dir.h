@@ -4,6 +4,8 @@
 #include <filesystem>
 #include <string>
 
+#include "mira/core/run_files.h"
+
 namespace mira::core {
 
 // What is in a run folder now.
@@ -44,6 +46,8 @@ class RunDir {
   ~RunDir();
 
   const std::filesystem::path& Path() const { return path_; }
+  // Its files and folders.
+  RunFolder Folder() const { return RunFolder(path_); }
   // The state found before opening (kAbsent for a run that starts now).
   RunState StateFound() const { return found_; }
   // True when an unfinished run is being continued.

@@ -2,10 +2,10 @@
 
 #include <fmt/format.h>
 
-namespace mira::core::run_files {
+namespace mira::core {
 
-Path GraphSnapshot(const Path& run, int64_t iteration) {
-  return MemoryDir(run) / fmt::format("graph_{:06d}.json", iteration);
+RunFolder::Path RunFolder::GraphSnapshot(int64_t iteration) const {
+  return MemoryDir() / fmt::format("graph_{:06d}.json", iteration);
 }
 
-}  // namespace mira::core::run_files
+}  // namespace mira::core

@@ -11,6 +11,7 @@
 
 #include "mira/core/rng.h"
 #include "mira/env/env.h"
+#include "mira/env/episode.h"
 
 namespace mira::env {
 
@@ -22,6 +23,11 @@ struct EpisodeEnd {
   double episode_return = 0.0;  // the environment's own return
   int length = 0;
   uint64_t level_seed = 0;
+
+  // The finished episode as env slot `env_index` played it.
+  Episode Record(int env_index) const {
+    return {env_index, level_seed, episode_return, length, terminated, truncated};
+  }
 };
 
 // Everything needed to put a VecEnv back where it was: per env, the level it plays and the

@@ -85,7 +85,7 @@ struct OnlineOptions {
   double switch_at = 1.0;    // llm.switch_at: progress from which the late teacher is asked
   double penalty = 2.0;      // llm.injection_penalty
   double penalty_cap = 3.0;  // llm.injection_cap
-  double xi0 = 0.0;  // xi at the start: the all-envs injection fades with xi / xi0
+  double xi0 = 0.0;          // xi at the start: the all-envs injection fades with xi / xi0
   memory::Frame frame = memory::Frame::kTarget;  // of grafted segments
   bool has_direction = true;  // the env's agent faces a direction (not FrozenLake)
 };

@@ -11,6 +11,8 @@
 #include <string_view>
 #include <vector>
 
+#include "mira/core/run_files.h"
+#include "mira/env/episode.h"
 #include "mira/experiment/experiment.h"
 #include "mira/nn/actor_critic.h"
 #include "mira/rl/ppo.h"
@@ -46,24 +48,13 @@ struct IterationStats {
   rl::PpoIterationStats::TimeSplit time;  // the PPO agent's split of those (zeros otherwise)
 };
 
-// One finished episode, as episodes.csv records it.
-struct EpisodeRecord {
-  int env_index = 0;
-  uint64_t level = 0;
-  double episode_return = 0.0;  // the environment's own return
-  int length = 0;
-  bool success = false;  // terminated with a positive reward
-  bool terminated = false;
-  bool truncated = false;
-};
-
 class Method {
  public:
   virtual ~Method() = default;
   // Collects one iteration's batch (train.batch_size steps) and learns from it where the method
   // learns; appends the episodes that ended and fills the train/* fields it has. Returns the
   // environment steps taken.
-  virtual int64_t Iterate(std::vector<EpisodeRecord>& finished, IterationStats& stats) = 0;
+  virtual int64_t Iterate(std::vector<env::Episode>& finished, IterationStats& stats) = 0;
   // Everything needed to continue exactly, as a binary blob.
   virtual std::string SaveState() const = 0;
   // Restores SaveState(); throws core::RuntimeError when the blob does not fit this method.
@@ -76,11 +67,11 @@ class Method {
   // Called once before the first iteration of this process, with the run folder; `resumed`
   // when LoadState restored a checkpoint. Methods that ask an LLM before training (MIRA's
   // offline prior) do it here, logging to the run folder.
-  virtual void Begin(const std::filesystem::path& /*run_dir*/, bool /*resumed*/) {}
+  virtual void Begin(const core::RunFolder& /*run*/, bool /*resumed*/) {}
   // Called after every iteration's row is written, with the run folder; `final` on the last
   // one. Methods with files of their own (MIRA's graph snapshots in memory/) write them here.
-  virtual void AfterIteration(const IterationStats& /*stats*/,
-                              const std::filesystem::path& /*run_dir*/, bool /*final*/) {}
+  virtual void AfterIteration(const IterationStats& /*stats*/, const core::RunFolder& /*run*/,
+                              bool /*final*/) {}
 };
 
 // The method `experiment.method` names.

@@ -175,9 +175,9 @@ class MiraMethod final : public Method {
     AnchorPrior("memory graph");
   }
 
-  void Begin(const fs::path& run_dir, bool resumed) override {
-    if (client_) client_->SetCallLog(core::run_files::LlmCalls(run_dir));
-    if (late_client_) late_client_->SetCallLog(core::run_files::LlmCalls(run_dir));
+  void Begin(const core::RunFolder& run, bool resumed) override {
+    if (client_) client_->SetCallLog(run.LlmCalls());
+    if (late_client_) late_client_->SetCallLog(run.LlmCalls());
     if (!client_ || resumed || offline_levels_.empty()) return;
     llm::OfflineReport report;
     graph_ =
@@ -187,7 +187,7 @@ class MiraMethod final : public Method {
         "step(s) cut), {} cache hit(s)",
         client_->GetProvider().Name(), report.queries, report.accepted, report.segments,
         report.segments_dropped, report.steps_cut, client_->Counters().cache_hits);
-    memory::SaveGraphFile(core::run_files::PriorGraph(run_dir), graph_, env_name_);
+    memory::SaveGraphFile(run.PriorGraph(), graph_, env_name_);
     for (const memory::GoalNode& g : graph_.Goals()) {
       if (g.final_goal) final_goal_ = g.id;
     }
@@ -256,7 +256,7 @@ class MiraMethod final : public Method {
             "llm/tokens_out"};
   }
 
-  int64_t Iterate(std::vector<EpisodeRecord>& finished, IterationStats& stats) override {
+  int64_t Iterate(std::vector<env::Episode>& finished, IterationStats& stats) override {
     const double progress = static_cast<double>(frames_) / settings_.total_frames;
     const shaping::ShapingWeights w =
         shaping::WeightsAt(settings_.xi, settings_.eta, settings_.delta, progress, SuccessRate());
@@ -268,7 +268,7 @@ class MiraMethod final : public Method {
     hooks.bias = &injection_;
     hooks.recorder = &recorder_;
     const rl::PpoIterationStats s = agent_.Iterate(episodes_, hooks);
-    for (const auto& e : episodes_) finished.push_back(Record(e));
+    finished.insert(finished.end(), episodes_.begin(), episodes_.end());
     FillPpoStats(s, stats);
     CheckFinite(s, agent_.Network());
 
@@ -316,12 +316,13 @@ class MiraMethod final : public Method {
     return s.steps;
   }
 
-  void AfterIteration(const IterationStats& stats, const fs::path& run_dir, bool final) override {
+  void AfterIteration(const IterationStats& stats, const core::RunFolder& run,
+                      bool final) override {
     const bool due =
         settings_.snapshot_every > 0 && stats.iterations % settings_.snapshot_every == 0;
     if (!due && !final) return;
-    memory::SaveGraphFile(core::run_files::GraphSnapshot(run_dir, stats.iterations), graph_,
-                          env_name_, {stats.iterations, stats.total_timesteps});
+    memory::SaveGraphFile(run.GraphSnapshot(stats.iterations), graph_, env_name_,
+                          {stats.iterations, stats.total_timesteps});
   }
 
   std::string SaveState() const override {
@@ -480,7 +481,7 @@ class MiraMethod final : public Method {
   shaping::EpisodeStages stages_;  // the stage each env's episode has reached
   llm::Injection injection_;       // after envs_, which it steps with
   std::string final_goal_;
-  std::vector<rl::FinishedEpisode> episodes_;
+  std::vector<env::Episode> episodes_;
   std::deque<bool> successes_;
   int64_t frames_ = 0;
 };

@@ -13,17 +13,6 @@
 
 namespace mira::methods {
 
-// Success is MiniGrid's: the episode terminated with a positive reward.
-EpisodeRecord Record(const rl::FinishedEpisode& e) {
-  return {e.env_index,
-          e.level,
-          e.episode_return,
-          e.length,
-          env::IsSuccess(e.terminated, e.episode_return),
-          e.terminated,
-          e.truncated};
-}
-
 env::VecEnv MakeVecEnv(const experiment::Experiment& x) {
   return env::VecEnv(x.env, x.obs, x.num_envs, x.train_levels, core::DeriveSeed(x.seed, "levels"));
 }
@@ -97,10 +86,10 @@ class PpoMethod final : public Method {
   explicit PpoMethod(const experiment::Experiment& x)
       : envs_(MakeVecEnv(x)), agent_(PpoOptionsFrom(x), ModelSpec(x), envs_, x.seed) {}
 
-  int64_t Iterate(std::vector<EpisodeRecord>& finished, IterationStats& stats) override {
+  int64_t Iterate(std::vector<env::Episode>& finished, IterationStats& stats) override {
     episodes_.clear();
     const rl::PpoIterationStats s = agent_.Iterate(episodes_);
-    for (const auto& e : episodes_) finished.push_back(Record(e));
+    finished.insert(finished.end(), episodes_.begin(), episodes_.end());
     FillPpoStats(s, stats);
     CheckFinite(s, agent_.Network());
     return s.steps;
@@ -113,7 +102,7 @@ class PpoMethod final : public Method {
  private:
   env::VecEnv envs_;
   rl::PpoAgent agent_;
-  std::vector<rl::FinishedEpisode> episodes_;
+  std::vector<env::Episode> episodes_;
 };
 
 }  // namespace

@@ -15,8 +15,6 @@ namespace mira::methods {
 env::VecEnv MakeVecEnv(const experiment::Experiment& x);
 // The ppo.* keys as PpoOptions.
 rl::PpoOptions PpoOptionsFrom(const experiment::Experiment& x);
-// Success is MiniGrid's: the episode terminated with a positive reward.
-EpisodeRecord Record(const rl::FinishedEpisode& e);
 // The train/* columns and timings of a PPO iteration.
 void FillPpoStats(const rl::PpoIterationStats& s, IterationStats& stats);
 // A NaN or Inf stops the run with the tensor that holds it (core::RuntimeError); the last

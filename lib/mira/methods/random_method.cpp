@@ -10,11 +10,6 @@ namespace mira::methods {
 
 namespace {
 
-EpisodeRecord RecordEnd(int env_index, const env::EpisodeEnd& e) {
-  return Record(rl::FinishedEpisode{env_index, e.level_seed, e.episode_return, e.length,
-                                    e.terminated, e.truncated});
-}
-
 // Uniform random actions over the VecEnv: the floor every method must beat.
 class RandomPolicy final : public Method {
  public:
@@ -26,7 +21,7 @@ class RandomPolicy final : public Method {
     envs_.ResetAll();
   }
 
-  int64_t Iterate(std::vector<EpisodeRecord>& finished, IterationStats&) override {
+  int64_t Iterate(std::vector<env::Episode>& finished, IterationStats&) override {
     const int n = envs_.NumEnvs();
     const int num_actions = envs_.NumActions();
     int64_t steps = 0;
@@ -36,7 +31,7 @@ class RandomPolicy final : public Method {
       steps += n;
       const auto ends = envs_.Ends();
       for (int i = 0; i < n; ++i) {
-        if (ends[i].finished) finished.push_back(RecordEnd(i, ends[i]));
+        if (ends[i].finished) finished.push_back(ends[i].Record(i));
       }
     }
     return steps;

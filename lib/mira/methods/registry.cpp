@@ -41,11 +41,11 @@ std::unique_ptr<Method> MakeMethod(const experiment::Experiment& x) {
   MIRA_CHECK(false, "method '" + x.method + "' passed the schema but has no implementation");
 }
 
-std::vector<rl::EvalEpisode> EvaluateRun(const experiment::Experiment& x,
-                                         const std::filesystem::path& run,
-                                         const std::string& policy_blob,
-                                         const std::vector<uint64_t>& levels,
-                                         const rl::EvalOptions& options) {
+std::vector<env::Episode> EvaluateRun(const experiment::Experiment& x,
+                                      const std::filesystem::path& run,
+                                      const std::string& policy_blob,
+                                      const std::vector<uint64_t>& levels,
+                                      const rl::EvalOptions& options) {
   switch (experiment::DescribeMethod(x.method).evaluation) {
     case experiment::Evaluation::kPlans: return EvaluateSoleLlm(x, levels, options.episodes, {});
     case experiment::Evaluation::kOptions: return EvaluateHrl(x, run, policy_blob, levels, options);

@@ -27,10 +27,10 @@ bool HasMaker(const std::string& method);
 
 // Plays evaluation episodes of a run as its method's Evaluation says: the learned actor-critic
 // in `policy_blob`, its options policy (hrl), or the LLM's plans (sole_llm; no blob needed).
-std::vector<rl::EvalEpisode> EvaluateRun(const experiment::Experiment& x,
-                                         const std::filesystem::path& run,
-                                         const std::string& policy_blob,
-                                         const std::vector<uint64_t>& levels,
-                                         const rl::EvalOptions& options);
+std::vector<env::Episode> EvaluateRun(const experiment::Experiment& x,
+                                      const std::filesystem::path& run,
+                                      const std::string& policy_blob,
+                                      const std::vector<uint64_t>& levels,
+                                      const rl::EvalOptions& options);
 
 }  // namespace mira::methods

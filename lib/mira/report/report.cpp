@@ -115,7 +115,7 @@ void Flatten(const YAML::Node& node, const std::string& prefix,
 
 // The run's config.yaml, flattened (nothing when it has none).
 void ReadConfig(const fs::path& dir, RunData& run) {
-  const fs::path config = core::run_files::Config(dir);
+  const fs::path config = core::RunFolder(dir).Config();
   if (!fs::exists(config)) return;
   try {
     const YAML::Node doc = YAML::Load(core::ReadFile(config));
@@ -145,7 +145,7 @@ void ReadEvals(const fs::path& dir, RunData& run) {
   const core::Schema& schema = experiment::ExperimentSchema();
   int64_t episodes = std::get<int64_t>(*schema.Find("eval.episodes")->value);
   bool greedy = std::get<bool>(*schema.Find("eval.greedy")->value);
-  const fs::path config = core::run_files::Config(dir);
+  const fs::path config = core::RunFolder(dir).Config();
   try {
     if (const auto it = run.config.find("eval.episodes"); it != run.config.end()) {
       episodes = YAML::Load(it->second).as<int64_t>();
@@ -158,7 +158,7 @@ void ReadEvals(const fs::path& dir, RunData& run) {
                     std::string("eval.episodes or eval.greedy unreadable (") + e.what() + ")");
   }
   run.default_eval = DefaultEvalProtocol(run.keys.at("method"), episodes, greedy).Name();
-  const fs::path eval = core::run_files::EvalDir(dir);
+  const fs::path eval = core::RunFolder(dir).EvalDir();
   if (!fs::is_directory(eval)) return;
   for (const auto& entry : fs::directory_iterator(eval)) {
     if (entry.path().extension() != ".csv") continue;
@@ -288,7 +288,7 @@ int RunData::Column(const std::string& name) const {
 RunData LoadRun(const fs::path& dir) {
   RunData run;
   run.dir = dir;
-  const fs::path meta_file = core::run_files::Meta(dir);
+  const fs::path meta_file = core::RunFolder(dir).Meta();
   if (!fs::exists(meta_file)) throw FileError(dir, "not a run folder (no meta.json)");
   const std::string meta_text = core::ReadFile(meta_file);
   if (core::JsonNestingDepth(meta_text) > core::kMaxJsonDepth) {
@@ -314,7 +314,7 @@ RunData LoadRun(const fs::path& dir) {
   }
   run.keys["seed"] = std::to_string((*seeds)["run"].get<uint64_t>());
 
-  const fs::path progress = core::run_files::Progress(dir);
+  const fs::path progress = core::RunFolder(dir).Progress();
   if (!fs::exists(progress)) throw FileError(dir, "no progress.csv");
   const std::vector<std::string> lines = Lines(core::ReadFile(progress));
   if (lines.empty()) throw FileError(progress, "empty (no header)");
@@ -345,7 +345,7 @@ std::vector<fs::path> FindRuns(const std::vector<std::string>& patterns) {
     if (seen.insert(key).second) out.push_back(p);
   };
   const auto visit = [&](const fs::path& p) {
-    if (fs::exists(core::run_files::Meta(p))) {
+    if (fs::exists(core::RunFolder(p).Meta())) {
       add(p);
       return true;
     }
@@ -354,7 +354,7 @@ std::vector<fs::path> FindRuns(const std::vector<std::string>& patterns) {
     for (auto it = fs::recursive_directory_iterator(p); it != fs::recursive_directory_iterator();
          ++it) {
       if (it->is_directory() && !it->is_symlink() &&
-          fs::exists(core::run_files::Meta(it->path()))) {
+          fs::exists(core::RunFolder(it->path()).Meta())) {
         add(it->path());
         it.disable_recursion_pending();  // a run folder holds no runs
         any = true;
@@ -685,7 +685,7 @@ Report BuildReport(const std::vector<RunData>& all_runs, const ReportOptions& op
     std::map<std::string, std::vector<const RunData*>> by_config;
     for (const RunData* run : runs) {
       if (run->config.empty()) {
-        throw FileError(core::run_files::Config(run->dir),
+        throw FileError(core::RunFolder(run->dir).Config(),
                         "missing, so the run cannot be grouped by its config: name the "
                         "grouping keys with --by (e.g. --by method,env)");
       }

@@ -8,9 +8,9 @@
 
 namespace mira::rl {
 
-std::vector<EvalEpisode> Evaluate(const nn::ActorCritic& net, const env::EnvParams& params,
-                                  env::ObsMode mode, const std::vector<uint64_t>& levels,
-                                  const EvalOptions& options) {
+std::vector<env::Episode> Evaluate(const nn::ActorCritic& net, const env::EnvParams& params,
+                                   env::ObsMode mode, const std::vector<uint64_t>& levels,
+                                   const EvalOptions& options) {
   MIRA_CHECK(!levels.empty() && options.episodes > 0 && options.parallel > 0,
              "nothing to evaluate");
   const int ob = env::ObsSize(mode);
@@ -24,7 +24,7 @@ std::vector<EvalEpisode> Evaluate(const nn::ActorCritic& net, const env::EnvPara
   }
   auto ws = net.MakeWorkspace(width);
   core::Rng rng(core::DeriveSeed(options.seed, "eval"));
-  std::vector<EvalEpisode> results(options.episodes);
+  std::vector<env::Episode> results(options.episodes);
   std::vector<int> slot_episode(width, -1);  // which episode each env plays, -1 = idle
   std::vector<uint8_t> obs(static_cast<size_t>(width) * ob);
   std::vector<int> dirs(width), rows(width);
@@ -65,7 +65,7 @@ std::vector<EvalEpisode> Evaluate(const nn::ActorCritic& net, const env::EnvPara
         nn::LogSoftmax<float>(row, a, log_probs);
         action = nn::SampleCategorical<float>(log_probs, rng);
       }
-      EvalEpisode& e = results[slot_episode[i]];
+      env::Episode& e = results[slot_episode[i]];
       Executed r;
       if (options.execute) {
         r = options.execute(i, *envs[i], action, e.length == 0);
@@ -78,7 +78,6 @@ std::vector<EvalEpisode> Evaluate(const nn::ActorCritic& net, const env::EnvPara
       if (r.terminated || r.truncated) {
         e.terminated = r.terminated;
         e.truncated = r.truncated;
-        e.success = env::IsSuccess(r.terminated, e.episode_return);
         start(i);
       }
     }

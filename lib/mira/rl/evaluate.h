@@ -6,19 +6,10 @@
 #include <vector>
 
 #include "mira/env/env.h"
+#include "mira/env/episode.h"
 #include "mira/nn/actor_critic.h"
 
 namespace mira::rl {
-
-// One evaluation episode.
-struct EvalEpisode {
-  uint64_t level = 0;
-  double episode_return = 0.0;
-  int length = 0;
-  bool success = false;  // terminated with a positive reward
-  bool terminated = false;
-  bool truncated = false;
-};
 
 // What carrying out one chosen action took (an option may take several env steps).
 struct Executed {
@@ -39,8 +30,8 @@ struct EvalOptions {
 };
 
 // Plays `options.episodes` episodes of `params` on `levels` with `net`, in level order.
-std::vector<EvalEpisode> Evaluate(const nn::ActorCritic& net, const env::EnvParams& params,
-                                  env::ObsMode mode, const std::vector<uint64_t>& levels,
-                                  const EvalOptions& options);
+std::vector<env::Episode> Evaluate(const nn::ActorCritic& net, const env::EnvParams& params,
+                                   env::ObsMode mode, const std::vector<uint64_t>& levels,
+                                   const EvalOptions& options);
 
 }  // namespace mira::rl

@@ -102,7 +102,7 @@ void PpoAgent::ParallelForward(std::span<const uint8_t> obs, std::span<const int
   pool_.RunParts(parts, part);
 }
 
-int64_t PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const IterationHooks& hooks) {
+int64_t PpoAgent::Collect(std::vector<env::Episode>& finished, const IterationHooks& hooks) {
   ActionBias* bias = hooks.bias;
   const int n = envs_.NumEnvs();
   const int ob = envs_.ObsBytes();
@@ -208,8 +208,7 @@ int64_t PpoAgent::Collect(std::vector<FinishedEpisode>& finished, const Iteratio
       if (e.finished) {
         s.ends.push_back(
             static_cast<uint8_t>(e.terminated ? StepEnd::kTerminated : StepEnd::kTruncated));
-        finished.push_back(
-            {i, e.level_seed, e.episode_return, e.length, e.terminated, e.truncated});
+        finished.push_back(e.Record(i));
         if (!e.terminated) {
           const auto final_obs = envs_.FinalObs(i);
           s.bootstrap.push_back(index);
@@ -524,7 +523,7 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
   stats.kl_coef = kl_coef_;
 }
 
-PpoIterationStats PpoAgent::Iterate(std::vector<FinishedEpisode>& finished, AdvantageShaper* shaper,
+PpoIterationStats PpoAgent::Iterate(std::vector<env::Episode>& finished, AdvantageShaper* shaper,
                                     ActionBias* bias) {
   IterationHooks hooks;
   hooks.advantages = shaper;
@@ -532,7 +531,7 @@ PpoIterationStats PpoAgent::Iterate(std::vector<FinishedEpisode>& finished, Adva
   return Iterate(finished, hooks);
 }
 
-PpoIterationStats PpoAgent::Iterate(std::vector<FinishedEpisode>& finished,
+PpoIterationStats PpoAgent::Iterate(std::vector<env::Episode>& finished,
                                     const IterationHooks& hooks) {
   AdvantageShaper* shaper = hooks.advantages;
   PpoIterationStats stats;

@@ -42,16 +42,6 @@ struct PpoOptions {
   int threads = 1;
 };
 
-// One episode that ended during an iteration.
-struct FinishedEpisode {
-  int env_index = 0;
-  uint64_t level = 0;
-  double episode_return = 0.0;  // the environment's own return
-  int length = 0;
-  bool terminated = false;
-  bool truncated = false;
-};
-
 // What one iteration did (SB3's train/* values plus timings).
 struct PpoIterationStats {
   int64_t steps = 0;     // decisions collected (the batch's samples)
@@ -147,7 +137,7 @@ class ActionBias {
 };
 
 // Changes each step's reward before GAE (LLM-RS's potential-based shaping). The episodes' returns
-// that FinishedEpisode reports stay the environment's own.
+// that env::Episode reports stay the environment's own.
 class RewardShaper {
  public:
   virtual ~RewardShaper() = default;
@@ -200,10 +190,10 @@ class PpoAgent {
   ~PpoAgent();
 
   // Collects one batch, appending the episodes that ended, and updates the network.
-  PpoIterationStats Iterate(std::vector<FinishedEpisode>& finished,
-                            AdvantageShaper* shaper = nullptr, ActionBias* bias = nullptr);
+  PpoIterationStats Iterate(std::vector<env::Episode>& finished, AdvantageShaper* shaper = nullptr,
+                            ActionBias* bias = nullptr);
   // The same with every hook a method may add.
-  PpoIterationStats Iterate(std::vector<FinishedEpisode>& finished, const IterationHooks& hooks);
+  PpoIterationStats Iterate(std::vector<env::Episode>& finished, const IterationHooks& hooks);
 
   const nn::ActorCritic& Network() const { return net_; }
   nn::ActorCritic& Network() { return net_; }
@@ -217,7 +207,7 @@ class PpoAgent {
 
  private:
   // Collects one batch into rollout_; returns the env steps it took.
-  int64_t Collect(std::vector<FinishedEpisode>& finished, const IterationHooks& hooks);
+  int64_t Collect(std::vector<env::Episode>& finished, const IterationHooks& hooks);
   void Update(PpoIterationStats& stats, double distill_coef);
   // Forward of `batch` rows split over the pool (rows [begin, end) per part).
   void ParallelForward(std::span<const uint8_t> obs, std::span<const int> dirs, int batch,

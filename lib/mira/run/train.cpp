@@ -81,7 +81,7 @@ std::vector<std::pair<std::string, double>> Scalars(const std::vector<std::strin
 // appended with every row. The files of earlier sessions go once the new one holds their rows.
 std::optional<core::EventFileWriter> StartEvents(const fs::path& run_dir,
                                                  const std::vector<std::string>& columns) {
-  const fs::path tb = core::run_files::TensorboardDir(run_dir);
+  const fs::path tb = core::RunFolder(run_dir).TensorboardDir();
   std::vector<fs::path> old;
   if (fs::is_directory(tb)) {
     for (const auto& e : fs::directory_iterator(tb)) {
@@ -90,7 +90,7 @@ std::optional<core::EventFileWriter> StartEvents(const fs::path& run_dir,
     }
   }
   core::EventFileWriter w(tb);
-  const fs::path progress = core::run_files::Progress(run_dir);
+  const fs::path progress = core::RunFolder(run_dir).Progress();
   if (fs::exists(progress)) {
     std::istringstream in(core::ReadFile(progress));
     std::string line;
@@ -131,18 +131,18 @@ std::vector<std::string> ProgressRow(const methods::IterationStats& s, size_t ex
 class EpisodeWindow {
  public:
   explicit EpisodeWindow(size_t window) : window_(window) {}
-  void Add(const methods::EpisodeRecord& e) {
+  void Add(const env::Episode& e) {
     records_.push_back(e);
     if (records_.size() > window_) records_.pop_front();
   }
-  const std::deque<methods::EpisodeRecord>& Records() const { return records_; }
+  const std::deque<env::Episode>& Records() const { return records_; }
   void Fill(methods::IterationStats& s) const {
     if (records_.empty()) return;
     double r = 0, l = 0, w = 0;
     for (const auto& e : records_) {
       r += e.episode_return;
       l += e.length;
-      w += e.success ? 1.0 : 0.0;
+      w += e.Success() ? 1.0 : 0.0;
     }
     const double n = static_cast<double>(records_.size());
     s.ep_rew_mean = r / n;
@@ -152,7 +152,7 @@ class EpisodeWindow {
 
  private:
   size_t window_;
-  std::deque<methods::EpisodeRecord> records_;
+  std::deque<env::Episode> records_;
 };
 
 // meta.json: who ran what, when, and how it ended.
@@ -275,7 +275,7 @@ struct Checkpoint {
   std::string config_hash;
   methods::IterationStats stats;  // the counters (time/*) of the last iteration written
   double best_return = -1e300;
-  std::vector<methods::EpisodeRecord> window;
+  std::vector<env::Episode> window;
   std::string policy;  // the policy network's blob ("" when the method has none)
   std::string method_state;
 };
@@ -294,8 +294,8 @@ std::string SerializeCheckpoint(const Checkpoint& c) {
     w.U64(e.level);
     w.F64(e.episode_return);
     w.I32(e.length);
-    w.U8(
-        static_cast<uint8_t>((e.success ? 1 : 0) | (e.terminated ? 2 : 0) | (e.truncated ? 4 : 0)));
+    w.U8(static_cast<uint8_t>((e.Success() ? 1 : 0) | (e.terminated ? 2 : 0) |
+                              (e.truncated ? 4 : 0)));
   }
   w.String(c.policy);
   w.String(c.method_state);
@@ -321,7 +321,7 @@ Checkpoint ParseCheckpoint(const fs::path& path) {
     e.episode_return = in.F64();
     e.length = in.I32();
     const uint8_t flags = in.U8();
-    e.success = flags & 1, e.terminated = flags & 2, e.truncated = flags & 4;
+    e.terminated = flags & 2, e.truncated = flags & 4;  // bit 1, success, follows from them
   }
   c.policy = in.String();
   c.method_state = in.String();
@@ -382,7 +382,7 @@ std::optional<IntactCheckpoint> OtherIntactCheckpoint(const fs::path& run_dir,
                                                       const fs::path& damaged,
                                                       const std::string& config_hash) {
   for (const char* name : {"best", "last"}) {
-    const fs::path path = core::run_files::Checkpoint(run_dir, name);
+    const fs::path path = core::RunFolder(run_dir).Checkpoint(name);
     std::error_code ec;
     if (!fs::is_regular_file(path, ec) || fs::equivalent(path, damaged, ec)) continue;
     try {
@@ -398,7 +398,7 @@ std::optional<IntactCheckpoint> OtherIntactCheckpoint(const fs::path& run_dir,
 
 void CheckSameConfig(const experiment::Experiment& x, const core::RunDir& dir) {
   if (!dir.Resuming() && !dir.Finished()) return;
-  const fs::path old_config = core::run_files::Config(dir.Path());
+  const fs::path old_config = dir.Folder().Config();
   if (!fs::exists(old_config)) return;  // killed before it was written
   const std::string old_yaml = core::ReadFile(old_config);
   const std::string config_yaml = x.config.ToYaml();
@@ -440,11 +440,10 @@ RunState StartOrResume(const experiment::Experiment& x, const core::RunDir& dir,
                        methods::Method& method, const std::vector<std::string>& columns) {
   RunState st(static_cast<size_t>(x.train.stats_window));
   const std::string config_hash = x.config.Hash();
-  const fs::path last_path = core::run_files::Checkpoint(dir.Path(), "last");
+  const fs::path last_path = dir.Folder().Checkpoint("last");
   if (!dir.Resuming() || !fs::exists(last_path)) {
-    st.progress.emplace(core::CsvWriter::Create(core::run_files::Progress(dir.Path()), columns));
-    st.episodes.emplace(
-        core::CsvWriter::Create(core::run_files::Episodes(dir.Path()), EpisodeColumns()));
+    st.progress.emplace(core::CsvWriter::Create(dir.Folder().Progress(), columns));
+    st.episodes.emplace(core::CsvWriter::Create(dir.Folder().Episodes(), EpisodeColumns()));
     return st;
   }
   Checkpoint c;
@@ -473,10 +472,9 @@ RunState StartOrResume(const experiment::Experiment& x, const core::RunDir& dir,
   st.stats.time_elapsed = c.stats.time_elapsed;
   st.best_return = c.best_return;
   for (const auto& e : c.window) st.window.Add(e);
-  st.progress.emplace(core::CsvWriter::Resume(core::run_files::Progress(dir.Path()), columns,
+  st.progress.emplace(core::CsvWriter::Resume(dir.Folder().Progress(), columns,
                                               static_cast<size_t>(c.stats.iterations)));
-  st.episodes.emplace(core::CsvWriter::Resume(core::run_files::Episodes(dir.Path()),
-                                              EpisodeColumns(),
+  st.episodes.emplace(core::CsvWriter::Resume(dir.Folder().Episodes(), EpisodeColumns(),
                                               static_cast<size_t>(c.stats.episodes)));
   spdlog::info("resumed from {} at iteration {} ({} frames)", last_path.string(),
                st.stats.iterations, st.stats.total_timesteps);
@@ -487,8 +485,8 @@ RunState StartOrResume(const experiment::Experiment& x, const core::RunDir& dir,
 class CheckpointWriter {
  public:
   CheckpointWriter(const core::RunDir& dir, std::string config_hash, int64_t iteration)
-      : last_(core::run_files::Checkpoint(dir.Path(), "last")),
-        best_(core::run_files::Checkpoint(dir.Path(), "best")),
+      : last_(dir.Folder().Checkpoint("last")),
+        best_(dir.Folder().Checkpoint("best")),
         config_hash_(std::move(config_hash)),
         checkpointed_at_(iteration) {}
 
@@ -527,8 +525,7 @@ class CheckpointWriter {
 
 // One row of episodes.csv per finished episode of iteration `next`.
 void WriteEpisodeRows(core::CsvWriter& episodes, EpisodeWindow& window,
-                      const std::vector<methods::EpisodeRecord>& finished,
-                      methods::IterationStats& next) {
+                      const std::vector<env::Episode>& finished, methods::IterationStats& next) {
   for (const auto& e : finished) {
     window.Add(e);
     ++next.episodes;
@@ -536,7 +533,7 @@ void WriteEpisodeRows(core::CsvWriter& episodes, EpisodeWindow& window,
         core::CsvCell(next.episodes), core::CsvCell(next.total_timesteps),
         core::CsvCell(next.iterations), core::CsvCell(int64_t{e.env_index}),
         core::CsvCell(static_cast<int64_t>(e.level)), core::CsvCell(e.episode_return),
-        core::CsvCell(int64_t{e.length}), e.success ? "1" : "0", e.terminated ? "1" : "0",
+        core::CsvCell(int64_t{e.length}), e.Success() ? "1" : "0", e.terminated ? "1" : "0",
         e.truncated ? "1" : "0"});
   }
 }
@@ -578,14 +575,14 @@ TrainOutcome Train(const experiment::Experiment& x, core::RunDir& dir,
                  dir.TemporariesRemoved(), dir.Path().string());
   }
   // meta.json first: it is what marks the folder as a mira run (core/run_dir.h).
-  MetaFile meta(core::run_files::Meta(dir.Path()), x, options, dir.Resuming());
+  MetaFile meta(dir.Folder().Meta(), x, options, dir.Resuming());
   meta.SetStatus("running");
-  namespace files = core::run_files;
-  for (const fs::path& sub : {files::EvalDir(dir.Path()), files::MemoryDir(dir.Path()),
-                              files::LlmDir(dir.Path()), files::CheckpointsDir(dir.Path())}) {
+  const core::RunFolder folder = dir.Folder();
+  for (const fs::path& sub :
+       {folder.EvalDir(), folder.MemoryDir(), folder.LlmDir(), folder.CheckpointsDir()}) {
     core::CreateDirectories(sub);
   }
-  core::WriteFileAtomic(core::run_files::Config(dir.Path()), config_yaml);
+  core::WriteFileAtomic(dir.Folder().Config(), config_yaml);
 
   try {
     auto method = methods::MakeMethod(x);
@@ -595,12 +592,12 @@ TrainOutcome Train(const experiment::Experiment& x, core::RunDir& dir,
     RunState st = StartOrResume(x, dir, *method, columns);
     std::optional<core::EventFileWriter> events =
         x.train.tensorboard ? StartEvents(dir.Path(), columns) : std::nullopt;
-    method->Begin(dir.Path(), st.stats.iterations > 0);
+    method->Begin(dir.Folder(), st.stats.iterations > 0);
     CheckpointWriter checkpoints(dir, x.config.Hash(), st.stats.iterations);
 
     const int64_t total_frames = x.train.total_frames;
     const int64_t checkpoint_every = x.train.checkpoint_every;
-    std::vector<methods::EpisodeRecord> finished;
+    std::vector<env::Episode> finished;
     const double start = core::MonotonicSeconds() - st.stats.time_elapsed;
     while (st.stats.total_timesteps < total_frames) {
       if (options.stop && options.stop->load()) {
@@ -637,7 +634,7 @@ TrainOutcome Train(const experiment::Experiment& x, core::RunDir& dir,
       }
       st.stats = next;
       const bool last = st.stats.total_timesteps >= total_frames;
-      method->AfterIteration(st.stats, dir.Path(), last);
+      method->AfterIteration(st.stats, dir.Folder(), last);
       if (last || (checkpoint_every > 0 && st.stats.iterations % checkpoint_every == 0)) {
         checkpoints.Write(st, *method);
       }
@@ -646,8 +643,7 @@ TrainOutcome Train(const experiment::Experiment& x, core::RunDir& dir,
 
     meta.SetStatus("done");
     // Written last: its presence marks the run as finished.
-    core::WriteFileAtomic(core::run_files::Summary(dir.Path()),
-                          SummaryJson(x, st.stats).dump(2) + "\n");
+    core::WriteFileAtomic(dir.Folder().Summary(), SummaryJson(x, st.stats).dump(2) + "\n");
     outcome.last = st.stats;
     return outcome;
   } catch (const std::exception& e) {

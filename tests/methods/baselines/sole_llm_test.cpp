@@ -61,15 +61,15 @@ TEST_CASE(
         test::ExperimentFrom(dir, test::BaselineYaml("sole_llm", name, size));
     INFO(name);
     const std::vector<uint64_t> levels = FirstLevels(30);
-    const std::vector<rl::EvalEpisode> episodes = EvaluateSoleLlm(x, levels, 30, {});
+    const std::vector<env::Episode> episodes = EvaluateSoleLlm(x, levels, 30, {});
     REQUIRE(episodes.size() == 30);
     int wins = 0;
     for (size_t k = 0; k < episodes.size(); ++k) {
       INFO("level " << episodes[k].level);
       CHECK(episodes[k].level == levels[k]);
-      CHECK(episodes[k].success);
+      CHECK(episodes[k].Success());
       CHECK(episodes[k].episode_return > 0);
-      wins += episodes[k].success ? 1 : 0;
+      wins += episodes[k].Success() ? 1 : 0;
     }
     CHECK(wins == 30);
     // One question per level, no replanning needed.

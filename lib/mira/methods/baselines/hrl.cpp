@@ -319,17 +319,16 @@ class HrlMethod final : public Method {
     return c;
   }
 
-  void Begin(const fs::path& run_dir, bool resumed) override {
-    client_->SetCallLog(core::run_files::LlmCalls(run_dir), resumed);
-    core::CreateDirectories(core::run_files::HrlDir(run_dir));
-    core::WriteFileAtomic(core::run_files::HrlOptions(run_dir),
-                          OptionsJson(options_env_.Options(), primitives_));
+  void Begin(const core::RunFolder& run, bool resumed) override {
+    client_->SetCallLog(run.LlmCalls(), resumed);
+    core::CreateDirectories(run.HrlDir());
+    core::WriteFileAtomic(run.HrlOptions(), OptionsJson(options_env_.Options(), primitives_));
   }
 
-  int64_t Iterate(std::vector<EpisodeRecord>& finished, IterationStats& stats) override {
+  int64_t Iterate(std::vector<env::Episode>& finished, IterationStats& stats) override {
     episodes_.clear();
     const rl::PpoIterationStats s = agent_.Iterate(episodes_, rl::IterationHooks{});
-    for (const auto& e : episodes_) finished.push_back(Record(e));
+    finished.insert(finished.end(), episodes_.begin(), episodes_.end());
     FillPpoStats(s, stats);
     CheckFinite(s, agent_.Network());
     const OptionEnv::Counts c = options_env_.TakeCounts();
@@ -369,7 +368,7 @@ class HrlMethod final : public Method {
   env::VecEnv inner_;
   OptionEnv options_env_;
   rl::PpoAgent agent_;
-  std::vector<rl::FinishedEpisode> episodes_;
+  std::vector<env::Episode> episodes_;
 };
 
 }  // namespace
@@ -379,11 +378,11 @@ std::unique_ptr<Method> MakeHrl(const experiment::Experiment& x) {
   return std::make_unique<HrlMethod>(x);
 }
 
-std::vector<rl::EvalEpisode> EvaluateHrl(const experiment::Experiment& x, const fs::path& run,
-                                         const std::string& policy_blob,
-                                         const std::vector<uint64_t>& levels,
-                                         const rl::EvalOptions& options) {
-  const auto [opts, primitives] = ReadOptions(core::run_files::HrlOptions(run));
+std::vector<env::Episode> EvaluateHrl(const experiment::Experiment& x, const fs::path& run,
+                                      const std::string& policy_blob,
+                                      const std::vector<uint64_t>& levels,
+                                      const rl::EvalOptions& options) {
+  const auto [opts, primitives] = ReadOptions(core::RunFolder(run).HrlOptions());
   const int num_actions =
       static_cast<int>(opts.size()) + (primitives ? env::kNumMiniGridActions : 0);
   nn::ActorCritic net(HighLevelSpec(x, num_actions), 0);

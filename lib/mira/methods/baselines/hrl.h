@@ -98,10 +98,10 @@ std::vector<skills::Skill> OptionsFromLlm(const experiment::Experiment& x, llm::
 
 // Plays evaluation episodes of an hrl run's high-level network (its options in
 // RUN/hrl/options.json).
-std::vector<rl::EvalEpisode> EvaluateHrl(const experiment::Experiment& x,
-                                         const std::filesystem::path& run,
-                                         const std::string& policy_blob,
-                                         const std::vector<uint64_t>& levels,
-                                         const rl::EvalOptions& options);
+std::vector<env::Episode> EvaluateHrl(const experiment::Experiment& x,
+                                      const std::filesystem::path& run,
+                                      const std::string& policy_blob,
+                                      const std::vector<uint64_t>& levels,
+                                      const rl::EvalOptions& options);
 
 }  // namespace mira::methods

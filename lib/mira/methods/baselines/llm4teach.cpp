@@ -47,11 +47,9 @@ class Llm4TeachMethod final : public Method {
     return c;
   }
 
-  void Begin(const std::filesystem::path& run_dir, bool) override {
-    client_->SetCallLog(core::run_files::LlmCalls(run_dir));
-  }
+  void Begin(const core::RunFolder& run, bool) override { client_->SetCallLog(run.LlmCalls()); }
 
-  int64_t Iterate(std::vector<EpisodeRecord>& finished, IterationStats& stats) override {
+  int64_t Iterate(std::vector<env::Episode>& finished, IterationStats& stats) override {
     const double lambda = Lambda(iterations_);
     episodes_.clear();
     rl::IterationHooks hooks;
@@ -60,7 +58,7 @@ class Llm4TeachMethod final : public Method {
     hooks.distill_coef = lambda;
     const rl::PpoIterationStats s = agent_.Iterate(episodes_, hooks);
     ++iterations_;
-    for (const auto& e : episodes_) finished.push_back(Record(e));
+    finished.insert(finished.end(), episodes_.begin(), episodes_.end());
     FillPpoStats(s, stats);
     CheckFinite(s, agent_.Network());
     stats.extra = {lambda, s.distill_loss, s.teacher_fraction,
@@ -103,7 +101,7 @@ class Llm4TeachMethod final : public Method {
   double start_, decay_, floor_;
   int64_t stop_;
   int64_t iterations_ = 0;
-  std::vector<rl::FinishedEpisode> episodes_;
+  std::vector<env::Episode> episodes_;
 };
 
 }  // namespace

@@ -51,17 +51,17 @@ class LlmRsMethod final : public Method {
     return c;
   }
 
-  void Begin(const std::filesystem::path& run_dir, bool resumed) override {
-    client_->SetCallLog(core::run_files::LlmCalls(run_dir));
+  void Begin(const core::RunFolder& run, bool resumed) override {
+    client_->SetCallLog(run.LlmCalls());
     if (!resumed) shaper_.StartAll();
   }
 
-  int64_t Iterate(std::vector<EpisodeRecord>& finished, IterationStats& stats) override {
+  int64_t Iterate(std::vector<env::Episode>& finished, IterationStats& stats) override {
     episodes_.clear();
     rl::IterationHooks hooks;
     hooks.rewards = &shaper_;
     const rl::PpoIterationStats s = agent_.Iterate(episodes_, hooks);
-    for (const auto& e : episodes_) finished.push_back(Record(e));
+    finished.insert(finished.end(), episodes_.begin(), episodes_.end());
     FillPpoStats(s, stats);
     CheckFinite(s, agent_.Network());
     int verified = 0;
@@ -137,7 +137,7 @@ class LlmRsMethod final : public Method {
   int step_cap_;
   std::map<uint64_t, LevelPlan> plans_;  // node-stable: the shaper keeps pointers to plans
   PotentialShaper shaper_;
-  std::vector<rl::FinishedEpisode> episodes_;
+  std::vector<env::Episode> episodes_;
 };
 
 }  // namespace

@@ -133,15 +133,15 @@ class SoleLlmMethod final : public Method {
     return c;
   }
 
-  void Begin(const std::filesystem::path& run_dir, bool resumed) override {
-    client_->SetCallLog(core::run_files::LlmCalls(run_dir));
+  void Begin(const core::RunFolder& run, bool resumed) override {
+    client_->SetCallLog(run.LlmCalls());
     if (resumed) return;
     for (int i = 0; i < envs_.NumEnvs(); ++i) {
       player_.StartEpisode(i, envs_.CurrentLevels()[i], Env(i));
     }
   }
 
-  int64_t Iterate(std::vector<EpisodeRecord>& finished, IterationStats& stats) override {
+  int64_t Iterate(std::vector<env::Episode>& finished, IterationStats& stats) override {
     const int n = envs_.NumEnvs();
     int64_t steps = 0;
     while (steps < batch_) {
@@ -152,8 +152,7 @@ class SoleLlmMethod final : public Method {
       for (int i = 0; i < n; ++i) {
         if (!ends[i].finished) continue;
         const env::EpisodeEnd& e = ends[i];
-        finished.push_back(Record(rl::FinishedEpisode{i, e.level_seed, e.episode_return, e.length,
-                                                      e.terminated, e.truncated}));
+        finished.push_back(e.Record(i));
         player_.StartEpisode(i, envs_.CurrentLevels()[i], Env(i));
       }
     }
@@ -197,19 +196,19 @@ std::unique_ptr<Method> MakeSoleLlm(const experiment::Experiment& x) {
   return std::make_unique<SoleLlmMethod>(x);
 }
 
-std::vector<rl::EvalEpisode> EvaluateSoleLlm(const experiment::Experiment& x,
-                                             const std::vector<uint64_t>& levels, int episodes,
-                                             const std::filesystem::path& call_log) {
+std::vector<env::Episode> EvaluateSoleLlm(const experiment::Experiment& x,
+                                          const std::vector<uint64_t>& levels, int episodes,
+                                          const std::filesystem::path& call_log) {
   std::unique_ptr<llm::Client> client = MakeLlmClient(x);
   if (!call_log.empty()) client->SetCallLog(call_log);
   SoleLlmPlayer player(x, *client, 1);
   env::MiniGridEnv e(x.env);
-  std::vector<rl::EvalEpisode> out;
+  std::vector<env::Episode> out;
   for (int k = 0; k < episodes; ++k) {
     const uint64_t level = levels[static_cast<size_t>(k) % levels.size()];
     e.Reset(level);
     player.StartEpisode(0, level, e);
-    rl::EvalEpisode ep;
+    env::Episode ep;
     ep.level = level;
     while (!e.Done()) {
       const env::StepResult r = e.Step(player.Act(0, e));
@@ -218,7 +217,6 @@ std::vector<rl::EvalEpisode> EvaluateSoleLlm(const experiment::Experiment& x,
       ep.terminated = r.terminated;
       ep.truncated = r.truncated;
     }
-    ep.success = env::IsSuccess(ep.terminated, ep.episode_return);
     out.push_back(ep);
   }
   return out;

@@ -51,8 +51,8 @@ class SoleLlmPlayer {
 
 // Plays `episodes` episodes on `levels` (in order, cycling) with the Sole-LLM player, asking
 // through the experiment's LLM client (and cache); requests are logged to `call_log` if set.
-std::vector<rl::EvalEpisode> EvaluateSoleLlm(const experiment::Experiment& x,
-                                             const std::vector<uint64_t>& levels, int episodes,
-                                             const std::filesystem::path& call_log);
+std::vector<env::Episode> EvaluateSoleLlm(const experiment::Experiment& x,
+                                          const std::vector<uint64_t>& levels, int episodes,
+                                          const std::filesystem::path& call_log);
 
 }  // namespace mira::methods
