@@ -223,7 +223,7 @@ TEST_CASE("the typed sections hold every key but the run's identity and the env'
   CHECK(section_keys > 100);
 }
 
-TEST_CASE("the typed sections read numbers, flags, names, choices, lists and paths",
+TEST_CASE("the typed sections read every kind of key into its member",
           "[experiment][config]") {
   namespace x = mira::experiment;
   TempDir dir;
