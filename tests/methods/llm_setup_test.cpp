@@ -1,6 +1,6 @@
 // The LLM set-up of an experiment's llm.* keys against a real HTTP server on 127.0.0.1: the
 // checks `mira train` makes before it opens a run folder, and a replay of an openai run's
-// answers keyed by that run's seed.
+// answers keyed by that run's seed; the late (Q5) teacher's settings.
 #include "mira/methods/llm_setup.h"
 
 #include <catch2/catch.hpp>
@@ -56,6 +56,32 @@ TEST_CASE("the LLM set-up check refuses a named key variable that is not set and
       OpenAiExperiment(dir, server, {"llm.plan_prompt=" + (dir / "no-such-prompt.txt").string()});
   CHECK_THROWS_AS(CheckLlmSetup(missing), core::ConfigError);
   CHECK(server.Requests().empty());
+}
+
+TEST_CASE("the late teacher is the switch settings' and the first teacher keeps its own",
+          "[methods][llm]") {
+  TempDir dir;
+  const experiment::Experiment x = test::ExperimentFrom(
+      dir, test::BaselineYaml("llm_rs", "doorkey", 5),
+      {"llm.profile=accurate_segmented", "llm.wrong_action_rate=0.1", "llm.screening=false",
+       "llm.switch_profile=unreliable", "llm.switch_wrong_action_rate=1",
+       "llm.switch_screening=true", "llm.switch_confident=false", "llm.cache_mode=off"});
+  const experiment::Experiment late = LateTeacher(x);
+  CHECK(late.llm.profile == "unreliable");
+  CHECK(late.llm.wrong_action_rate == 1.0);
+  CHECK(late.llm.screening);
+  CHECK_FALSE(late.llm.confident);
+  CHECK(x.llm.profile == "accurate_segmented");
+  CHECK(x.llm.wrong_action_rate == 0.1);
+  CHECK_FALSE(x.llm.screening);
+  CHECK(x.llm.confident);
+  // The teachers the two clients ask name their profile and error rate.
+  const llm::ChatRequest probe;
+  const std::string first = MakeLlmClient(x)->GetProvider().Identity(probe);
+  const std::string second = MakeLlmClient(late)->GetProvider().Identity(probe);
+  INFO(first << " / " << second);
+  CHECK(first.rfind("simulated:accurate_segmented:w0.1:", 0) == 0);
+  CHECK(second.rfind("simulated:unreliable:w1:", 0) == 0);
 }
 
 TEST_CASE("a cache folder that cannot be made is named by its key before anything is asked",

@@ -12,6 +12,15 @@
 
 namespace mira::methods {
 
+experiment::Experiment LateTeacher(const experiment::Experiment& x) {
+  experiment::Experiment late = x;
+  late.llm.profile = x.llm.switch_profile;
+  late.llm.screening = x.llm.switch_screening;
+  late.llm.confident = x.llm.switch_confident;
+  late.llm.wrong_action_rate = x.llm.switch_wrong_action_rate;
+  return late;
+}
+
 llm::ClientOptions ClientOptionsFor(const experiment::Experiment& x) {
   const experiment::LlmSection& l = x.llm;
   llm::ClientOptions o;

@@ -13,6 +13,10 @@ namespace mira::methods {
 // The provider (simulated teacher with its profile, an OpenAI-compatible server, or replay), the
 // cache and the screening settings of llm.*. Throws core::ConfigError for an unusable setting.
 std::unique_ptr<llm::Client> MakeLlmClient(const experiment::Experiment& x);
+// The experiment whose llm section asks the teacher of the paper's late switch (Q5): x's, with
+// llm.switch_profile, llm.switch_screening, llm.switch_confident and llm.switch_wrong_action_rate
+// in place of the first teacher's profile, screening, confidence and error rate.
+experiment::Experiment LateTeacher(const experiment::Experiment& x);
 // The client settings of llm.* (model, temperature, samples, log-probs, screening).
 llm::ClientOptions ClientOptionsFor(const experiment::Experiment& x);
 // The openai provider's settings of llm.* (llm.provider openai).

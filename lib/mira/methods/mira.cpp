@@ -127,12 +127,7 @@ class MiraMethod final : public Method {
     }
     if (settings_.online.budget > 0 && settings_.online.switch_at < 1.0) {
       // The paper's Q5: later online questions go to another teacher, screened or not.
-      experiment::Experiment late = x;
-      late.llm.profile = x.llm.switch_profile;
-      late.llm.screening = x.llm.switch_screening;
-      late.llm.confident = x.llm.switch_confident;
-      late.llm.wrong_action_rate = x.llm.switch_wrong_action_rate;
-      late_client_ = MakeLlmClient(late);
+      late_client_ = MakeLlmClient(LateTeacher(x));
     }
     if (!x.memory.init.empty()) {
       const fs::path& path = x.memory.init;
