@@ -187,11 +187,11 @@ int RunBenchTrain(const BenchTrainArgs& args) {
   // Methods that ask an LLM before training do it into a scratch folder, removed afterwards.
   const std::filesystem::path scratch =
       std::filesystem::temp_directory_path() / ("mira-bench-" + std::to_string(::getpid()));
-  for (const std::filesystem::path& sub :
-       {core::RunFolder(scratch).MemoryDir(), core::RunFolder(scratch).LlmDir()}) {
+  const core::RunFolder folder(scratch);
+  for (const std::filesystem::path& sub : {folder.MemoryDir(), folder.LlmDir()}) {
     core::CreateDirectories(sub);
   }
-  method->Begin(core::RunFolder(scratch), false);
+  method->Begin(folder, false);
   std::error_code ec;
   std::filesystem::remove_all(scratch, ec);
   std::vector<env::Episode> finished;

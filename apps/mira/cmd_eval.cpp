@@ -76,11 +76,12 @@ std::string CheckpointName(const fs::path& run, const std::string& asked, const 
 int RunEval(const EvalArgs& args) {
   const fs::path run =
       args.run_dir.empty() ? fs::path(args.runs_root) / "latest" : fs::path(args.run_dir);
-  if (!fs::exists(core::RunFolder(run).Config())) {
+  const core::RunFolder folder(run);
+  if (!fs::exists(folder.Config())) {
     throw core::UsageError("no run at " + run.string() +
                            " (expected its config.yaml); give a RUN_DIR or train first");
   }
-  const experiment::Experiment x = experiment::LoadExperiment(core::RunFolder(run).Config(), {});
+  const experiment::Experiment x = experiment::LoadExperiment(folder.Config(), {});
   rl::EvalOptions options;
   options.episodes = args.episodes > 0 ? args.episodes : x.eval.episodes;
   options.greedy = args.greedy || x.eval.greedy;
@@ -88,7 +89,7 @@ int RunEval(const EvalArgs& args) {
   const std::vector<uint64_t> levels = Levels(x, args.seeds);
   fs::path checkpoint = args.checkpoint;
   if (args.checkpoint == "last" || args.checkpoint == "best") {
-    checkpoint = core::RunFolder(run).Checkpoint(args.checkpoint);
+    checkpoint = folder.Checkpoint(args.checkpoint);
   }
   // A checkpoint that cannot be read: its error, and the run's other checkpoint when that one
   // reads (a damaged last.ckpt beside an intact best.ckpt).
@@ -139,8 +140,8 @@ int RunEval(const EvalArgs& args) {
   protocol.episodes = options.episodes;
   protocol.mode = report::DefaultEvalProtocol(x.method, options.episodes, options.greedy).mode;
   protocol.checkpoint = CheckpointName(run, args.checkpoint, checkpoint);
-  core::CreateDirectories(core::RunFolder(run).EvalDir());
-  const fs::path out = core::RunFolder(run).EvalDir() / protocol.FileName(info.total_timesteps);
+  core::CreateDirectories(folder.EvalDir());
+  const fs::path out = folder.EvalDir() / protocol.FileName(info.total_timesteps);
   core::WriteFileAtomic(out, csv);
 
   const double n = static_cast<double>(episodes.size());

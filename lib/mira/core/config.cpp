@@ -461,7 +461,7 @@ RawConfig LoadConfigFile(const fs::path& path, const Schema& schema) {
 }
 
 void ApplySet(RawConfig& raw, const std::string& assignment, const Schema& schema) {
-  const SourceLocation where{"--set " + assignment, 0, 0};
+  const SourceLocation where = SourceLocation::OfSet(assignment);
   const size_t eq = assignment.find('=');
   if (eq == std::string::npos || eq == 0) {
     throw ErrorAtLocation(where, "expected key.path=value");

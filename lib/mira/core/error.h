@@ -3,6 +3,7 @@
 
 #include <stdexcept>
 #include <string>
+#include <string_view>
 
 namespace mira::core {
 
@@ -27,9 +28,19 @@ class RuntimeError : public std::runtime_error {
 
 // A position in a source text ("file:line:col"), used to prefix error messages.
 struct SourceLocation {
-  std::string file;  // path as the user gave it, or "--set", or "" when unknown
-  int line = 0;      // 1-based, 0 = unknown
-  int column = 0;    // 1-based, 0 = unknown
+  // The config file's path as the user gave it; for a --set value kSetPrefix and the assignment
+  // ("--set key=value"); "" when unknown.
+  std::string file;
+  int line = 0;    // 1-based, 0 = unknown
+  int column = 0;  // 1-based, 0 = unknown
+
+  static constexpr std::string_view kSetPrefix = "--set ";
+  // A location for the command line's `--set assignment`.
+  static SourceLocation OfSet(const std::string& assignment) {
+    return {std::string(kSetPrefix) + assignment, 0, 0};
+  }
+  // True when the value came from --set rather than a file.
+  bool FromSet() const { return file.starts_with(kSetPrefix); }
 
   // "file:line:col", "file:line", "file" or "" depending on what is known.
   std::string ToString() const;

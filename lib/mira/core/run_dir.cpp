@@ -80,8 +80,9 @@ RunState InspectRunDir(const fs::path& path) {
   if (!fs::is_directory(path, ec)) {
     throw RuntimeError("run folder " + path.string() + " exists but is not a folder");
   }
-  if (NotOurMeta(RunFolder(path).Meta()).empty()) {
-    return fs::exists(RunFolder(path).Summary(), ec) ? RunState::kFinished : RunState::kUnfinished;
+  const RunFolder folder(path);
+  if (NotOurMeta(folder.Meta()).empty()) {
+    return fs::exists(folder.Summary(), ec) ? RunState::kFinished : RunState::kUnfinished;
   }
   // Without mira's meta.json (written first of all) the folder is ours only when it holds
   // nothing but our lock and what a kill during that first write left.

@@ -37,13 +37,13 @@ void ScheduleKeys(core::Schema& s, const std::string& prefix, const std::string&
           "adaptive: success rate at which `end` is reached");
 }
 
+// Reads one key of a resolved config into its section member.
+using SectionReader = std::function<void(const core::Config&, Experiment&)>;
+
 // The keys of one config section, each declared in the schema together with the member of
 // the section's struct (sections.h) it is read into: a key and its typed home are written once.
 // A key left out of the resolved config (another method's) is read all the same: its value is
 // the default or what a config set, as Config gives it.
-// Reads one key of a resolved config into its section member.
-using SectionReader = std::function<void(const core::Config&, Experiment&)>;
-
 template <class S>
 class SectionKeys {
  public:
@@ -601,10 +601,8 @@ fs::path InitPath(const core::Config& c) {
   const fs::path p = c.Str("memory.init");
   if (p.empty() || p.is_absolute()) return p;
   const core::SourceLocation where = c.Where("memory.init");
-  // A --set value ("--set memory.init=...") or one from no file ("(command line)").
-  if (where.file.empty() || where.file.rfind("--set", 0) == 0 || where.file.front() == '(') {
-    return p;
-  }
+  // A --set value, or one from no file (a default: "(default)").
+  if (where.file.empty() || where.FromSet() || where.file.front() == '(') return p;
   return fs::path(where.file).parent_path() / p;
 }
 

@@ -83,12 +83,12 @@ std::optional<double> WeakestValueConfidence(const Choice& choice) {
   }
   // Where each token lies in the text: the tokens must spell it.
   std::vector<size_t> start(choice.tokens.size() + 1, 0);
-  for (size_t i = 0; i < choice.tokens.size(); ++i)
-    start[i + 1] = start[i] + choice.tokens[i].size();
-  std::string spelled;
-  spelled.reserve(choice.text.size());
-  for (const std::string& t : choice.tokens) spelled += t;
-  if (spelled != choice.text) return std::nullopt;
+  for (size_t i = 0; i < choice.tokens.size(); ++i) {
+    const std::string& t = choice.tokens[i];
+    if (choice.text.compare(start[i], t.size(), t) != 0) return std::nullopt;
+    start[i + 1] = start[i] + t.size();
+  }
+  if (start.back() != choice.text.size()) return std::nullopt;
 
   std::optional<double> weakest;
   size_t first = 0;  // the first token that can reach the current literal (literals ascend)

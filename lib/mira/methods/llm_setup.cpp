@@ -128,10 +128,10 @@ struct PromptKind {
   const char* kind;
   std::string experiment::LlmSection::*file;
 };
-constexpr PromptKind kPromptKinds[] = {{"offline", &experiment::LlmSection::offline_prompt},
-                                       {"online", &experiment::LlmSection::online_prompt},
-                                       {"plan", &experiment::LlmSection::plan_prompt},
-                                       {"teach", &experiment::LlmSection::teach_prompt}};
+constexpr PromptKind kOfflinePrompt{"offline", &experiment::LlmSection::offline_prompt};
+constexpr PromptKind kOnlinePrompt{"online", &experiment::LlmSection::online_prompt};
+constexpr PromptKind kPlanPrompt{"plan", &experiment::LlmSection::plan_prompt};
+constexpr PromptKind kTeachPrompt{"teach", &experiment::LlmSection::teach_prompt};
 
 // llm.<kind>_prompt, or the env's built-in <kind> template.
 llm::PromptTemplate TemplateFor(const experiment::Experiment& x, const PromptKind& k) {
@@ -147,19 +147,19 @@ llm::PromptTemplate TemplateFor(const experiment::Experiment& x, const PromptKin
 }  // namespace
 
 llm::PromptTemplate OfflineTemplate(const experiment::Experiment& x) {
-  return TemplateFor(x, kPromptKinds[0]);
+  return TemplateFor(x, kOfflinePrompt);
 }
 
 llm::PromptTemplate OnlineTemplate(const experiment::Experiment& x) {
-  return TemplateFor(x, kPromptKinds[1]);
+  return TemplateFor(x, kOnlinePrompt);
 }
 
 llm::PromptTemplate PlanTemplate(const experiment::Experiment& x) {
-  return TemplateFor(x, kPromptKinds[2]);
+  return TemplateFor(x, kPlanPrompt);
 }
 
 llm::PromptTemplate TeachTemplate(const experiment::Experiment& x) {
-  return TemplateFor(x, kPromptKinds[3]);
+  return TemplateFor(x, kTeachPrompt);
 }
 
 std::vector<uint64_t> OfflineLevels(const experiment::Experiment& x) {
@@ -172,7 +172,7 @@ void CheckLlmSetup(const experiment::Experiment& x) {
   if (!experiment::AsksLlm(x)) return;
   (void)OpenCache(x);
   (void)MakeProvider(x);  // sends nothing: checks the key variable
-  for (const PromptKind& k : kPromptKinds) {
+  for (const PromptKind& k : {kOfflinePrompt, kOnlinePrompt, kPlanPrompt, kTeachPrompt}) {
     if (!(x.llm.*k.file).empty()) (void)TemplateFor(x, k);
   }
 }
