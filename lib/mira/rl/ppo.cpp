@@ -66,7 +66,6 @@ PpoAgent::PpoAgent(const PpoOptions& options, const nn::ActorCriticSpec& spec, e
   fwd_values_.resize(n);
   row_log_probs_.resize(a);
   const size_t mb = options.minibatch_size;
-  mb_obs_.resize(mb * ob);
   mb_dirs_.resize(mb);
   mb_actions_.resize(mb);
   mb_log_probs_.resize(mb * a);
@@ -320,7 +319,6 @@ int64_t PpoAgent::Collect(std::vector<env::Episode>& finished, const IterationHo
 void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
   const Rollout& r = rollout_;
   const int m = r.size;
-  const int ob = r.obs_bytes;
   const int a = r.num_actions;
   const int mb = std::min(options_.minibatch_size, m);
   order_.resize(m);
@@ -352,8 +350,6 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
         const double gather_start = core::MonotonicSeconds();
         for (int j = lo; j < hi; ++j) {
           const int src = order_[start + j];
-          std::memcpy(mb_obs_.data() + static_cast<size_t>(j) * ob,
-                      r.obs.data() + static_cast<size_t>(src) * ob, ob);
           mb_dirs_[j] = r.directions[src];
           mb_actions_[j] = r.actions[src];
           std::memcpy(mb_log_probs_.data() + static_cast<size_t>(j) * a,
@@ -376,10 +372,10 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
         const double forward_start = core::MonotonicSeconds();
         const std::span<float> logits = std::span<float>(mb_logits_).subspan(at, ra);
         const std::span<float> values = std::span<float>(mb_values_).subspan(lo, rows);
-        net_.Forward(std::span<const uint8_t>(mb_obs_).subspan(static_cast<size_t>(lo) * ob,
-                                                               static_cast<size_t>(rows) * ob),
-                     std::span<const int>(mb_dirs_).subspan(lo, rows), rows, *workspaces_[p],
-                     logits, values);
+        // The observations are read from the rollout in place, converted as they are gathered.
+        net_.ForwardRows(r.obs, std::span<const int>(order_).subspan(start + lo, rows),
+                         std::span<const int>(mb_dirs_).subspan(lo, rows), *workspaces_[p], logits,
+                         values);
         if (!r.logit_bias.empty()) {
           // The policy that acted had these logits plus the injected bias: the learner is scored
           // with the same bias, so the ratio and KL compare like with like and the bias is not

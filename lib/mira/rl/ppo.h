@@ -248,7 +248,6 @@ class PpoAgent {
   std::vector<int> fwd_dirs_, fwd_env_, actions_;
   std::vector<float> fwd_logits_, fwd_values_, row_log_probs_;
   std::vector<int> order_;
-  std::vector<uint8_t> mb_obs_;
   std::vector<int> mb_dirs_, mb_actions_;
   std::vector<float> mb_log_probs_, mb_old_values_, mb_advantages_, mb_returns_, mb_logits_,
       mb_values_, mb_dlogits_, mb_dvalues_, mb_teacher_;
