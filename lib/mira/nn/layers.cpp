@@ -830,6 +830,12 @@ void TilesToScalarsRows(const ImageShape& image, int tile, int batch, const int*
   for (int n = 0; n < batch; ++n) {
     const int64_t source = rows != nullptr ? rows[n] : n;
     const uint8_t* src_image = in + source * image.Size();
+    if (rows != nullptr && n + 1 < batch) {
+      // Gathered images lie anywhere in the rollout: fetch the next one into the cache while
+      // this one is converted (the tile order reads an image in strides the prefetcher misses).
+      const uint8_t* next = in + static_cast<int64_t>(rows[n + 1]) * image.Size();
+      for (int64_t at = 0; at < image.Size(); at += 64) __builtin_prefetch(next + at);
+    }
     for (int th = 0; th < image.height / tile; ++th) {
       for (int tw = 0; tw < image.width / tile; ++tw) {
         const uint8_t* corner = src_image + th * tile * image_row + tw * row_len;

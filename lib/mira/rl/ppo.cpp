@@ -56,9 +56,7 @@ PpoAgent::PpoAgent(const PpoOptions& options, const nn::ActorCriticSpec& spec, e
     grads_.emplace_back(net_.NumParams(), 0.0f);
   }
   steps_.resize(n);
-  const int ob = envs.ObsBytes();
   const int a = envs.NumActions();
-  fwd_obs_.resize(static_cast<size_t>(n) * ob);
   fwd_dirs_.resize(n);
   fwd_env_.resize(n);
   actions_.resize(n);
@@ -84,19 +82,26 @@ PpoAgent::PpoAgent(const PpoOptions& options, const nn::ActorCriticSpec& spec, e
 
 PpoAgent::~PpoAgent() = default;
 
-void PpoAgent::ParallelForward(std::span<const uint8_t> obs, std::span<const int> dirs, int batch,
-                               std::span<float> logits, std::span<float> values) {
+void PpoAgent::ParallelForward(std::span<const uint8_t> obs, std::span<const int> rows,
+                               std::span<const int> dirs, int batch, std::span<float> logits,
+                               std::span<float> values) {
   const int ob = net_.ObsBytes();
   const int a = net_.NumActions();
   const int parts = PartsFor(batch, pool_.Threads());
   const auto part = [&](int p) {
     const auto [lo, hi] = core::ThreadPool::Split(batch, parts, p);
     if (hi <= lo) return;
-    const int rows = hi - lo;
-    net_.Forward(obs.subspan(static_cast<size_t>(lo) * ob, static_cast<size_t>(rows) * ob),
-                 dirs.subspan(lo, rows), rows, *workspaces_[p],
-                 logits.subspan(static_cast<size_t>(lo) * a, static_cast<size_t>(rows) * a),
-                 values.subspan(lo, rows));
+    const int count = hi - lo;
+    const std::span<float> part_logits =
+        logits.subspan(static_cast<size_t>(lo) * a, static_cast<size_t>(count) * a);
+    if (rows.empty()) {
+      net_.Forward(obs.subspan(static_cast<size_t>(lo) * ob, static_cast<size_t>(count) * ob),
+                   dirs.subspan(lo, count), count, *workspaces_[p], part_logits,
+                   values.subspan(lo, count));
+    } else {
+      net_.ForwardRows(obs, rows.subspan(lo, count), dirs.subspan(lo, count), *workspaces_[p],
+                       part_logits, values.subspan(lo, count));
+    }
   };
   pool_.RunParts(parts, part);
 }
@@ -130,8 +135,6 @@ int64_t PpoAgent::Collect(std::vector<env::Episode>& finished, const IterationHo
     const auto dirs = envs_.Directions();
     for (int i = 0; i < n; ++i) {
       if (!active[i]) continue;
-      std::memcpy(fwd_obs_.data() + static_cast<size_t>(k) * ob,
-                  obs.data() + static_cast<size_t>(i) * ob, ob);
       fwd_dirs_[k] = dirs[i];
       fwd_env_[k] = i;
       ++k;
@@ -139,7 +142,8 @@ int64_t PpoAgent::Collect(std::vector<env::Episode>& finished, const IterationHo
     if (k == 0) break;
     core::CrashPoint("rollout");
     const double forward_start = core::MonotonicSeconds();
-    ParallelForward(std::span<const uint8_t>(fwd_obs_).first(static_cast<size_t>(k) * ob),
+    // The envs' observations are read in place (rows fwd_env_ of them).
+    ParallelForward(obs, std::span<const int>(fwd_env_).first(k),
                     std::span<const int>(fwd_dirs_).first(k), k,
                     std::span<float>(fwd_logits_).first(static_cast<size_t>(k) * a),
                     std::span<float>(fwd_values_).first(k));
@@ -174,8 +178,8 @@ int64_t PpoAgent::Collect(std::vector<env::Episode>& finished, const IterationHo
       const int action = nn::SampleCategorical<float>(row_log_probs_, policy_rng_);
       actions_[i] = action;
       EnvSteps& s = steps_[i];
-      s.obs.insert(s.obs.end(), fwd_obs_.begin() + static_cast<size_t>(j) * ob,
-                   fwd_obs_.begin() + static_cast<size_t>(j + 1) * ob);
+      s.obs.insert(s.obs.end(), obs.begin() + static_cast<std::ptrdiff_t>(i) * ob,
+                   obs.begin() + static_cast<std::ptrdiff_t>(i + 1) * ob);
       s.directions.push_back(fwd_dirs_[j]);
       s.actions.push_back(action);
       s.episode_step.push_back(envs_.EpisodeLengths()[i]);
@@ -247,7 +251,7 @@ int64_t PpoAgent::Collect(std::vector<env::Episode>& finished, const IterationHo
   for (size_t start = 0; start < pending.size(); start += n) {
     const int rows = static_cast<int>(std::min<size_t>(n, pending.size() - start));
     ParallelForward(
-        std::span<const uint8_t>(boot_obs).subspan(start * ob, static_cast<size_t>(rows) * ob),
+        std::span<const uint8_t>(boot_obs).subspan(start * ob, static_cast<size_t>(rows) * ob), {},
         std::span<const int>(boot_dirs).subspan(start, rows), rows,
         std::span<float>(fwd_logits_).first(static_cast<size_t>(rows) * a),
         std::span<float>(fwd_values_).first(rows));
