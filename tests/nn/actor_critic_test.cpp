@@ -500,49 +500,6 @@ TEST_CASE("Specs that cannot be built are refused with a ConfigError naming the 
   CHECK_THROWS_WITH(ActorCritic(s, 1), Catch::Contains("num_actions"));
 }
 
-TEST_CASE("ForwardRows on rows of a rollout gives what Forward gives on the gathered bytes",
-          "[nn]") {
-  // PPO's minibatches read the rollout in place: the gathered pass must give the same logits,
-  // values and gradients bit for bit, for every encoder, with repeated and unordered rows.
-  Rng rng(23);
-  for (const ActorCriticSpec& spec :
-       {SmallSpec(Encoder::kSymbolicCnn, true, false), RgbSpec(), FrozenLakeSpec()}) {
-    const ActorCritic net(spec, 5);
-    INFO(mira::nn::EncoderName(spec.encoder));
-    const int pool = 9;
-    const size_t ob = static_cast<size_t>(net.ObsBytes());
-    const std::vector<uint8_t> obs = RandomObs(spec, net.ObsBytes(), pool, rng);
-    const std::vector<int> rows = {7, 2, 2, 0, 8, 5};
-    const int batch = static_cast<int>(rows.size());
-    std::vector<uint8_t> gathered;
-    for (const int r : rows) {
-      gathered.insert(gathered.end(), obs.begin() + static_cast<std::ptrdiff_t>(r * ob),
-                      obs.begin() + static_cast<std::ptrdiff_t>((r + 1) * ob));
-    }
-    const std::vector<int> dirs = RandomDirs(batch, rng);
-    const size_t a = static_cast<size_t>(net.NumActions());
-    auto ws_a = net.MakeWorkspace(batch);
-    auto ws_b = net.MakeWorkspace(batch);
-    std::vector<float> logits_a(batch * a), values_a(batch), logits_b(batch * a), values_b(batch);
-    net.Forward(gathered, dirs, batch, *ws_a, logits_a, values_a);
-    net.ForwardRows(obs, rows, dirs, *ws_b, logits_b, values_b);
-    CHECK(logits_a == logits_b);
-    CHECK(values_a == values_b);
-    std::vector<float> dlogits(batch * a), dvalues(batch);
-    for (float& v : dlogits) v = static_cast<float>(rng.UniformDouble() - 0.5);
-    for (float& v : dvalues) v = static_cast<float>(rng.UniformDouble() - 0.5);
-    std::vector<float> grads_a(net.NumParams()), grads_b(net.NumParams());
-    net.Backward(*ws_a, dlogits, dvalues, grads_a);
-    net.Backward(*ws_b, dlogits, dvalues, grads_b);
-    CHECK(grads_a == grads_b);
-    const std::vector<int> beyond = {1, pool};
-    CHECK_THROWS_AS(net.ForwardRows(obs, beyond, std::span<const int>(dirs).first(2), *ws_b,
-                                    std::span<float>(logits_b).first(2 * a),
-                                    std::span<float>(values_b).first(2)),
-                    mira::core::InternalError);
-  }
-}
-
 TEST_CASE("Forward and Backward refuse misuse of workspaces and buffers", "[nn]") {
   const ActorCritic net(ActorCriticSpec{}, 1);
   const ActorCritic other(FrozenLakeSpec(), 1);

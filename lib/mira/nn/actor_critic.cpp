@@ -380,31 +380,12 @@ void ActorCriticT<T>::CheckWorkspace(const Workspace& ws) const {
 template <typename T>
 void ActorCriticT<T>::Forward(std::span<const uint8_t> obs, std::span<const int> dirs, int batch,
                               Workspace& ws, std::span<T> logits, std::span<T> values) const {
-  MIRA_CHECK(batch >= 0 && obs.size() == static_cast<size_t>(batch) * ObsBytes(),
-             "observation bytes");
-  ForwardFrom(obs, {}, dirs, batch, ws, logits, values);
-}
-
-template <typename T>
-void ActorCriticT<T>::ForwardRows(std::span<const uint8_t> obs, std::span<const int> rows,
-                                  std::span<const int> dirs, Workspace& ws, std::span<T> logits,
-                                  std::span<T> values) const {
-  MIRA_CHECK(obs.size() % static_cast<size_t>(ObsBytes()) == 0, "observation bytes");
-  // No rows: an empty batch (ForwardFrom reads empty rows as "every sample of obs").
-  ForwardFrom(rows.empty() ? obs.first(0) : obs, rows, dirs, static_cast<int>(rows.size()), ws,
-              logits, values);
-}
-
-template <typename T>
-void ActorCriticT<T>::ForwardFrom(std::span<const uint8_t> obs, std::span<const int> rows,
-                                  std::span<const int> dirs, int batch, Workspace& ws,
-                                  std::span<T> logits, std::span<T> values) const {
   CheckWorkspace(ws);
   ws.batch_ = -1;  // until this pass completes, Backward has nothing to work on
   MIRA_CHECK(batch >= 0 && batch <= ws.max_batch_, "batch larger than the workspace");
   const size_t n = static_cast<size_t>(batch);
   const size_t a = static_cast<size_t>(spec_.num_actions);
-  const bool gather = !rows.empty();
+  MIRA_CHECK(obs.size() == n * ObsBytes(), "observation bytes");
   MIRA_CHECK(!spec_.use_direction || dirs.size() == n, "one direction per sample");
   MIRA_CHECK(logits.size() == n * a, "logits size");
   MIRA_CHECK(values.size() == n, "values size");
@@ -413,29 +394,16 @@ void ActorCriticT<T>::ForwardFrom(std::span<const uint8_t> obs, std::span<const 
   // Observation bytes to scalars.
   std::span<T> input = buf(ws.input_, n * input_size_);
   switch (spec_.encoder) {
-    case Encoder::kSymbolicCnn:
-      if (gather) {
-        BytesToScalars<T>(obs, ObsBytes(), rows, T(1), input);
-      } else {
-        BytesToScalars<T>(obs, T(1), input);
-      }
+    case Encoder::kSymbolicCnn: BytesToScalars<T>(obs, T(1), input); break;
+    case Encoder::kRgbCnn:
+      TilesToScalars<T>({kRgbSide, kRgbSide, kRgbChannels}, kRgbTile, batch, obs, T(1) / T(255),
+                        input);
       break;
-    case Encoder::kRgbCnn: {
-      const ImageShape view{kRgbSide, kRgbSide, kRgbChannels};
-      if (gather) {
-        TilesToScalars<T>(view, kRgbTile, rows, obs, T(1) / T(255), input);
-      } else {
-        TilesToScalars<T>(view, kRgbTile, batch, obs, T(1) / T(255), input);
-      }
-      break;
-    }
     case Encoder::kOneHotMlp:
       std::fill(input.begin(), input.end(), T(0));
       for (size_t i = 0; i < n; ++i) {
-        const size_t at = gather ? static_cast<size_t>(rows[i]) : i;
-        MIRA_CHECK(at < obs.size(), "observation row out of range");
-        MIRA_CHECK(obs[at] < spec_.num_states, "state index out of range");
-        input[i * input_size_ + obs[at]] = T(1);
+        MIRA_CHECK(obs[i] < spec_.num_states, "state index out of range");
+        input[i * input_size_ + obs[i]] = T(1);
       }
       break;
   }

@@ -171,12 +171,6 @@ class ActorCriticT {
   // [batch], and keeps in ws what Backward needs.
   void Forward(std::span<const uint8_t> obs, std::span<const int> dirs, int batch, Workspace& ws,
                std::span<T> logits, std::span<T> values) const;
-  // The same for the samples `rows` of `obs` (which holds any number of samples), in that
-  // order: batch = rows.size(), dirs per row. Gathers a minibatch from a rollout while
-  // converting it, with exactly the values Forward gives on the gathered bytes.
-  void ForwardRows(std::span<const uint8_t> obs, std::span<const int> rows,
-                   std::span<const int> dirs, Workspace& ws, std::span<T> logits,
-                   std::span<T> values) const;
 
   // Given dL/dlogits [batch * NumActions()] and dL/dvalues [batch] for the last Forward on ws,
   // ADDS dL/dparams into grads (NumParams() values). May be called more than once per Forward.
@@ -210,10 +204,6 @@ class ActorCriticT {
   void AddTensor(const std::string& name, int rows, int cols, bool is_bias, double gain);
   void InitParams(uint64_t seed);
   void CheckWorkspace(const Workspace& ws) const;
-  // Forward with sample i at obs's sample rows[i] (rows empty: sample i).
-  void ForwardFrom(std::span<const uint8_t> obs, std::span<const int> rows,
-                   std::span<const int> dirs, int batch, Workspace& ws, std::span<T> logits,
-                   std::span<T> values) const;
   // The encoder part of Backward, from dL/d(head input) in dhead.
   void BackwardEncoder(Workspace& ws, std::span<T> dhead, std::span<T> own_grads) const;
   std::span<const T> P(int offset, size_t size) const {

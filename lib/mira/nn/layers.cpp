@@ -799,43 +799,18 @@ void BytesToScalars(std::span<const uint8_t> bytes, T scale, std::span<T> y) {
   for (size_t i = 0; i < bytes.size(); ++i) out[i] = scale * static_cast<T>(in[i]);
 }
 
-template <typename T>
-void BytesToScalars(std::span<const uint8_t> bytes, int sample_bytes, std::span<const int> rows,
-                    T scale, std::span<T> y) {
-  MIRA_CHECK(sample_bytes > 0 && bytes.size() % static_cast<size_t>(sample_bytes) == 0,
-             "byte conversion input size");
-  const size_t w = static_cast<size_t>(sample_bytes);
-  const size_t samples = bytes.size() / w;
-  MIRA_CHECK(y.size() == rows.size() * w, "byte conversion size");
-  T* __restrict out = y.data();
-  for (const int r : rows) {
-    MIRA_CHECK(r >= 0 && static_cast<size_t>(r) < samples, "byte conversion row out of range");
-    const uint8_t* __restrict in = bytes.data() + static_cast<size_t>(r) * w;
-    for (size_t i = 0; i < w; ++i) out[i] = scale * static_cast<T>(in[i]);
-    out += w;
-  }
-}
-
 namespace {
 
 // TilesToScalars for tile rows of kRowLen values (0: any length, given as row_len). A fixed
 // length lets the compiler turn each row into a few vector conversions; with a run-time
-// length the loop stays scalar and the conversion costs a fifth of RGB training. Image n of
-// the output is image rows[n] of `in` (rows == nullptr: image n).
+// length the loop stays scalar and the conversion costs a fifth of RGB training.
 template <typename T, int kRowLen>
-void TilesToScalarsRows(const ImageShape& image, int tile, int batch, const int* rows,
-                        const uint8_t* __restrict in, T scale, T* __restrict out) {
+void TilesToScalarsRows(const ImageShape& image, int tile, int batch, const uint8_t* __restrict in,
+                        T scale, T* __restrict out) {
   const int row_len = kRowLen > 0 ? kRowLen : tile * image.channels;
   const int64_t image_row = static_cast<int64_t>(image.width) * image.channels;
   for (int n = 0; n < batch; ++n) {
-    const int64_t source = rows != nullptr ? rows[n] : n;
-    const uint8_t* src_image = in + source * image.Size();
-    if (rows != nullptr && n + 1 < batch) {
-      // Gathered images lie anywhere in the rollout: fetch the next one into the cache while
-      // this one is converted (the tile order reads an image in strides the prefetcher misses).
-      const uint8_t* next = in + static_cast<int64_t>(rows[n + 1]) * image.Size();
-      for (int64_t at = 0; at < image.Size(); at += 64) __builtin_prefetch(next + at);
-    }
+    const uint8_t* src_image = in + static_cast<int64_t>(n) * image.Size();
     for (int th = 0; th < image.height / tile; ++th) {
       for (int tw = 0; tw < image.width / tile; ++tw) {
         const uint8_t* corner = src_image + th * tile * image_row + tw * row_len;
@@ -849,39 +824,21 @@ void TilesToScalarsRows(const ImageShape& image, int tile, int batch, const int*
   }
 }
 
-template <typename T>
-void TilesToScalarsAny(const ImageShape& image, int tile, int batch, const int* rows,
-                       const uint8_t* in, T scale, T* out) {
-  MIRA_CHECK(tile > 0 && image.height % tile == 0 && image.width % tile == 0,
-             "image sides must be multiples of the tile");
-  if (tile * image.channels == 24) {  // the RGB view's 8-pixel tiles of 3 channels
-    TilesToScalarsRows<T, 24>(image, tile, batch, rows, in, scale, out);
-  } else {
-    TilesToScalarsRows<T, 0>(image, tile, batch, rows, in, scale, out);
-  }
-}
-
 }  // namespace
 
 template <typename T>
 void TilesToScalars(const ImageShape& image, int tile, int batch, std::span<const uint8_t> bytes,
                     T scale, std::span<T> y) {
+  MIRA_CHECK(tile > 0 && image.height % tile == 0 && image.width % tile == 0,
+             "image sides must be multiples of the tile");
   MIRA_CHECK(bytes.size() == static_cast<size_t>(batch) * image.Size(),
              "tile conversion input size");
   MIRA_CHECK(y.size() == bytes.size(), "tile conversion output size");
-  TilesToScalarsAny(image, tile, batch, nullptr, bytes.data(), scale, y.data());
-}
-
-template <typename T>
-void TilesToScalars(const ImageShape& image, int tile, std::span<const int> rows,
-                    std::span<const uint8_t> bytes, T scale, std::span<T> y) {
-  const int64_t size = image.Size();
-  MIRA_CHECK(bytes.size() % static_cast<size_t>(size) == 0, "tile conversion input size");
-  const int64_t images = static_cast<int64_t>(bytes.size()) / size;
-  for (const int r : rows) MIRA_CHECK(r >= 0 && r < images, "tile conversion row out of range");
-  MIRA_CHECK(y.size() == rows.size() * static_cast<size_t>(size), "tile conversion output size");
-  TilesToScalarsAny(image, tile, static_cast<int>(rows.size()), rows.data(), bytes.data(), scale,
-                    y.data());
+  if (tile * image.channels == 24) {  // the RGB view's 8-pixel tiles of 3 channels
+    TilesToScalarsRows<T, 24>(image, tile, batch, bytes.data(), scale, y.data());
+  } else {
+    TilesToScalarsRows<T, 0>(image, tile, batch, bytes.data(), scale, y.data());
+  }
 }
 
 #define MIRA_NN_INSTANTIATE_LAYERS(T)                                                              \
@@ -911,10 +868,6 @@ void TilesToScalars(const ImageShape& image, int tile, std::span<const int> rows
   template void ConcatBackward<T>(int, int, int, std::span<const T>, std::span<T>, std::span<T>);  \
   template void OneHot<T>(std::span<const int>, int, std::span<T>);                                \
   template void BytesToScalars<T>(std::span<const uint8_t>, T, std::span<T>);                      \
-  template void BytesToScalars<T>(std::span<const uint8_t>, int, std::span<const int>, T,          \
-                                  std::span<T>);                                                   \
-  template void TilesToScalars<T>(const ImageShape&, int, std::span<const int>,                    \
-                                  std::span<const uint8_t>, T, std::span<T>);                      \
   template void TilesToScalars<T>(const ImageShape&, int, int, std::span<const uint8_t>, T,        \
                                   std::span<T>);
 

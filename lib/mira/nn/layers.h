@@ -162,11 +162,6 @@ void OneHot(std::span<const int> indices, int depth, std::span<T> y);
 // y = scale * bytes (observations enter the network this way). No backward pass.
 template <typename T>
 void BytesToScalars(std::span<const uint8_t> bytes, T scale, std::span<T> y);
-// The same for the samples `rows` of `bytes` (samples of sample_bytes bytes), in that order:
-// y's sample i is scale * bytes' sample rows[i]. Gathers and converts in one pass.
-template <typename T>
-void BytesToScalars(std::span<const uint8_t> bytes, int sample_bytes, std::span<const int> rows,
-                    T scale, std::span<T> y);
 
 // y = scale * bytes of `batch` HWC images of `image` (height and width multiples of `tile`),
 // rearranged tile by tile ("space to depth"): the tile at (th, tw) becomes pixel (th, tw) of a
@@ -177,10 +172,5 @@ void BytesToScalars(std::span<const uint8_t> bytes, int sample_bytes, std::span<
 template <typename T>
 void TilesToScalars(const ImageShape& image, int tile, int batch, std::span<const uint8_t> bytes,
                     T scale, std::span<T> y);
-// The same for the images `rows` of `bytes`, in that order (y's image i is bytes' image rows[i]):
-// a minibatch gathered from a rollout and converted in one pass, with the same values.
-template <typename T>
-void TilesToScalars(const ImageShape& image, int tile, std::span<const int> rows,
-                    std::span<const uint8_t> bytes, T scale, std::span<T> y);
 
 }  // namespace mira::nn

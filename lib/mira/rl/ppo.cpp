@@ -56,7 +56,9 @@ PpoAgent::PpoAgent(const PpoOptions& options, const nn::ActorCriticSpec& spec, e
     grads_.emplace_back(net_.NumParams(), 0.0f);
   }
   steps_.resize(n);
+  const int ob = envs.ObsBytes();
   const int a = envs.NumActions();
+  fwd_obs_.resize(static_cast<size_t>(n) * ob);
   fwd_dirs_.resize(n);
   fwd_env_.resize(n);
   actions_.resize(n);
@@ -64,6 +66,7 @@ PpoAgent::PpoAgent(const PpoOptions& options, const nn::ActorCriticSpec& spec, e
   fwd_values_.resize(n);
   row_log_probs_.resize(a);
   const size_t mb = options.minibatch_size;
+  mb_obs_.resize(mb * ob);
   mb_dirs_.resize(mb);
   mb_actions_.resize(mb);
   mb_log_probs_.resize(mb * a);
@@ -82,26 +85,19 @@ PpoAgent::PpoAgent(const PpoOptions& options, const nn::ActorCriticSpec& spec, e
 
 PpoAgent::~PpoAgent() = default;
 
-void PpoAgent::ParallelForward(std::span<const uint8_t> obs, std::span<const int> rows,
-                               std::span<const int> dirs, int batch, std::span<float> logits,
-                               std::span<float> values) {
+void PpoAgent::ParallelForward(std::span<const uint8_t> obs, std::span<const int> dirs, int batch,
+                               std::span<float> logits, std::span<float> values) {
   const int ob = net_.ObsBytes();
   const int a = net_.NumActions();
   const int parts = PartsFor(batch, pool_.Threads());
   const auto part = [&](int p) {
     const auto [lo, hi] = core::ThreadPool::Split(batch, parts, p);
     if (hi <= lo) return;
-    const int count = hi - lo;
-    const std::span<float> part_logits =
-        logits.subspan(static_cast<size_t>(lo) * a, static_cast<size_t>(count) * a);
-    if (rows.empty()) {
-      net_.Forward(obs.subspan(static_cast<size_t>(lo) * ob, static_cast<size_t>(count) * ob),
-                   dirs.subspan(lo, count), count, *workspaces_[p], part_logits,
-                   values.subspan(lo, count));
-    } else {
-      net_.ForwardRows(obs, rows.subspan(lo, count), dirs.subspan(lo, count), *workspaces_[p],
-                       part_logits, values.subspan(lo, count));
-    }
+    const int rows = hi - lo;
+    net_.Forward(obs.subspan(static_cast<size_t>(lo) * ob, static_cast<size_t>(rows) * ob),
+                 dirs.subspan(lo, rows), rows, *workspaces_[p],
+                 logits.subspan(static_cast<size_t>(lo) * a, static_cast<size_t>(rows) * a),
+                 values.subspan(lo, rows));
   };
   pool_.RunParts(parts, part);
 }
@@ -135,6 +131,8 @@ int64_t PpoAgent::Collect(std::vector<env::Episode>& finished, const IterationHo
     const auto dirs = envs_.Directions();
     for (int i = 0; i < n; ++i) {
       if (!active[i]) continue;
+      std::memcpy(fwd_obs_.data() + static_cast<size_t>(k) * ob,
+                  obs.data() + static_cast<size_t>(i) * ob, ob);
       fwd_dirs_[k] = dirs[i];
       fwd_env_[k] = i;
       ++k;
@@ -142,8 +140,7 @@ int64_t PpoAgent::Collect(std::vector<env::Episode>& finished, const IterationHo
     if (k == 0) break;
     core::CrashPoint("rollout");
     const double forward_start = core::MonotonicSeconds();
-    // The envs' observations are read in place (rows fwd_env_ of them).
-    ParallelForward(obs, std::span<const int>(fwd_env_).first(k),
+    ParallelForward(std::span<const uint8_t>(fwd_obs_).first(static_cast<size_t>(k) * ob),
                     std::span<const int>(fwd_dirs_).first(k), k,
                     std::span<float>(fwd_logits_).first(static_cast<size_t>(k) * a),
                     std::span<float>(fwd_values_).first(k));
@@ -178,8 +175,8 @@ int64_t PpoAgent::Collect(std::vector<env::Episode>& finished, const IterationHo
       const int action = nn::SampleCategorical<float>(row_log_probs_, policy_rng_);
       actions_[i] = action;
       EnvSteps& s = steps_[i];
-      s.obs.insert(s.obs.end(), obs.begin() + static_cast<std::ptrdiff_t>(i) * ob,
-                   obs.begin() + static_cast<std::ptrdiff_t>(i + 1) * ob);
+      s.obs.insert(s.obs.end(), fwd_obs_.begin() + static_cast<size_t>(j) * ob,
+                   fwd_obs_.begin() + static_cast<size_t>(j + 1) * ob);
       s.directions.push_back(fwd_dirs_[j]);
       s.actions.push_back(action);
       s.episode_step.push_back(envs_.EpisodeLengths()[i]);
@@ -251,7 +248,7 @@ int64_t PpoAgent::Collect(std::vector<env::Episode>& finished, const IterationHo
   for (size_t start = 0; start < pending.size(); start += n) {
     const int rows = static_cast<int>(std::min<size_t>(n, pending.size() - start));
     ParallelForward(
-        std::span<const uint8_t>(boot_obs).subspan(start * ob, static_cast<size_t>(rows) * ob), {},
+        std::span<const uint8_t>(boot_obs).subspan(start * ob, static_cast<size_t>(rows) * ob),
         std::span<const int>(boot_dirs).subspan(start, rows), rows,
         std::span<float>(fwd_logits_).first(static_cast<size_t>(rows) * a),
         std::span<float>(fwd_values_).first(rows));
@@ -323,6 +320,7 @@ int64_t PpoAgent::Collect(std::vector<env::Episode>& finished, const IterationHo
 void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
   const Rollout& r = rollout_;
   const int m = r.size;
+  const int ob = r.obs_bytes;
   const int a = r.num_actions;
   const int mb = std::min(options_.minibatch_size, m);
   order_.resize(m);
@@ -354,6 +352,8 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
         const double gather_start = core::MonotonicSeconds();
         for (int j = lo; j < hi; ++j) {
           const int src = order_[start + j];
+          std::memcpy(mb_obs_.data() + static_cast<size_t>(j) * ob,
+                      r.obs.data() + static_cast<size_t>(src) * ob, ob);
           mb_dirs_[j] = r.directions[src];
           mb_actions_[j] = r.actions[src];
           std::memcpy(mb_log_probs_.data() + static_cast<size_t>(j) * a,
@@ -376,10 +376,10 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
         const double forward_start = core::MonotonicSeconds();
         const std::span<float> logits = std::span<float>(mb_logits_).subspan(at, ra);
         const std::span<float> values = std::span<float>(mb_values_).subspan(lo, rows);
-        // The observations are read from the rollout in place, converted as they are gathered.
-        net_.ForwardRows(r.obs, std::span<const int>(order_).subspan(start + lo, rows),
-                         std::span<const int>(mb_dirs_).subspan(lo, rows), *workspaces_[p], logits,
-                         values);
+        net_.Forward(std::span<const uint8_t>(mb_obs_).subspan(static_cast<size_t>(lo) * ob,
+                                                               static_cast<size_t>(rows) * ob),
+                     std::span<const int>(mb_dirs_).subspan(lo, rows), rows, *workspaces_[p],
+                     logits, values);
         if (!r.logit_bias.empty()) {
           // The policy that acted had these logits plus the injected bias: the learner is scored
           // with the same bias, so the ratio and KL compare like with like and the bias is not

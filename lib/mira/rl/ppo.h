@@ -209,11 +209,9 @@ class PpoAgent {
   // Collects one batch into rollout_; returns the env steps it took.
   int64_t Collect(std::vector<env::Episode>& finished, const IterationHooks& hooks);
   void Update(PpoIterationStats& stats, double distill_coef);
-  // Forward of `batch` samples split over the pool: obs's first `batch` samples, or with `rows`
-  // (batch of them) obs's samples rows[0], rows[1], ... read in place.
-  void ParallelForward(std::span<const uint8_t> obs, std::span<const int> rows,
-                       std::span<const int> dirs, int batch, std::span<float> logits,
-                       std::span<float> values);
+  // Forward of `batch` rows split over the pool (rows [begin, end) per part).
+  void ParallelForward(std::span<const uint8_t> obs, std::span<const int> dirs, int batch,
+                       std::span<float> logits, std::span<float> values);
 
   PpoOptions options_;
   env::BatchEnv& envs_;
@@ -246,9 +244,11 @@ class PpoAgent {
   };
   std::vector<EnvSteps> steps_;
   // Scratch, sized once.
+  std::vector<uint8_t> fwd_obs_;
   std::vector<int> fwd_dirs_, fwd_env_, actions_;
   std::vector<float> fwd_logits_, fwd_values_, row_log_probs_;
   std::vector<int> order_;
+  std::vector<uint8_t> mb_obs_;
   std::vector<int> mb_dirs_, mb_actions_;
   std::vector<float> mb_log_probs_, mb_old_values_, mb_advantages_, mb_returns_, mb_logits_,
       mb_values_, mb_dlogits_, mb_dvalues_, mb_teacher_;
