@@ -143,6 +143,23 @@ TEST_CASE("bad sweep files are refused with the file, line and reason", "[run][s
   refused("base: missing.yaml\n", "missing.yaml");
 }
 
+TEST_CASE("every sweep file the repository ships loads, each job's config checked",
+          "[run][sweep]") {
+  // scripts/reproduce runs these; a misspelt key in one would otherwise surface hours into a
+  // study, when its first job of that variant starts.
+  const std::filesystem::path dir = mira::test::SourceDir() / "configs" / "paper";
+  int files = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    if (entry.path().extension() != ".yaml") continue;
+    INFO(entry.path().filename().string());
+    const mira::run::Sweep sweep = LoadSweep(entry.path());
+    CHECK(sweep.name == entry.path().stem().string());
+    CHECK(sweep.jobs.size() >= 5);
+    ++files;
+  }
+  CHECK(files >= 14);
+}
+
 TEST_CASE("shell quoting survives the shell", "[run][sweep]") {
   for (const std::string word :
        {"plain", "with space", "it's", "a\"b", "$HOME", "x;y", "[0.25, 0.15]", "", "*"}) {
