@@ -293,6 +293,21 @@ TEST_CASE("the typed sections read every kind of key into its member",
   const Experiment set = LoadExperimentText(dir, "method: mira\nenv:\n  name: doorkey\n",
                                             {"memory.init=other/g.json"});
   CHECK(set.memory.init == std::filesystem::path("other/g.json"));
+  // A config file given by a relative path that starts with "(" is still a file: the prior is
+  // relative to its folder (the file's name is not read as a marker of "no file").
+  mira::test::WriteText(dir / "(trial)" / "c.yaml",
+                        "method: mira\nenv:\n  name: doorkey\nmemory:\n  init: g.json\n");
+  const std::filesystem::path cwd = std::filesystem::current_path();
+  std::filesystem::current_path(dir.path());
+  std::filesystem::path odd_init;
+  try {
+    odd_init = mira::experiment::LoadExperiment("(trial)/c.yaml", {}).memory.init;
+  } catch (...) {
+    std::filesystem::current_path(cwd);
+    throw;
+  }
+  std::filesystem::current_path(cwd);
+  CHECK(odd_init == std::filesystem::path("(trial)/g.json"));
   CHECK_FALSE(set.llm.api_key_env_set);
   CHECK(set.llm.api_key_env == "OPENAI_API_KEY");
   CHECK(set.llm.trigger_per_stage);
