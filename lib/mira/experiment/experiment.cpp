@@ -601,8 +601,8 @@ fs::path InitPath(const core::Config& c) {
   const fs::path p = c.Str("memory.init");
   if (p.empty() || p.is_absolute()) return p;
   const core::SourceLocation where = c.Where("memory.init");
-  // A --set value, or one no file gave (the default).
-  if (!c.IsSet("memory.init") || where.file.empty() || where.FromSet()) return p;
+  // A --set value, or one no file gave (an unset key is "" and returned above).
+  if (where.file.empty() || where.FromSet()) return p;
   return fs::path(where.file).parent_path() / p;
 }
 
