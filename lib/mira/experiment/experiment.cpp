@@ -259,6 +259,11 @@ core::Schema BuildSchema(std::vector<SectionReader>& readers, std::vector<std::s
                  "Stop an iteration's epochs once a minibatch's KL exceeds this; 0 = off");
   ppo_keys.Float("max_grad_norm", &PpoSection::max_grad_norm, 0.0, non_negative,
                  "Global gradient-norm clip; 0 = off");
+  ppo_keys.Float("grad_spike_clip", &PpoSection::grad_spike_clip, 0.0, non_negative,
+                 "Cut a minibatch's gradient norm to this multiple of the median of the last "
+                 "grad_spike_window norms (spikes only; usual updates pass); 0 = off");
+  ppo_keys.Int("grad_spike_window", &PpoSection::grad_spike_window, 100, Range{1.0, 1e6},
+               "Minibatch updates whose gradient norms grad_spike_clip takes the median of");
   ppo_keys.Bool("normalize_advantages", &PpoSection::normalize_advantages, true,
                 "Standardise advantages over each batch");
   // Network.

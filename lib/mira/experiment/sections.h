@@ -50,6 +50,8 @@ struct PpoSection {
   double kl_target = 0.0;
   double kl_stop = 0.0;
   double max_grad_norm = 0.0;
+  double grad_spike_clip = 0.0;
+  int grad_spike_window = 0;
   bool normalize_advantages = false;
 };
 

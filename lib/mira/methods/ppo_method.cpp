@@ -62,6 +62,8 @@ rl::PpoOptions PpoOptionsFrom(const experiment::Experiment& x) {
   o.kl_target = p.kl_target;
   o.kl_stop = p.kl_stop;
   o.max_grad_norm = p.max_grad_norm;
+  o.grad_spike_clip = p.grad_spike_clip;
+  o.grad_spike_window = p.grad_spike_window;
   o.adam.eps = p.adam_eps;
   o.threads = x.threads;
   if (p.lr_schedule == experiment::LrScheduleKind::kLinear) {

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "mira/core/check.h"
+#include "mira/core/error.h"
 #include "mira/nn/blob.h"
 #include "mira/nn/eigen_util.h"
 
@@ -136,6 +137,58 @@ double GradSquares(std::span<const T> grads) {
 
 double ClipFactor(double norm, double max_norm) {
   return max_norm > 0.0 && norm > max_norm ? max_norm / (norm + 1e-6) : 1.0;
+}
+
+SpikeLimit::SpikeLimit(double multiple, int window)
+    : multiple_(multiple), window_(static_cast<size_t>(std::max(window, 1))) {
+  MIRA_CHECK(window >= 1, "a spike limit needs a window of at least one norm");
+  norms_.reserve(window_);
+}
+
+double SpikeLimit::Limit() const {
+  if (multiple_ <= 0.0 || norms_.size() < std::min(static_cast<size_t>(kMinNorms), window_)) {
+    return 0.0;
+  }
+  scratch_.assign(norms_.begin(), norms_.end());
+  const size_t n = scratch_.size(), half = n / 2;
+  std::nth_element(scratch_.begin(), scratch_.begin() + static_cast<std::ptrdiff_t>(half),
+                   scratch_.end());
+  double median = scratch_[half];
+  if (n % 2 == 0) {
+    median = 0.5 * (median + *std::max_element(scratch_.begin(),
+                                               scratch_.begin() + static_cast<std::ptrdiff_t>(half)));
+  }
+  return multiple_ * median;
+}
+
+void SpikeLimit::Record(double norm) {
+  if (norms_.size() < window_) {
+    norms_.push_back(norm);
+    return;
+  }
+  norms_[next_] = norm;
+  next_ = (next_ + 1) % window_;
+}
+
+std::vector<double> SpikeLimit::Norms() const {
+  std::vector<double> out;
+  out.reserve(norms_.size());
+  for (size_t k = 0; k < norms_.size(); ++k) out.push_back(norms_[(next_ + k) % norms_.size()]);
+  return out;
+}
+
+void SpikeLimit::Restore(std::span<const double> norms) {
+  if (norms.size() > window_) {
+    throw core::RuntimeError(fmt::format("{} gradient norms saved for a window of {}",
+                                         norms.size(), window_));
+  }
+  for (const double v : norms) {
+    if (!std::isfinite(v) || v < 0.0) {
+      throw core::RuntimeError(fmt::format("a saved gradient norm is {}", v));
+    }
+  }
+  norms_.assign(norms.begin(), norms.end());
+  next_ = 0;
 }
 
 LrSchedule LrSchedule::Constant(double lr) { return {Kind::kConstant, lr, lr, 0}; }

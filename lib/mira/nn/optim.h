@@ -78,6 +78,33 @@ double GradSquares(std::span<const T> grads);
 // (RLlib's "no grad clip").
 double ClipFactor(double norm, double max_norm);
 
+// A gradient-norm limit that follows the norms themselves: `multiple` times the median of the
+// last `window` norms recorded (before any clipping), so a spike far above the usual norm is cut
+// to a usual size while ordinary updates pass untouched (a fixed max_norm below the usual norm
+// rescales every update). No limit until kMinNorms norms (or a full window, if smaller) are
+// recorded, or when multiple <= 0.
+class SpikeLimit {
+ public:
+  static constexpr int kMinNorms = 10;
+  SpikeLimit(double multiple, int window);
+  // The limit for the next update (0 = none; ClipFactor's max_norm).
+  double Limit() const;
+  // Records an update's norm (before clipping); the oldest leaves a full window.
+  void Record(double norm);
+  int Count() const { return static_cast<int>(norms_.size()); }
+  // The recorded norms, oldest first (for checkpoints), and their restoration (at most
+  // `window` finite non-negative values, else core::RuntimeError).
+  std::vector<double> Norms() const;
+  void Restore(std::span<const double> norms);
+
+ private:
+  double multiple_;
+  size_t window_;
+  std::vector<double> norms_;  // a ring once full
+  size_t next_ = 0;            // where the next norm goes once full
+  mutable std::vector<double> scratch_;
+};
+
 // A learning rate as a function of the update count.
 struct LrSchedule {
   enum class Kind {

@@ -31,7 +31,8 @@ constexpr int kMinRowsPerPart = 8;
 int PartsFor(int batch, int threads) {
   return std::max(1, std::min(threads, batch / kMinRowsPerPart));
 }
-constexpr uint32_t kStateVersion = 1;
+// Version 2 added the spike limit's norms (a version-1 state restores with none recorded).
+constexpr uint32_t kStateVersion = 2;
 
 }  // namespace
 
@@ -44,7 +45,8 @@ PpoAgent::PpoAgent(const PpoOptions& options, const nn::ActorCriticSpec& spec, e
       pool_(options.threads),
       policy_rng_(core::DeriveSeed(seed, "policy")),
       shuffle_rng_(core::DeriveSeed(seed, "minibatches")),
-      kl_coef_(options.loss.kl_coef) {
+      kl_coef_(options.loss.kl_coef),
+      spike_(options.grad_spike_clip, options.grad_spike_window) {
   MIRA_CHECK(net_.ObsBytes() == envs.ObsBytes(), "network input and env observation differ");
   MIRA_CHECK(net_.NumActions() == envs.NumActions(), "network and env disagree on actions");
   MIRA_CHECK(options.minibatch_size > 0 && options.epochs > 0, "bad PPO options");
@@ -481,8 +483,13 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
       double squares = 0.0;
       for (const double r2 : range_squares_) squares += r2;
       const double norm = std::sqrt(squares);
-      const double factor = nn::ClipFactor(norm, options_.max_grad_norm);
+      double max_norm = options_.max_grad_norm;
+      const double spike_limit = spike_.Limit();
+      if (spike_limit > 0.0) max_norm = max_norm > 0.0 ? std::min(max_norm, spike_limit) : spike_limit;
+      spike_.Record(norm);
+      const double factor = nn::ClipFactor(norm, max_norm);
       const bool clip = factor != 1.0;
+      stats.clipped_updates += clip;
       const float scale = static_cast<float>(factor);
       const double lr = options_.lr.At(updates_);
       adam_.Advance();
@@ -588,6 +595,9 @@ std::string PpoAgent::SaveState() const {
   w.F64(kl_coef_);
   w.U64(static_cast<uint64_t>(updates_));
   w.String(envs_.SaveState());
+  const std::vector<double> norms = spike_.Norms();
+  w.U64(norms.size());
+  for (const double v : norms) w.F64(v);
   return w.Finish();
 }
 
@@ -602,6 +612,15 @@ void PpoAgent::LoadState(std::string_view blob) {
   const double kl_coef = in.F64();
   const int64_t updates = static_cast<int64_t>(in.U64());
   const std::string envs = in.String();
+  std::vector<double> norms;
+  if (in.version() >= 2) {
+    const uint64_t n = in.U64();
+    if (n > static_cast<uint64_t>(std::max(options_.grad_spike_window, 1))) {
+      in.Fail(fmt::format("{} gradient norms for a spike window of {}", n,
+                          options_.grad_spike_window));
+    }
+    for (uint64_t k = 0; k < n; ++k) norms.push_back(in.F64());
+  }
   in.ExpectEnd();
   // Everything parsed: apply (the envs, network and Adam check their own sizes first).
   try {
@@ -615,6 +634,11 @@ void PpoAgent::LoadState(std::string_view blob) {
   shuffle_rng_.SetState(rng_states[1]);
   kl_coef_ = kl_coef;
   updates_ = updates;
+  try {
+    spike_.Restore(norms);
+  } catch (const core::RuntimeError& e) {
+    in.Fail(e.what());
+  }
 }
 
 }  // namespace mira::rl

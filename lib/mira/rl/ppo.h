@@ -37,6 +37,10 @@ struct PpoOptions {
   double kl_target = 0.01;     // adaptive KL: the coefficient moves towards this KL (kl_coef > 0)
   double kl_stop = 0.0;        // stop the epochs when a minibatch's KL exceeds this; 0 = off
   double max_grad_norm = 0.0;  // 0 = no clipping
+  // Spike clipping (nn::SpikeLimit): a minibatch's gradient norm is cut to grad_spike_clip times
+  // the median of the last grad_spike_window norms; 0 = off. With max_grad_norm, the lower wins.
+  double grad_spike_clip = 0.0;
+  int grad_spike_window = 100;
   nn::LrSchedule lr = nn::LrSchedule::Constant(2.5e-4);
   nn::AdamOptions adam;
   int threads = 1;
@@ -55,6 +59,7 @@ struct PpoIterationStats {
   double loss = 0;
   double learning_rate = 0;     // of the last update
   double grad_norm = 0;         // mean global norm before clipping
+  int clipped_updates = 0;      // minibatch updates whose gradient was scaled down
   double kl_coef = 0;           // the KL penalty coefficient after adaptation
   double distill_loss = 0;      // mean teacher cross-entropy term (times its coefficient)
   double teacher_fraction = 0;  // share of the batch's steps with a teacher target
@@ -199,8 +204,8 @@ class PpoAgent {
   nn::ActorCritic& Network() { return net_; }
   const Rollout& LastRollout() const { return rollout_; }
 
-  // Everything to continue exactly: parameters, Adam, RNG streams, VecEnv, KL coefficient and
-  // update count (a versioned binary blob).
+  // Everything to continue exactly: parameters, Adam, RNG streams, VecEnv, KL coefficient,
+  // update count and the spike limit's recent norms (a versioned binary blob).
   std::string SaveState() const;
   // Restores SaveState(); throws core::RuntimeError naming what does not match.
   void LoadState(std::string_view blob);
@@ -222,6 +227,7 @@ class PpoAgent {
   core::Rng shuffle_rng_;
   double kl_coef_;
   int64_t updates_ = 0;
+  nn::SpikeLimit spike_;
   PpoIterationStats::TimeSplit time_;  // this iteration's, filled as it goes
 
   std::vector<std::unique_ptr<nn::ActorCritic::Workspace>> workspaces_;
