@@ -7,6 +7,11 @@
 # deterministic took single updates of KL 0.3-3.3, and 2 of 10 MIRA runs collapsed to return 0
 # near the end; with it none did. PPO's KL stays below 0.03 there: 9 of its 10 runs were
 # unchanged (results/README.md, "Late collapses").
+# And one more: a minibatch's gradient norm is cut to 3 times the median of the last 100
+# (ppo.grad_spike_clip). Without it, runs that had learned RedBall and LavaCrossing fell back
+# after single gradient spikes (MIRA 7 of 15 runs, PPO 2 of 15; with it 0 of 15 and 0 of 15),
+# and a fixed clip at 0.5 that also stopped them slowed the tasks still being learned
+# (results/README.md, "Spike clipping").
 extends: [common.yaml, mira.yaml]
 env:
   obs: rgb
@@ -26,3 +31,4 @@ ppo:
   kl_target: 0.01
   kl_stop: 0.05
   max_grad_norm: 0.0
+  grad_spike_clip: 3.0

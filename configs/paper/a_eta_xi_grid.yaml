@@ -5,7 +5,10 @@ sweep: a_eta_xi_grid
 base: ../doorkey.yaml
 runs_root: runs/paper
 seeds: 5
+# Measured before spike clipping became the paper configs' default (README, "Results"); pinned
+# off so that this sweep reproduces those numbers.
 set:
+  ppo.grad_spike_clip: 0
   shaping.delta: 0.95
   shaping.eta: {kind: constant, start: 0.5}
   shaping.xi: {kind: constant}

@@ -7,7 +7,10 @@ sweep: a_screening_threshold
 base: ../doorkey.yaml
 runs_root: runs/paper
 seeds: 5
+# Measured before spike clipping became the paper configs' default (README, "Results"); pinned
+# off so that this sweep reproduces those numbers.
 set:
+  ppo.grad_spike_clip: 0
   llm.profile: full
   llm.wrong_action_rate: 0.02
   llm.hallucination_rate: 0.1

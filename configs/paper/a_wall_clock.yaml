@@ -6,7 +6,9 @@ sweep: a_wall_clock
 base: ../doorkey.yaml
 runs_root: runs/paper
 seeds: 5
-set: {llm.latency_ms: 1500, llm.cache_mode: "off"}
+# Measured before spike clipping became the paper configs' default (README, "Results"); pinned
+# off so that this sweep reproduces those numbers.
+set: {llm.latency_ms: 1500, llm.cache_mode: "off", ppo.grad_spike_clip: 0}
 variants:
   - {name: ppo, set: {method: ppo}}
   - {name: mira_offline}

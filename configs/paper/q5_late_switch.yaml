@@ -9,7 +9,10 @@ sweep: q5_late_switch
 base: ../distracted_doorkey.yaml
 runs_root: runs/paper
 seeds: 5
+# Measured before spike clipping became the paper configs' default (README, "Results"); pinned
+# off so that this sweep reproduces those numbers.
 set:
+  ppo.grad_spike_clip: 0
   llm.online_budget: 20
   # Spread over the run (episodes between questions), so questions remain after the switch.
   llm.online_cooldown: 60

@@ -15,7 +15,10 @@ sweep: q5_late_switch_doorkey
 base: ../doorkey.yaml
 runs_root: runs/paper
 seeds: 5
+# Measured before spike clipping became the paper configs' default (README, "Results"); pinned
+# off so that this sweep reproduces those numbers.
 set:
+  ppo.grad_spike_clip: 0
   llm.online_budget: 20
   llm.switch_confident: false
 variants:
