@@ -140,6 +140,24 @@ TEST_CASE("PPO's spike clip cuts the updates above the limit and leaves the othe
   CHECK(ParamsOf(low) != ParamsOf(off));
 }
 
+TEST_CASE("with a fixed clip and a spike clip the lower limit cuts", "[rl][ppo][spike]") {
+  nn::ActorCriticSpec spec;
+  std::vector<env::Episode> finished;
+  const auto clipped = [&](double max_grad_norm, double multiple) {
+    env::VecEnv envs = SmallDoorKey();
+    spec.num_actions = envs.NumActions();
+    rl::PpoOptions options = SpikeOptions(multiple);
+    options.max_grad_norm = max_grad_norm;
+    rl::PpoAgent agent(options, spec, envs, 5);
+    int n = 0;
+    for (int it = 0; it < 3; ++it) n += agent.Iterate(finished).clipped_updates;
+    return n;
+  };
+  CHECK(clipped(1e-6, 1e9) == 24);                               // the fixed clip, from the first
+  CHECK(clipped(1e9, 1e-6) == 24 - nn::SpikeLimit::kMinNorms);  // the spike limit, once known
+  CHECK(clipped(1e9, 1e9) == 0);
+}
+
 TEST_CASE("a PPO agent with a spike clip resumes from its state as if never stopped",
           "[rl][ppo][spike]") {
   nn::ActorCriticSpec spec;
@@ -170,7 +188,8 @@ TEST_CASE("a PPO agent with a spike clip resumes from its state as if never stop
   rl::PpoOptions narrow = SpikeOptions(1.1);
   narrow.grad_spike_window = 4;
   rl::PpoAgent c(narrow, spec, envs_c, 9);
-  CHECK_THROWS_WITH(c.LoadState(state), Catch::Contains("12 gradient norms for a spike window of 4"));
+  CHECK_THROWS_WITH(c.LoadState(state),
+                    Catch::Contains("12 gradient norms for a spike window of 4"));
 }
 
 }  // namespace mira

@@ -155,8 +155,9 @@ double SpikeLimit::Limit() const {
                    scratch_.end());
   double median = scratch_[half];
   if (n % 2 == 0) {
-    median = 0.5 * (median + *std::max_element(scratch_.begin(),
-                                               scratch_.begin() + static_cast<std::ptrdiff_t>(half)));
+    median =
+        0.5 * (median + *std::max_element(scratch_.begin(),
+                                          scratch_.begin() + static_cast<std::ptrdiff_t>(half)));
   }
   return multiple_ * median;
 }
@@ -179,8 +180,8 @@ std::vector<double> SpikeLimit::Norms() const {
 
 void SpikeLimit::Restore(std::span<const double> norms) {
   if (norms.size() > window_) {
-    throw core::RuntimeError(fmt::format("{} gradient norms saved for a window of {}",
-                                         norms.size(), window_));
+    throw core::RuntimeError(
+        fmt::format("{} gradient norms saved for a window of {}", norms.size(), window_));
   }
   for (const double v : norms) {
     if (!std::isfinite(v) || v < 0.0) {

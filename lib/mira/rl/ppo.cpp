@@ -485,7 +485,8 @@ void PpoAgent::Update(PpoIterationStats& stats, double distill_coef) {
       const double norm = std::sqrt(squares);
       double max_norm = options_.max_grad_norm;
       const double spike_limit = spike_.Limit();
-      if (spike_limit > 0.0) max_norm = max_norm > 0.0 ? std::min(max_norm, spike_limit) : spike_limit;
+      // With both limits, the lower one.
+      if (spike_limit > 0.0 && (max_norm <= 0.0 || spike_limit < max_norm)) max_norm = spike_limit;
       spike_.Record(norm);
       const double factor = nn::ClipFactor(norm, max_norm);
       const bool clip = factor != 1.0;
@@ -616,8 +617,8 @@ void PpoAgent::LoadState(std::string_view blob) {
   if (in.version() >= 2) {
     const uint64_t n = in.U64();
     if (n > static_cast<uint64_t>(std::max(options_.grad_spike_window, 1))) {
-      in.Fail(fmt::format("{} gradient norms for a spike window of {}", n,
-                          options_.grad_spike_window));
+      in.Fail(
+          fmt::format("{} gradient norms for a spike window of {}", n, options_.grad_spike_window));
     }
     for (uint64_t k = 0; k < n; ++k) norms.push_back(in.F64());
   }
