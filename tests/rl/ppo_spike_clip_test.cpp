@@ -153,7 +153,7 @@ TEST_CASE("with a fixed clip and a spike clip the lower limit cuts", "[rl][ppo][
     for (int it = 0; it < 3; ++it) n += agent.Iterate(finished).clipped_updates;
     return n;
   };
-  CHECK(clipped(1e-6, 1e9) == 24);                               // the fixed clip, from the first
+  CHECK(clipped(1e-6, 1e9) == 24);                              // the fixed clip, from the first
   CHECK(clipped(1e9, 1e-6) == 24 - nn::SpikeLimit::kMinNorms);  // the spike limit, once known
   CHECK(clipped(1e9, 1e9) == 0);
 }
