@@ -108,26 +108,36 @@ std::vector<float> ParamsOf(const rl::PpoAgent& agent) {
   return {p.begin(), p.end()};
 }
 
+nn::ActorCriticSpec SpecFor(const env::VecEnv& envs) {
+  nn::ActorCriticSpec spec;
+  spec.num_actions = envs.NumActions();
+  return spec;
+}
+
+// A PPO agent on its own small DoorKey VecEnv.
+struct Agent {
+  Agent(const rl::PpoOptions& options, uint64_t seed)
+      : envs(SmallDoorKey()), ppo(options, SpecFor(envs), envs, seed) {}
+  rl::PpoIterationStats Iterate() { return ppo.Iterate(finished); }
+  env::VecEnv envs;
+  rl::PpoAgent ppo;
+  std::vector<env::Episode> finished;
+};
+
 }  // namespace
 
 TEST_CASE("PPO's spike clip cuts the updates above the limit and leaves the others as they were",
           "[rl][ppo][spike]") {
-  nn::ActorCriticSpec spec;
-  std::vector<env::Episode> finished;
-  env::VecEnv envs_off = SmallDoorKey();
-  spec.num_actions = envs_off.NumActions();
-  rl::PpoAgent off(SpikeOptions(0.0), spec, envs_off, 5);
+  Agent off(SpikeOptions(0.0), 5);
   // A limit far above every norm: no update is cut, so training is the unclipped one bit for bit.
-  env::VecEnv envs_high = SmallDoorKey();
-  rl::PpoAgent high(SpikeOptions(1e9), spec, envs_high, 5);
+  Agent high(SpikeOptions(1e9), 5);
   // A limit below every norm: every update once the limit is known (after 10 norms) is cut.
-  env::VecEnv envs_low = SmallDoorKey();
-  rl::PpoAgent low(SpikeOptions(1e-6), spec, envs_low, 5);
+  Agent low(SpikeOptions(1e-6), 5);
   int low_clipped = 0, updates = 0;
   for (int it = 0; it < 3; ++it) {
-    const rl::PpoIterationStats a = off.Iterate(finished);
-    const rl::PpoIterationStats b = high.Iterate(finished);
-    const rl::PpoIterationStats c = low.Iterate(finished);
+    const rl::PpoIterationStats a = off.Iterate();
+    const rl::PpoIterationStats b = high.Iterate();
+    const rl::PpoIterationStats c = low.Iterate();
     CHECK(a.clipped_updates == 0);
     CHECK(b.clipped_updates == 0);
     CHECK(b.grad_norm == a.grad_norm);
@@ -136,21 +146,17 @@ TEST_CASE("PPO's spike clip cuts the updates above the limit and leaves the othe
   }
   CHECK(updates == 24);
   CHECK(low_clipped == updates - nn::SpikeLimit::kMinNorms);
-  CHECK(ParamsOf(high) == ParamsOf(off));
-  CHECK(ParamsOf(low) != ParamsOf(off));
+  CHECK(ParamsOf(high.ppo) == ParamsOf(off.ppo));
+  CHECK(ParamsOf(low.ppo) != ParamsOf(off.ppo));
 }
 
 TEST_CASE("with a fixed clip and a spike clip the lower limit cuts", "[rl][ppo][spike]") {
-  nn::ActorCriticSpec spec;
-  std::vector<env::Episode> finished;
-  const auto clipped = [&](double max_grad_norm, double multiple) {
-    env::VecEnv envs = SmallDoorKey();
-    spec.num_actions = envs.NumActions();
+  const auto clipped = [](double max_grad_norm, double multiple) {
     rl::PpoOptions options = SpikeOptions(multiple);
     options.max_grad_norm = max_grad_norm;
-    rl::PpoAgent agent(options, spec, envs, 5);
+    Agent agent(options, 5);
     int n = 0;
-    for (int it = 0; it < 3; ++it) n += agent.Iterate(finished).clipped_updates;
+    for (int it = 0; it < 3; ++it) n += agent.Iterate().clipped_updates;
     return n;
   };
   CHECK(clipped(1e-6, 1e9) == 24);                              // the fixed clip, from the first
@@ -160,35 +166,29 @@ TEST_CASE("with a fixed clip and a spike clip the lower limit cuts", "[rl][ppo][
 
 TEST_CASE("a PPO agent with a spike clip resumes from its state as if never stopped",
           "[rl][ppo][spike]") {
-  nn::ActorCriticSpec spec;
-  std::vector<env::Episode> finished;
   // Multiple 1.1: some updates above the recent median are cut, some are not, so the resumed
   // agent's limits must come from the saved norms to match.
-  env::VecEnv envs_a = SmallDoorKey();
-  spec.num_actions = envs_a.NumActions();
-  rl::PpoAgent a(SpikeOptions(1.1), spec, envs_a, 9);
-  for (int it = 0; it < 2; ++it) a.Iterate(finished);
-  const std::string state = a.SaveState();
-  env::VecEnv envs_b = SmallDoorKey();
-  rl::PpoAgent b(SpikeOptions(1.1), spec, envs_b, 123);
-  b.LoadState(state);
+  Agent a(SpikeOptions(1.1), 9);
+  for (int it = 0; it < 2; ++it) a.Iterate();
+  const std::string state = a.ppo.SaveState();
+  Agent b(SpikeOptions(1.1), 123);
+  b.ppo.LoadState(state);
   int clipped = 0;
   for (int it = 0; it < 3; ++it) {
-    const rl::PpoIterationStats sa = a.Iterate(finished);
-    const rl::PpoIterationStats sb = b.Iterate(finished);
+    const rl::PpoIterationStats sa = a.Iterate();
+    const rl::PpoIterationStats sb = b.Iterate();
     CHECK(sb.clipped_updates == sa.clipped_updates);
     CHECK(sb.grad_norm == sa.grad_norm);
     clipped += sa.clipped_updates;
   }
   CHECK(clipped > 0);
   CHECK(clipped < 24);
-  CHECK(ParamsOf(b) == ParamsOf(a));
+  CHECK(ParamsOf(b.ppo) == ParamsOf(a.ppo));
   // A state whose window holds more norms than this agent's window is refused.
-  env::VecEnv envs_c = SmallDoorKey();
   rl::PpoOptions narrow = SpikeOptions(1.1);
   narrow.grad_spike_window = 4;
-  rl::PpoAgent c(narrow, spec, envs_c, 9);
-  CHECK_THROWS_WITH(c.LoadState(state),
+  Agent c(narrow, 9);
+  CHECK_THROWS_WITH(c.ppo.LoadState(state),
                     Catch::Contains("12 gradient norms for a spike window of 4"));
 }
 
