@@ -9,9 +9,9 @@
 # unchanged (results/README.md, "Late collapses").
 # And one more: a minibatch's gradient norm is cut to 3 times the median of the last 100
 # (ppo.grad_spike_clip). Without it, runs that had learned RedBall and LavaCrossing fell back
-# after single gradient spikes (MIRA 7 of 15 runs, PPO 2 of 15; with it 0 of 15 and 0 of 15),
-# and a fixed clip at 0.5 that also stopped them slowed the tasks still being learned
-# (results/README.md, "Spike clipping").
+# after single gradient spikes (MIRA 7 of 15 runs, PPO 2 of 15; with it MIRA 1 of 15, which
+# recovered within 6 iterations, PPO none), and a fixed clip at 0.5 that also stopped them slowed
+# the tasks still being learned (results/README.md, "Spike clipping").
 extends: [common.yaml, mira.yaml]
 env:
   obs: rgb
