@@ -6,9 +6,5 @@ sweep: q4_online_budget
 base: ../doorkey.yaml
 runs_root: runs/paper
 seeds: 5
-# Measured before spike clipping became the paper configs' default (README, "Results"); pinned
-# off so that this sweep reproduces those numbers.
-set:
-  ppo.grad_spike_clip: 0
 grid:
   llm.online_budget: [0, 10, 20]
