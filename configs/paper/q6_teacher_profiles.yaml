@@ -7,8 +7,5 @@ runs_root: runs/paper
 seeds: 5
 grid:
   llm.profile: [accurate_segmented, full, wasteful, unreliable]
-# Measured before spike clipping became the paper configs' default (README, "Results"); pinned
-# off so that this sweep reproduces those numbers.
 set:
-  ppo.grad_spike_clip: 0
   llm.confident: false
