@@ -189,7 +189,7 @@ TEST_CASE("a PPO agent with a spike clip resumes from its state as if never stop
   narrow.grad_spike_window = 4;
   Agent c(narrow, 9);
   CHECK_THROWS_WITH(c.ppo.LoadState(state),
-                    Catch::Contains("12 gradient norms for a spike window of 4"));
+                    Catch::Contains("12 gradient norms saved for a window of 4"));
 }
 
 }  // namespace mira

@@ -616,13 +616,16 @@ void PpoAgent::LoadState(std::string_view blob) {
   std::vector<double> norms;
   if (in.version() >= 2) {
     const uint64_t n = in.U64();
-    if (n > static_cast<uint64_t>(std::max(options_.grad_spike_window, 1))) {
-      in.Fail(
-          fmt::format("{} gradient norms for a spike window of {}", n, options_.grad_spike_window));
-    }
     for (uint64_t k = 0; k < n; ++k) norms.push_back(in.F64());
   }
   in.ExpectEnd();
+  // The norms are checked (count against the window, values) before anything is applied.
+  nn::SpikeLimit spike(options_.grad_spike_clip, options_.grad_spike_window);
+  try {
+    spike.Restore(norms);
+  } catch (const core::RuntimeError& e) {
+    in.Fail(e.what());
+  }
   // Everything parsed: apply (the envs, network and Adam check their own sizes first).
   try {
     envs_.LoadState(envs);
@@ -635,11 +638,7 @@ void PpoAgent::LoadState(std::string_view blob) {
   shuffle_rng_.SetState(rng_states[1]);
   kl_coef_ = kl_coef;
   updates_ = updates;
-  try {
-    spike_.Restore(norms);
-  } catch (const core::RuntimeError& e) {
-    in.Fail(e.what());
-  }
+  spike_ = std::move(spike);
 }
 
 }  // namespace mira::rl
